@@ -76,26 +76,28 @@ pub struct CpgParams {
 }
 
 impl Default for CpgParams {
-    /// A hand-tuned crawl that walks on the ERS-7.
     fn default() -> Self {
-        CpgParams {
-            mu_fore: 225.0,
-            mu_hind: 225.0,
-            offset_fore: -5.0,
-            offset_hind: 5.0,
-            knee_fore: 30.0,
-            knee_hind: 30.0,
-            omega_sw: 6.0,
-            duty_factor: 0.75,
-            alpha0: 5.0,
-            b0: 100.0,
-            coupling: 1.0,
-            knee_swing_lift: 25.0,
-        }
+        CpgParams::HAND_TUNED
     }
 }
 
 impl CpgParams {
+    /// A hand-tuned crawl that walks on the ERS-7 plant: the FMU's start values.
+    pub const HAND_TUNED: CpgParams = CpgParams {
+        mu_fore: 225.0,
+        mu_hind: 225.0,
+        offset_fore: -5.0,
+        offset_hind: 5.0,
+        knee_fore: 30.0,
+        knee_hind: 30.0,
+        omega_sw: 6.0,
+        duty_factor: 0.75,
+        alpha0: 5.0,
+        b0: 100.0,
+        coupling: 1.0,
+        knee_swing_lift: 25.0,
+    };
+
     /// Stance frequency `omega_sw (1 - beta) / beta`.
     pub fn omega_stance(&self) -> f64 {
         self.omega_sw * (1.0 - self.duty_factor) / self.duty_factor
