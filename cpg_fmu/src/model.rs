@@ -261,7 +261,7 @@ mod tests {
         assert!(e.contains("hip_FL") && e.contains("output"), "{e}");
         let e = m.set_real(7, 0.6, false).unwrap_err();
         assert!(e.contains("duty_factor") && e.contains("fixed"), "{e}");
-        assert!(m.set_real(f64::NAN.to_bits() as u32, 1.0, true).is_err());
+        assert!(m.set_real(999, 1.0, true).unwrap_err().contains("999"));
         assert!(m.set_real(0, f64::NAN, true).is_err());
     }
 
