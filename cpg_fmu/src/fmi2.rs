@@ -32,18 +32,11 @@ fn cstring(s: &str) -> CString {
 impl Logger for HostLogger {
     fn log(&self, instance: &str, status: Status, category: &str, message: &str) {
         if let Some(f) = self.logger {
-            let (name, cat, msg) = (cstring(instance), cstring(category), cstring(message));
-            // The logger's message is a printf format: pass ours through "%s" so '%' needs no escaping.
-            unsafe {
-                f(
-                    self.environment,
-                    name.as_ptr(),
-                    to_c(status),
-                    cat.as_ptr(),
-                    c"%s".as_ptr(),
-                    msg.as_ptr(),
-                )
-            };
+            // The message is a printf format for the host: escape '%' and pass no arguments, so hosts that
+            // print it as-is (Python's ctypes loggers, for one) show the text too.
+            let (name, cat) = (cstring(instance), cstring(category));
+            let msg = cstring(&message.replace('%', "%%"));
+            unsafe { f(self.environment, name.as_ptr(), to_c(status), cat.as_ptr(), msg.as_ptr()) };
         }
     }
 }
