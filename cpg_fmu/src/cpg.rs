@@ -30,6 +30,9 @@
 //!
 //! Integration is explicit Euler at a fixed internal step.
 
+// Index loops over legs read like the equations.
+#![allow(clippy::needless_range_loop)]
+
 use std::f64::consts::PI;
 
 /// Number of legs.

@@ -36,7 +36,15 @@ impl Logger for HostLogger {
             // print it as-is (Python's ctypes loggers, for one) show the text too.
             let (name, cat) = (cstring(instance), cstring(category));
             let msg = cstring(&message.replace('%', "%%"));
-            unsafe { f(self.environment, name.as_ptr(), to_c(status), cat.as_ptr(), msg.as_ptr()) };
+            unsafe {
+                f(
+                    self.environment,
+                    name.as_ptr(),
+                    to_c(status),
+                    cat.as_ptr(),
+                    msg.as_ptr(),
+                )
+            };
         }
     }
 }

@@ -277,7 +277,7 @@ impl<M: Model, L: Logger> Instance<M, L> {
             ));
         }
         if let Some(stop) = stop
-            && !(stop >= start)
+            && (stop.is_nan() || stop < start)
         {
             return self.error(&format!(
                 "fmi2SetupExperiment: stopTime {stop} is before startTime {start}"

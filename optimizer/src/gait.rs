@@ -1,0 +1,411 @@
+//! The gait problem of the paper: 7 CPG parameters, 8 posture constraints with their repair, and the fitness.
+//!
+//! Pure and cheap: no simulation here. The evaluator ([`crate::evaluate`]) runs the co-simulation and hands
+//! the measured metrics to [`Fitness::of`].
+//!
+//! # Constraints (ours; the paper says only that there are 8 on OFL, OHL, KFL, KHL)
+//! For the fore and the hind leg, at both ends of the hip sweep (`O - A` and `O + A`, `A = sqrt(mu)`) with the
+//! knee at its stance angle `K`, the hip-to-ground height `h` of a leg standing on its paw must satisfy
+//! `h_min <= h <= h_max`: the trunk clears the ground and the paw still reaches it. 2 legs x 2 ends x 2 bounds
+//! = 8 constraints, each normalised by `h_max - h_min`. The heights come from the ERS-7 leg geometry
+//! (`models/README.md`). `h_min`/`h_max` are calibrated so that a uniform sample of Table 1's box is about
+//! 25 % feasible (the paper's 4.2x time ratio between its two methods suggests about that share).
+//!
+//! # Repair
+//! The paper's repair changes only O and K. Ours moves each infeasible leg pair's (O, K) to the nearest feasible
+//! point (distance normalised by the bounds) on a fine grid, then polishes by bisection toward the original
+//! point; the amplitude and frequency are left alone. Because `h_min` is low enough for a straight leg to
+//! clear it even at a 60 deg sweep, every amplitude in the bounds has a feasible (O, K).
+
+use crate::ga::{Problem, RepairError};
+
+/// Names of the 7 optimised parameters, in chromosome order (the FMU's variable names).
+pub const PARAMETERS: [&str; 7] = ["muFL", "OFL", "muHL", "OHL", "omega_sw", "KFL", "KHL"];
+
+/// Table 1 of the paper, decoded (see `shared/reference/paper.md`).
+pub const TABLE1_BOUNDS: [(f64, f64); 7] = [
+    (1e-4, 3600.0),
+    (-40.0, 20.0),
+    (1e-4, 3600.0),
+    (-20.0, 40.0),
+    (1.0, 12.0),
+    (-30.0, 127.0),
+    (5.0, 127.0),
+];
+
+const MU_F: usize = 0;
+const O_F: usize = 1;
+const MU_H: usize = 2;
+const O_H: usize = 3;
+const K_F: usize = 5;
+const K_H: usize = 6;
+
+/// Leg geometry in the sagittal plane (m), from the ERS-7 numbers in `models/README.md`.
+#[derive(Debug, Clone, Copy)]
+pub struct LegGeometry {
+    /// Knee relative to hip (x forward, z up) at zero joint angles.
+    pub knee: (f64, f64),
+    /// Paw centre relative to knee at zero joint angles.
+    pub paw: (f64, f64),
+    /// Paw sphere radius.
+    pub paw_radius: f64,
+    /// +1 if positive J1/J3 rotate the paw backward (axis +y, hind legs), -1 if forward (axis -y, fore legs).
+    pub axis_sign: f64,
+}
+
+/// ERS-7 fore leg.
+pub const FORE_LEG: LegGeometry = LegGeometry {
+    knee: (0.009, -0.0695),
+    paw: (-0.0019, -0.060),
+    paw_radius: 0.017,
+    axis_sign: -1.0,
+};
+
+/// ERS-7 hind leg.
+pub const HIND_LEG: LegGeometry = LegGeometry {
+    knee: (-0.009, -0.0695),
+    paw: (0.013, -0.0645),
+    paw_radius: 0.017,
+    axis_sign: 1.0,
+};
+
+fn rotate_y(phi: f64, (x, z): (f64, f64)) -> (f64, f64) {
+    let (s, c) = phi.sin_cos();
+    (x * c + z * s, -x * s + z * c)
+}
+
+impl LegGeometry {
+    /// Height of the hip above the ground when the leg stands on its paw, for J1 = `hip_deg` and
+    /// J3 = `knee_deg` (J2 = 0), trunk level.
+    pub fn hip_height(&self, hip_deg: f64, knee_deg: f64) -> f64 {
+        let phi1 = self.axis_sign * hip_deg.to_radians();
+        let phi3 = self.axis_sign * knee_deg.to_radians();
+        let (px, pz) = rotate_y(phi3, self.paw);
+        let (_, z) = rotate_y(phi1, (self.knee.0 + px, self.knee.1 + pz));
+        -z + self.paw_radius
+    }
+}
+
+/// The gait problem's settings.
+#[derive(Debug, Clone)]
+pub struct GaitProblem {
+    /// Parameter bounds in chromosome order ([`PARAMETERS`]).
+    pub bounds: Vec<(f64, f64)>,
+    /// Lowest allowed hip height (m).
+    pub h_min: f64,
+    /// Highest allowed hip height (m).
+    pub h_max: f64,
+}
+
+/// Default lowest hip height (m): the trunk (about 0.09 m tall around the hips) clears the ground by > 2 cm.
+pub const DEFAULT_H_MIN: f64 = 0.07;
+/// Default highest hip height (m): the paw reaches the ground with the knee bent at least a little.
+pub const DEFAULT_H_MAX: f64 = 0.135;
+
+impl Default for GaitProblem {
+    fn default() -> Self {
+        GaitProblem {
+            bounds: TABLE1_BOUNDS.to_vec(),
+            h_min: DEFAULT_H_MIN,
+            h_max: DEFAULT_H_MAX,
+        }
+    }
+}
+
+impl GaitProblem {
+    /// The two hip heights (both ends of the sweep) of one girdle.
+    fn heights(leg: &LegGeometry, mu: f64, offset: f64, knee: f64) -> [f64; 2] {
+        let a = mu.max(0.0).sqrt();
+        [
+            leg.hip_height(offset - a, knee),
+            leg.hip_height(offset + a, knee),
+        ]
+    }
+
+    fn girdle_constraints(&self, leg: &LegGeometry, mu: f64, o: f64, k: f64, g: &mut [f64]) {
+        let scale = self.h_max - self.h_min;
+        for (i, h) in Self::heights(leg, mu, o, k).into_iter().enumerate() {
+            g[2 * i] = (self.h_min - h) / scale;
+            g[2 * i + 1] = (h - self.h_max) / scale;
+        }
+    }
+
+    fn girdle_feasible(&self, leg: &LegGeometry, mu: f64, o: f64, k: f64) -> bool {
+        let mut g = [0.0; 4];
+        self.girdle_constraints(leg, mu, o, k, &mut g);
+        g.iter().all(|v| *v <= 0.0)
+    }
+
+    /// Moves (O, K) of one girdle to the nearest feasible point; `None` if there is none.
+    fn repair_girdle(
+        &self,
+        leg: &LegGeometry,
+        mu: f64,
+        (o, k): (f64, f64),
+        o_bounds: (f64, f64),
+        k_bounds: (f64, f64),
+    ) -> Option<(f64, f64)> {
+        if self.girdle_feasible(leg, mu, o, k) {
+            return Some((o, k));
+        }
+        const N: usize = 120;
+        let (ro, rk) = (o_bounds.1 - o_bounds.0, k_bounds.1 - k_bounds.0);
+        let mut best: Option<(f64, (f64, f64))> = None;
+        for i in 0..=N {
+            let oi = o_bounds.0 + ro * i as f64 / N as f64;
+            for j in 0..=N {
+                let kj = k_bounds.0 + rk * j as f64 / N as f64;
+                let d = ((oi - o) / ro).powi(2) + ((kj - k) / rk).powi(2);
+                if best.is_some_and(|(bd, _)| bd <= d) {
+                    continue;
+                }
+                if self.girdle_feasible(leg, mu, oi, kj) {
+                    best = Some((d, (oi, kj)));
+                }
+            }
+        }
+        let (_, (mut fo, mut fk)) = best?;
+        // Polish: move from the feasible grid point toward the original while it stays feasible.
+        let (mut lo, mut hi) = (0.0f64, 1.0f64); // fraction of the way back to the original
+        for _ in 0..30 {
+            let mid = 0.5 * (lo + hi);
+            let (mo, mk) = (fo + (o - fo) * mid, fk + (k - fk) * mid);
+            if self.girdle_feasible(leg, mu, mo, mk) {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        fo += (o - fo) * lo;
+        fk += (k - fk) * lo;
+        Some((fo, fk))
+    }
+}
+
+impl Problem for GaitProblem {
+    fn bounds(&self) -> &[(f64, f64)] {
+        &self.bounds
+    }
+
+    fn n_constraints(&self) -> usize {
+        8
+    }
+
+    fn constraints(&self, x: &[f64], g: &mut [f64]) {
+        self.girdle_constraints(&FORE_LEG, x[MU_F], x[O_F], x[K_F], &mut g[0..4]);
+        self.girdle_constraints(&HIND_LEG, x[MU_H], x[O_H], x[K_H], &mut g[4..8]);
+    }
+
+    fn repair(&self, x: &mut [f64]) -> Result<(), RepairError> {
+        let b = &self.bounds;
+        for (leg, mu, oi, ki) in [(&FORE_LEG, MU_F, O_F, K_F), (&HIND_LEG, MU_H, O_H, K_H)] {
+            match self.repair_girdle(leg, x[mu], (x[oi], x[ki]), b[oi], b[ki]) {
+                Some((o, k)) => {
+                    x[oi] = o;
+                    x[ki] = k;
+                }
+                None => {
+                    return Err(RepairError::Failed(format!(
+                        "no offset/knee in the bounds keeps the {} hip between {} and {} m with amplitude {:.1} deg",
+                        if leg.axis_sign < 0.0 { "fore" } else { "hind" },
+                        self.h_min,
+                        self.h_max,
+                        x[mu].max(0.0).sqrt()
+                    )));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Weights of the paper's fitness `f = Wa fa / fa_max + Wv v_min / v + Wwsm exp(-WSM / WSM_max)` (minimised).
+#[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
+pub struct Fitness {
+    /// `Wa / fa_max` (1/g).
+    pub vibration_weight: f64,
+    /// `Wv * v_min` (m/s).
+    pub velocity_weight: f64,
+    /// `Wwsm`.
+    pub wsm_weight: f64,
+    /// `WSM_max` (mm).
+    pub wsm_max: f64,
+    /// Velocities below this (m/s) count as this, plus a penalty growing as the robot goes backward.
+    pub velocity_floor: f64,
+    /// Added to the fitness of a gait whose robot fell (plus the share of the evaluation it missed).
+    pub fall_penalty: f64,
+}
+
+impl Default for Fitness {
+    /// Defaults that reproduce both rows of the paper's Table 3 from their metrics (0.2092 and 0.2733).
+    fn default() -> Self {
+        Fitness {
+            vibration_weight: 0.63,
+            velocity_weight: 0.0115,
+            wsm_weight: 0.1,
+            wsm_max: 25.0,
+            velocity_floor: 0.002,
+            fall_penalty: 10.0,
+        }
+    }
+}
+
+/// The metrics the fitness reads.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FitnessInputs {
+    /// Forward velocity (m/s).
+    pub velocity: f64,
+    /// Vibration: sum of the standard deviations of trunk acceleration (g).
+    pub vibration: f64,
+    /// Mean wide stability margin (mm).
+    pub wsm: f64,
+    /// If the robot fell: the share of the evaluation time it did not complete (0..1).
+    pub fell: Option<f64>,
+}
+
+impl Fitness {
+    /// The fitness of a gait (lower is better).
+    pub fn of(&self, m: &FitnessInputs) -> f64 {
+        let v = m.velocity.max(self.velocity_floor);
+        let backward = (self.velocity_floor - m.velocity).max(0.0);
+        let mut f = self.vibration_weight * m.vibration
+            + self.velocity_weight / v
+            + self.velocity_weight * backward / (self.velocity_floor * self.velocity_floor)
+            + self.wsm_weight * (-m.wsm / self.wsm_max).exp();
+        if let Some(missed) = m.fell {
+            f += self.fall_penalty * (1.0 + missed);
+        }
+        f
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn standing_heights_match_the_ers7() {
+        // Knees at 30 deg: fore hip 0.139 m, hind 0.149 m; their mean is Webots' 0.144 m trunk height.
+        let f = FORE_LEG.hip_height(0.0, 30.0);
+        let h = HIND_LEG.hip_height(0.0, 30.0);
+        assert!(((f + h) / 2.0 - 0.144).abs() < 0.002, "{f} {h}");
+        // Straight legs: 0.149 m in the reference.
+        let straight = (FORE_LEG.hip_height(0.0, 0.0) + HIND_LEG.hip_height(0.0, 0.0)) / 2.0;
+        assert!((straight - 0.149).abs() < 0.003, "{straight}");
+        // Swinging the hip either way lowers the hip.
+        assert!(FORE_LEG.hip_height(30.0, 30.0) < f && FORE_LEG.hip_height(-30.0, 30.0) < f);
+    }
+
+    #[test]
+    fn table3_rows_reproduce_the_paper_fitness() {
+        let fit = Fitness::default();
+        let t = fit.of(&FitnessInputs {
+            velocity: 0.0804,
+            vibration: 0.0425,
+            wsm: 23.288,
+            fell: None,
+        });
+        let r = fit.of(&FitnessInputs {
+            velocity: 0.0500,
+            vibration: 0.0233,
+            wsm: 31.253,
+            fell: None,
+        });
+        assert!((t - 0.2088).abs() < 0.001, "{t}");
+        assert!((r - 0.2727).abs() < 0.001, "{r}");
+    }
+
+    #[test]
+    fn standing_still_backward_and_falling_score_badly() {
+        let fit = Fitness::default();
+        let walk = fit.of(&FitnessInputs {
+            velocity: 0.03,
+            vibration: 0.05,
+            wsm: 20.0,
+            fell: None,
+        });
+        let still = fit.of(&FitnessInputs {
+            velocity: 0.0,
+            vibration: 0.0,
+            wsm: 40.0,
+            fell: None,
+        });
+        let back = fit.of(&FitnessInputs {
+            velocity: -0.03,
+            vibration: 0.0,
+            wsm: 40.0,
+            fell: None,
+        });
+        let fell = fit.of(&FitnessInputs {
+            velocity: 0.08,
+            vibration: 0.05,
+            wsm: 20.0,
+            fell: Some(0.5),
+        });
+        assert!(walk < still && still < back && back < fell, "{walk} {still} {back} {fell}");
+    }
+
+    fn random_box(n: usize, seed: u64) -> Vec<Vec<f64>> {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+        (0..n)
+            .map(|_| {
+                TABLE1_BOUNDS
+                    .iter()
+                    .map(|(a, b)| rng.random_range(*a..=*b))
+                    .collect()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn about_a_quarter_of_the_box_is_feasible() {
+        let p = GaitProblem::default();
+        let xs = random_box(20000, 7);
+        let mut g = [0.0; 8];
+        let feasible = xs
+            .iter()
+            .filter(|x| {
+                p.constraints(x, &mut g);
+                g.iter().all(|v| *v <= 0.0)
+            })
+            .count() as f64
+            / xs.len() as f64;
+        assert!((0.15..=0.35).contains(&feasible), "feasible share {feasible}");
+    }
+
+    #[test]
+    fn repair_gives_feasible_in_bounds_and_changes_only_o_and_k() {
+        let p = GaitProblem::default();
+        let mut g = [0.0; 8];
+        let mut extremes = random_box(300, 11);
+        extremes.push(vec![3600.0, -40.0, 3600.0, 40.0, 12.0, 127.0, 127.0]);
+        extremes.push(vec![3600.0, 20.0, 3600.0, -20.0, 1.0, -30.0, 5.0]);
+        extremes.push(vec![1e-4, 20.0, 1e-4, -20.0, 1.0, -30.0, 5.0]);
+        for x in extremes {
+            let mut y = x.clone();
+            p.repair(&mut y).unwrap_or_else(|e| panic!("{x:?}: {e}"));
+            p.constraints(&y, &mut g);
+            assert!(g.iter().all(|v| *v <= 0.0), "{x:?} -> {y:?}: {g:?}");
+            for i in 0..7 {
+                let (a, b) = TABLE1_BOUNDS[i];
+                assert!(a <= y[i] && y[i] <= b);
+                if ![O_F, O_H, K_F, K_H].contains(&i) {
+                    assert_eq!(x[i], y[i]);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn repair_leaves_a_feasible_chromosome_alone() {
+        let p = GaitProblem::default();
+        let x = vec![225.0, -5.0, 225.0, 5.0, 6.0, 30.0, 30.0];
+        let mut g = [0.0; 8];
+        p.constraints(&x, &mut g);
+        assert!(g.iter().all(|v| *v <= 0.0), "{g:?}");
+        let mut y = x.clone();
+        p.repair(&mut y).unwrap();
+        assert_eq!(x, y);
+    }
+}
