@@ -1,1 +1,7 @@
-//! placeholder
+//! Gait optimizer for the ERS-7 CPG FMU.
+//!
+//! [`ga`] is a generic, simulation-agnostic real-coded genetic algorithm (bounded SBX crossover, bounded
+//! polynomial mutation, binary tournament with Deb's constraint rules or a repair operator, elitism,
+//! reproducible and checkpointable). The gait problem, the command line and the reports build on it.
+
+pub mod ga;

@@ -1,0 +1,567 @@
+//! The generational loop, its statistics and its checkpointable state.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use super::{
+    ConstraintHandling, Evaluator, GaConfig, GaError, Individual, Objective, Problem, Survival,
+    binary_tournament, clamp_to_bounds, deb_compare, penalized_fitness, polynomial_mutation,
+    sbx_crossover, total_violation,
+};
+
+/// Number of ChaCha8 words reserved for one generation (2^40, far more than any generation draws).
+const WORDS_PER_GENERATION_LOG2: u32 = 40;
+
+/// The random number generator of one generation: ChaCha8 keyed by `seed`, on stream `run`, positioned at word
+/// `generation * 2^40`.
+///
+/// Every generation draws from its own non-overlapping segment, so generation `k` can be reproduced without
+/// replaying generations `0..k` (this is what makes checkpoint/resume exact). Generations up to 2^28 are
+/// distinct.
+pub fn generation_rng(seed: u64, run: u64, generation: u64) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(run);
+    rng.set_word_pos(u128::from(generation) << WORDS_PER_GENERATION_LOG2);
+    rng
+}
+
+/// One failed objective evaluation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EvalFailure {
+    /// The chromosome whose evaluation failed.
+    pub x: Vec<f64>,
+    /// The evaluator's message (or "objective is not finite (NaN)" for a non-finite value).
+    pub message: String,
+}
+
+/// Statistics of one generation's population (after survival).
+///
+/// `best`, `mean` and `worst` are over the feasible, successfully evaluated members (`None` if there are none).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GenerationStats {
+    /// Generation index; 0 is the initial population.
+    pub generation: usize,
+    /// Lowest objective in the population.
+    pub best: Option<f64>,
+    /// Mean objective of the feasible members.
+    pub mean: Option<f64>,
+    /// Highest objective of the feasible members.
+    pub worst: Option<f64>,
+    /// Mean of Deb's penalized fitness `F(x)` over all members with a fitness (failed ones excluded).
+    pub mean_fitness: Option<f64>,
+    /// Smallest total constraint violation in the population (0 when any member is feasible).
+    pub min_violation: f64,
+    /// Share of feasible members, in [0, 1].
+    pub feasible_share: f64,
+    /// The chromosome with objective `best`.
+    pub best_x: Option<Vec<f64>>,
+    /// Lowest objective found in this run so far, in any generation.
+    pub best_so_far: Option<f64>,
+    /// Objective evaluations made in this generation.
+    pub evaluations: usize,
+    /// New chromosomes of this generation that were repaired (Repair method).
+    pub repaired: usize,
+    /// New chromosomes of this generation that were infeasible and therefore not evaluated (Tournament method).
+    pub skipped_infeasible: usize,
+    /// Objective evaluations in this run up to and including this generation.
+    pub evaluations_so_far: u64,
+    /// Failed evaluations in this run up to and including this generation.
+    pub failed_so_far: u64,
+    /// The evaluations of this generation that failed, with their messages.
+    pub failures: Vec<EvalFailure>,
+}
+
+/// Everything needed to continue a run exactly where it stopped (serialize it with serde, e.g. to JSON).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GaState {
+    /// The settings the run was started with.
+    pub config: GaConfig,
+    /// Number of problem variables.
+    pub n_variables: usize,
+    /// Number of generations completed (the next generation's index).
+    pub completed_generations: usize,
+    /// Chromosomes put into the initial population (clamped to the bounds).
+    pub initial: Vec<Vec<f64>>,
+    /// The current population (empty before the first generation).
+    pub population: Vec<Individual>,
+    /// Objective evaluations so far.
+    pub evaluations: u64,
+    /// Failed evaluations so far.
+    pub failed_evaluations: u64,
+    /// Best feasible, successfully evaluated individual found so far.
+    pub best: Option<Individual>,
+    /// Statistics of every completed generation.
+    pub history: Vec<GenerationStats>,
+}
+
+/// The outcome of a run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GaResult {
+    /// Best feasible, successfully evaluated individual found (`None` if no feasible chromosome was found).
+    pub best: Option<Individual>,
+    /// Statistics of every generation.
+    pub history: Vec<GenerationStats>,
+    /// The final population.
+    pub population: Vec<Individual>,
+    /// Total objective evaluations.
+    pub evaluations: u64,
+    /// Total failed evaluations.
+    pub failed_evaluations: u64,
+}
+
+/// A genetic algorithm run over a [`Problem`] with an [`Evaluator`].
+///
+/// Use [`Ga::run`] for a whole run, or call [`Ga::next_generation`] repeatedly to print progress or save
+/// [`Ga::state`] as a checkpoint between generations.
+pub struct Ga<'a, P: Problem + ?Sized, E: Evaluator + ?Sized> {
+    config: GaConfig,
+    problem: &'a P,
+    evaluator: &'a E,
+    state: GaState,
+}
+
+fn check_bounds(bounds: &[(f64, f64)]) -> Result<(), GaError> {
+    if bounds.is_empty() {
+        return Err(GaError::NoVariables);
+    }
+    for (index, &(lower, upper)) in bounds.iter().enumerate() {
+        if !(lower.is_finite() && upper.is_finite() && lower <= upper) {
+            return Err(GaError::InvalidBounds {
+                index,
+                lower,
+                upper,
+            });
+        }
+    }
+    Ok(())
+}
+
+impl<'a, P: Problem + ?Sized, E: Evaluator + ?Sized> Ga<'a, P, E> {
+    /// A new run. Fails if a setting or the problem's bounds are unusable.
+    pub fn new(config: GaConfig, problem: &'a P, evaluator: &'a E) -> Result<Self, GaError> {
+        config.validate()?;
+        let bounds = problem.bounds();
+        check_bounds(bounds)?;
+        let state = GaState {
+            config: config.clone(),
+            n_variables: bounds.len(),
+            completed_generations: 0,
+            initial: Vec::new(),
+            population: Vec::new(),
+            evaluations: 0,
+            failed_evaluations: 0,
+            best: None,
+            history: Vec::new(),
+        };
+        Ok(Self {
+            config,
+            problem,
+            evaluator,
+            state,
+        })
+    }
+
+    /// Puts these chromosomes into the initial population (clamped to the bounds); random ones fill the rest.
+    ///
+    /// Only allowed before the first generation. Fails if there are more than the population, or one has the
+    /// wrong length or a non-finite gene.
+    pub fn with_initial(mut self, chromosomes: Vec<Vec<f64>>) -> Result<Self, GaError> {
+        if self.state.completed_generations > 0 {
+            return Err(GaError::StateMismatch {
+                reason: "initial chromosomes can only be given before the first generation".into(),
+            });
+        }
+        if chromosomes.len() > self.config.population {
+            return Err(GaError::TooManyInitial {
+                given: chromosomes.len(),
+                population: self.config.population,
+            });
+        }
+        let bounds = self.problem.bounds();
+        let mut initial = Vec::with_capacity(chromosomes.len());
+        for (index, mut x) in chromosomes.into_iter().enumerate() {
+            if x.len() != bounds.len() {
+                return Err(GaError::InvalidInitial {
+                    index,
+                    expected: bounds.len(),
+                    reason: format!("it has {} values", x.len()),
+                });
+            }
+            if let Some(bad) = x.iter().find(|v| !v.is_finite()) {
+                return Err(GaError::InvalidInitial {
+                    index,
+                    expected: bounds.len(),
+                    reason: format!("it contains {bad}"),
+                });
+            }
+            clamp_to_bounds(&mut x, bounds);
+            initial.push(x);
+        }
+        self.state.initial = initial;
+        Ok(self)
+    }
+
+    /// Continues a run from a checkpoint.
+    ///
+    /// `config` must equal the checkpoint's settings except for `generations`, which may be changed (to extend
+    /// or shorten the run); the problem must have the same number of variables.
+    pub fn from_state(
+        config: GaConfig,
+        state: GaState,
+        problem: &'a P,
+        evaluator: &'a E,
+    ) -> Result<Self, GaError> {
+        config.validate()?;
+        let bounds = problem.bounds();
+        check_bounds(bounds)?;
+        let comparable = GaConfig {
+            generations: state.config.generations,
+            ..config.clone()
+        };
+        if comparable != state.config {
+            return Err(GaError::StateMismatch {
+                reason: format!(
+                    "the checkpoint was written with {:?} but the run was given {:?}",
+                    state.config, config
+                ),
+            });
+        }
+        if state.n_variables != bounds.len() {
+            return Err(GaError::StateMismatch {
+                reason: format!(
+                    "the checkpoint has {} variables but the problem has {}",
+                    state.n_variables,
+                    bounds.len()
+                ),
+            });
+        }
+        let expected_population = if state.completed_generations == 0 {
+            0
+        } else {
+            config.population
+        };
+        if state.population.len() != expected_population
+            || state.history.len() != state.completed_generations
+        {
+            return Err(GaError::StateMismatch {
+                reason: format!(
+                    "the checkpoint is inconsistent: {} generations completed, {} statistics rows, {} individuals (expected {})",
+                    state.completed_generations,
+                    state.history.len(),
+                    state.population.len(),
+                    expected_population
+                ),
+            });
+        }
+        let all_x = state
+            .population
+            .iter()
+            .map(|ind| &ind.x)
+            .chain(state.initial.iter())
+            .chain(state.best.iter().map(|ind| &ind.x));
+        for x in all_x {
+            if x.len() != bounds.len() {
+                return Err(GaError::StateMismatch {
+                    reason: format!(
+                        "a chromosome in the checkpoint has {} genes but the problem has {} variables",
+                        x.len(),
+                        bounds.len()
+                    ),
+                });
+            }
+        }
+        let mut state = state;
+        state.config.generations = config.generations;
+        Ok(Self {
+            config,
+            problem,
+            evaluator,
+            state,
+        })
+    }
+
+    /// The settings of this run.
+    pub fn config(&self) -> &GaConfig {
+        &self.config
+    }
+
+    /// The checkpointable state after the last completed generation.
+    pub fn state(&self) -> &GaState {
+        &self.state
+    }
+
+    /// Consumes the run and returns its state.
+    pub fn into_state(self) -> GaState {
+        self.state
+    }
+
+    /// Number of generations completed so far.
+    pub fn completed_generations(&self) -> usize {
+        self.state.completed_generations
+    }
+
+    /// True when [`GaConfig::generations`] generations have been completed.
+    pub fn is_done(&self) -> bool {
+        self.state.completed_generations >= self.config.generations
+    }
+
+    /// Computes the next generation (the initial population first) and returns its statistics.
+    ///
+    /// It may be called beyond [`GaConfig::generations`]; [`Ga::run`] stops there.
+    pub fn next_generation(&mut self) -> Result<&GenerationStats, GaError> {
+        let generation = self.state.completed_generations;
+        let mut rng = generation_rng(self.config.seed, self.config.run, generation as u64);
+        let candidates = if generation == 0 {
+            self.initial_candidates(&mut rng)
+        } else {
+            self.offspring(&mut rng)
+        };
+        let (offspring, counts) = self.assess_and_evaluate(candidates)?;
+        let population = self.survive(offspring);
+        self.finish_generation(generation, population, counts);
+        Ok(self.state.history.last().expect("a generation was just recorded"))
+    }
+
+    /// Runs the remaining generations up to [`GaConfig::generations`] and returns the result.
+    pub fn run(mut self) -> Result<GaResult, GaError> {
+        while !self.is_done() {
+            self.next_generation()?;
+        }
+        Ok(self.result())
+    }
+
+    /// The result so far (best individual, statistics, population, counters).
+    pub fn result(&self) -> GaResult {
+        GaResult {
+            best: self.state.best.clone(),
+            history: self.state.history.clone(),
+            population: self.state.population.clone(),
+            evaluations: self.state.evaluations,
+            failed_evaluations: self.state.failed_evaluations,
+        }
+    }
+
+    fn initial_candidates(&self, rng: &mut ChaCha8Rng) -> Vec<Vec<f64>> {
+        let bounds = self.problem.bounds();
+        let mut out = self.state.initial.clone();
+        while out.len() < self.config.population {
+            let mut x: Vec<f64> = bounds
+                .iter()
+                .map(|&(lower, upper)| lower + rng.random::<f64>() * (upper - lower))
+                .collect();
+            clamp_to_bounds(&mut x, bounds);
+            out.push(x);
+        }
+        out
+    }
+
+    fn offspring(&self, rng: &mut ChaCha8Rng) -> Vec<Vec<f64>> {
+        let bounds = self.problem.bounds();
+        let population = &self.state.population;
+        let count = self.config.offspring_per_generation();
+        let mutation_prob = self.config.mutation_prob_for(bounds.len());
+        let mut out = Vec::with_capacity(count + 1);
+        while out.len() < count {
+            let a = binary_tournament(population, rng);
+            let b = binary_tournament(population, rng);
+            let (mut c1, mut c2) = if rng.random::<f64>() < self.config.crossover_prob {
+                sbx_crossover(
+                    &population[a].x,
+                    &population[b].x,
+                    bounds,
+                    self.config.eta_c,
+                    self.config.crossover_var_prob,
+                    rng,
+                )
+            } else {
+                (population[a].x.clone(), population[b].x.clone())
+            };
+            for child in [&mut c1, &mut c2] {
+                polynomial_mutation(child, bounds, self.config.eta_m, mutation_prob, rng);
+                clamp_to_bounds(child, bounds);
+            }
+            out.push(c1);
+            if out.len() < count {
+                out.push(c2);
+            }
+        }
+        out
+    }
+
+    /// Total violation of `x`, checking that the problem returned finite constraint values.
+    fn violation(&self, x: &[f64], g: &mut [f64]) -> Result<f64, GaError> {
+        g.iter_mut().for_each(|v| *v = 0.0);
+        self.problem.constraints(x, g);
+        if let Some((constraint, &value)) = g.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(GaError::NonFiniteConstraint {
+                constraint,
+                value,
+                x: x.to_vec(),
+            });
+        }
+        Ok(total_violation(g))
+    }
+
+    fn assess_and_evaluate(
+        &self,
+        candidates: Vec<Vec<f64>>,
+    ) -> Result<(Vec<Individual>, Counts), GaError> {
+        let bounds = self.problem.bounds();
+        let mut g = vec![0.0; self.problem.n_constraints()];
+        let mut counts = Counts::default();
+        let mut individuals = Vec::with_capacity(candidates.len());
+        for mut x in candidates {
+            let mut violation = self.violation(&x, &mut g)?;
+            if violation > 0.0 && self.config.method == ConstraintHandling::Repair {
+                self.problem.repair(&mut x)?;
+                clamp_to_bounds(&mut x, bounds);
+                violation = self.violation(&x, &mut g)?;
+                if violation > 0.0 {
+                    return Err(GaError::RepairLeftInfeasible { violation, x });
+                }
+                counts.repaired += 1;
+            }
+            if violation > 0.0 {
+                counts.skipped += 1;
+            }
+            individuals.push(Individual {
+                x,
+                violation,
+                objective: Objective::NotEvaluated,
+            });
+        }
+        let to_evaluate: Vec<usize> = (0..individuals.len())
+            .filter(|&i| individuals[i].is_feasible())
+            .collect();
+        if !to_evaluate.is_empty() {
+            let batch: Vec<Vec<f64>> = to_evaluate
+                .iter()
+                .map(|&i| individuals[i].x.clone())
+                .collect();
+            let results = self.evaluator.evaluate(&batch);
+            if results.len() != batch.len() {
+                return Err(GaError::EvaluatorLength {
+                    expected: batch.len(),
+                    got: results.len(),
+                });
+            }
+            counts.evaluations = batch.len();
+            for (&i, result) in to_evaluate.iter().zip(results) {
+                let ind = &mut individuals[i];
+                ind.objective = match result {
+                    Ok(f) if f.is_finite() => Objective::Value(f),
+                    Ok(f) => {
+                        counts.failures.push(EvalFailure {
+                            x: ind.x.clone(),
+                            message: format!("objective is not finite ({f})"),
+                        });
+                        Objective::Failed
+                    }
+                    Err(e) => {
+                        counts.failures.push(EvalFailure {
+                            x: ind.x.clone(),
+                            message: e.message,
+                        });
+                        Objective::Failed
+                    }
+                };
+            }
+        }
+        Ok((individuals, counts))
+    }
+
+    fn survive(&self, offspring: Vec<Individual>) -> Vec<Individual> {
+        let current = &self.state.population;
+        if current.is_empty() {
+            return offspring;
+        }
+        let n = self.config.population;
+        match self.config.survival {
+            Survival::Generational => {
+                let mut order: Vec<usize> = (0..current.len()).collect();
+                order.sort_by(|&a, &b| deb_compare(&current[a], &current[b]));
+                let mut next: Vec<Individual> = order
+                    .iter()
+                    .take(self.config.elitism)
+                    .map(|&i| current[i].clone())
+                    .collect();
+                next.extend(offspring);
+                next.truncate(n);
+                next
+            }
+            Survival::MuPlusLambda => {
+                let mut pool: Vec<Individual> = current.clone();
+                pool.extend(offspring);
+                pool.sort_by(deb_compare);
+                pool.truncate(n);
+                pool
+            }
+        }
+    }
+
+    fn finish_generation(&mut self, generation: usize, population: Vec<Individual>, counts: Counts) {
+        let state = &mut self.state;
+        state.evaluations += counts.evaluations as u64;
+        state.failed_evaluations += counts.failures.len() as u64;
+
+        let best_member = population
+            .iter()
+            .filter(|ind| ind.value().is_some())
+            .min_by(|a, b| deb_compare(a, b));
+        if let Some(candidate) = best_member {
+            let improves = match state.best.as_ref().and_then(Individual::value) {
+                None => true,
+                Some(best) => candidate.value().is_some_and(|f| f < best),
+            };
+            if improves {
+                state.best = Some(candidate.clone());
+            }
+        }
+
+        let values: Vec<f64> = population.iter().filter_map(Individual::value).collect();
+        let fitness: Vec<f64> = penalized_fitness(&population).into_iter().flatten().collect();
+        let feasible = population.iter().filter(|ind| ind.is_feasible()).count();
+        let stats = GenerationStats {
+            generation,
+            best: best_member.and_then(Individual::value),
+            mean: mean(&values),
+            worst: values.iter().copied().reduce(f64::max),
+            mean_fitness: mean(&fitness),
+            min_violation: population
+                .iter()
+                .map(|ind| ind.violation)
+                .reduce(f64::min)
+                .unwrap_or(0.0),
+            feasible_share: feasible as f64 / population.len() as f64,
+            best_x: best_member.map(|ind| ind.x.clone()),
+            best_so_far: state.best.as_ref().and_then(Individual::value),
+            evaluations: counts.evaluations,
+            repaired: counts.repaired,
+            skipped_infeasible: counts.skipped,
+            evaluations_so_far: state.evaluations,
+            failed_so_far: state.failed_evaluations,
+            failures: counts.failures,
+        };
+        state.population = population;
+        state.history.push(stats);
+        state.completed_generations = generation + 1;
+    }
+}
+
+fn mean(values: &[f64]) -> Option<f64> {
+    if values.is_empty() {
+        None
+    } else {
+        Some(values.iter().sum::<f64>() / values.len() as f64)
+    }
+}
+
+/// Per-generation counters gathered while assessing the new chromosomes.
+#[derive(Default)]
+struct Counts {
+    evaluations: usize,
+    repaired: usize,
+    skipped: usize,
+    failures: Vec<EvalFailure>,
+}

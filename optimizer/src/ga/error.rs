@@ -1,0 +1,127 @@
+//! Error types of the GA.
+
+use thiserror::Error;
+
+/// Why [`Problem::repair`](super::Problem::repair) could not move a chromosome into the feasible region.
+#[derive(Debug, Clone, PartialEq, Eq, Error)]
+pub enum RepairError {
+    /// The problem has no repair procedure.
+    #[error(
+        "this problem has no repair procedure; use the Tournament constraint handling method instead of Repair"
+    )]
+    Unsupported,
+    /// The repair procedure exists but failed for this chromosome.
+    #[error("repair failed: {0}")]
+    Failed(String),
+}
+
+/// Why one objective evaluation failed (for example, a simulation that diverged).
+///
+/// A failed evaluation does not stop the GA: the chromosome is ranked below every other one and the message is
+/// reported in [`GenerationStats::failures`](super::GenerationStats::failures).
+#[derive(Debug, Clone, PartialEq, Eq, Error)]
+#[error("{message}")]
+pub struct EvalError {
+    /// Human-readable reason, e.g. "simulation produced NaN at t = 3.2 s".
+    pub message: String,
+}
+
+impl EvalError {
+    /// An evaluation error with the given message.
+    pub fn new(message: impl Into<String>) -> Self {
+        Self {
+            message: message.into(),
+        }
+    }
+}
+
+/// Errors that stop the GA: invalid settings, a broken problem definition, or a checkpoint that does not fit.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum GaError {
+    /// A [`GaConfig`](super::GaConfig) field has an unusable value.
+    #[error("invalid GA setting `{field}`: {reason}")]
+    InvalidConfig {
+        /// Name of the setting.
+        field: &'static str,
+        /// What is wrong and what is accepted.
+        reason: String,
+    },
+    /// The problem has no variables.
+    #[error("the problem has no variables: Problem::bounds() must return at least one (lower, upper) pair")]
+    NoVariables,
+    /// A variable's bounds are not finite or are reversed.
+    #[error(
+        "variable {index} has bounds ({lower}, {upper}): bounds must be finite with lower <= upper; fix Problem::bounds()"
+    )]
+    InvalidBounds {
+        /// Index of the variable.
+        index: usize,
+        /// Lower bound given.
+        lower: f64,
+        /// Upper bound given.
+        upper: f64,
+    },
+    /// An initial chromosome has the wrong number of genes or a non-finite gene.
+    #[error(
+        "initial chromosome {index} is unusable: {reason}; give {expected} finite values, one per problem variable"
+    )]
+    InvalidInitial {
+        /// Index of the chromosome in the given list.
+        index: usize,
+        /// Number of variables of the problem.
+        expected: usize,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// More initial chromosomes than the population holds.
+    #[error("{given} initial chromosomes were given but the population holds only {population}; give fewer")]
+    TooManyInitial {
+        /// Number given.
+        given: usize,
+        /// Population size.
+        population: usize,
+    },
+    /// A constraint function returned NaN or an infinity.
+    #[error(
+        "constraint {constraint} is not finite ({value}) at x = {x:?}; Problem::constraints must return finite values"
+    )]
+    NonFiniteConstraint {
+        /// Index of the constraint.
+        constraint: usize,
+        /// The value returned.
+        value: f64,
+        /// The chromosome.
+        x: Vec<f64>,
+    },
+    /// The Repair method was chosen but the problem cannot repair.
+    #[error("constraint handling method Repair: {source}")]
+    Repair {
+        /// The problem's reason.
+        #[from]
+        source: RepairError,
+    },
+    /// Problem::repair returned Ok but the chromosome is still infeasible.
+    #[error(
+        "Problem::repair returned a chromosome that is still infeasible (total violation {violation:e}) at x = {x:?}; the repair procedure must reach g_j(x) <= 0 for all j inside the bounds"
+    )]
+    RepairLeftInfeasible {
+        /// Total violation after repair and bound projection.
+        violation: f64,
+        /// The repaired chromosome.
+        x: Vec<f64>,
+    },
+    /// The evaluator returned a different number of results than chromosomes it was given.
+    #[error("the evaluator returned {got} results for a batch of {expected} chromosomes; it must return one per chromosome, in order")]
+    EvaluatorLength {
+        /// Batch size.
+        expected: usize,
+        /// Number of results returned.
+        got: usize,
+    },
+    /// A checkpoint does not belong to this configuration or problem.
+    #[error("the checkpoint does not fit this run: {reason}; resume with the settings the checkpoint was written with")]
+    StateMismatch {
+        /// What differs.
+        reason: String,
+    },
+}
