@@ -97,10 +97,13 @@ pub struct GaitProblem {
     pub h_max: f64,
 }
 
-/// Default lowest hip height (m): the trunk (about 0.09 m tall around the hips) clears the ground by > 2 cm.
-pub const DEFAULT_H_MIN: f64 = 0.07;
-/// Default highest hip height (m): the paw reaches the ground with the knee bent at least a little.
-pub const DEFAULT_H_MAX: f64 = 0.135;
+/// Default lowest hip height (m): the trunk box (0.09 m tall, centred on the hips) keeps about 5 mm of ground
+/// clearance. With `DEFAULT_H_MAX` this leaves 26 % of a uniform sample of Table 1's box feasible (measured on
+/// 20 000 samples) and every amplitude up to 60 deg repairable.
+pub const DEFAULT_H_MIN: f64 = 0.05;
+/// Default highest hip height (m): a little above the highest the ERS-7's legs reach (0.152 m, hind leg with a
+/// slightly bent knee), so a sweep whose paw cannot reach the ground when the other legs stand is excluded.
+pub const DEFAULT_H_MAX: f64 = 0.155;
 
 impl Default for GaitProblem {
     fn default() -> Self {
@@ -230,8 +233,10 @@ pub struct Fitness {
     pub wsm_weight: f64,
     /// `WSM_max` (mm).
     pub wsm_max: f64,
-    /// Velocities below this (m/s) count as this, plus a penalty growing as the robot goes backward.
+    /// Velocities below this (m/s) count as this in `v_min / v` (so standing still cannot divide by zero)...
     pub velocity_floor: f64,
+    /// ...plus this many fitness units per m/s below the floor, so walking backward scores worse than standing.
+    pub backward_slope: f64,
     /// Added to the fitness of a gait whose robot fell (plus the share of the evaluation it missed).
     pub fall_penalty: f64,
 }
@@ -245,7 +250,8 @@ impl Default for Fitness {
             wsm_weight: 0.1,
             wsm_max: 25.0,
             velocity_floor: 0.002,
-            fall_penalty: 10.0,
+            backward_slope: 50.0,
+            fall_penalty: 20.0,
         }
     }
 }
@@ -270,7 +276,7 @@ impl Fitness {
         let backward = (self.velocity_floor - m.velocity).max(0.0);
         let mut f = self.vibration_weight * m.vibration
             + self.velocity_weight / v
-            + self.velocity_weight * backward / (self.velocity_floor * self.velocity_floor)
+            + self.backward_slope * backward
             + self.wsm_weight * (-m.wsm / self.wsm_max).exp();
         if let Some(missed) = m.fell {
             f += self.fall_penalty * (1.0 + missed);
@@ -293,8 +299,17 @@ mod tests {
         // Straight legs: 0.149 m in the reference.
         let straight = (FORE_LEG.hip_height(0.0, 0.0) + HIND_LEG.hip_height(0.0, 0.0)) / 2.0;
         assert!((straight - 0.149).abs() < 0.003, "{straight}");
-        // Swinging the hip either way lowers the hip.
-        assert!(FORE_LEG.hip_height(30.0, 30.0) < f && FORE_LEG.hip_height(-30.0, 30.0) < f);
+        // Swinging a straight leg either way lowers the hip, by the cosine of the angle (about).
+        for leg in [FORE_LEG, HIND_LEG] {
+            let h0 = leg.hip_height(0.0, 0.0) - leg.paw_radius;
+            for a in [-30.0f64, 30.0] {
+                let h = leg.hip_height(a, 0.0) - leg.paw_radius;
+                assert!(
+                    (h - h0 * a.to_radians().cos()).abs() < 0.005,
+                    "{a}: {h} vs {h0}"
+                );
+            }
+        }
     }
 
     #[test]
@@ -343,7 +358,10 @@ mod tests {
             wsm: 20.0,
             fell: Some(0.5),
         });
-        assert!(walk < still && still < back && back < fell, "{walk} {still} {back} {fell}");
+        assert!(
+            walk < still && still < back && back < fell,
+            "{walk} {still} {back} {fell}"
+        );
     }
 
     fn random_box(n: usize, seed: u64) -> Vec<Vec<f64>> {
@@ -371,7 +389,10 @@ mod tests {
             })
             .count() as f64
             / xs.len() as f64;
-        assert!((0.15..=0.35).contains(&feasible), "feasible share {feasible}");
+        assert!(
+            (0.15..=0.35).contains(&feasible),
+            "feasible share {feasible}"
+        );
     }
 
     #[test]

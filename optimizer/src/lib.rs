@@ -5,3 +5,4 @@
 //! reproducible and checkpointable). The gait problem, the command line and the reports build on it.
 
 pub mod ga;
+pub mod gait;

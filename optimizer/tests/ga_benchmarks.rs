@@ -2,7 +2,8 @@
 //! within 1% with population 100 x 500 generations (pymoo's GA budget).
 
 use optimizer::ga::{
-    ConstraintHandling, EvalError, Evaluator, Ga, GaConfig, GaResult, Problem, RepairError, Survival,
+    ConstraintHandling, EvalError, Evaluator, Ga, GaConfig, GaResult, Problem, RepairError,
+    Survival,
 };
 
 /// g06: min (x1-10)^3 + (x2-20)^3, 13 <= x1 <= 100, 0 <= x2 <= 100,
@@ -26,7 +27,10 @@ impl Problem for G06 {
 }
 impl Evaluator for G06 {
     fn evaluate(&self, batch: &[Vec<f64>]) -> Vec<Result<f64, EvalError>> {
-        batch.iter().map(|x| Ok((x[0] - 10.0).powi(3) + (x[1] - 20.0).powi(3))).collect()
+        batch
+            .iter()
+            .map(|x| Ok((x[0] - 10.0).powi(3) + (x[1] - 20.0).powi(3)))
+            .collect()
     }
 }
 
@@ -41,11 +45,17 @@ impl Problem for G09 {
         4
     }
     fn constraints(&self, x: &[f64], g: &mut [f64]) {
-        g[0] = -127.0 + 2.0 * x[0].powi(2) + 3.0 * x[1].powi(4) + x[2] + 4.0 * x[3].powi(2) + 5.0 * x[4];
+        g[0] = -127.0
+            + 2.0 * x[0].powi(2)
+            + 3.0 * x[1].powi(4)
+            + x[2]
+            + 4.0 * x[3].powi(2)
+            + 5.0 * x[4];
         g[1] = -282.0 + 7.0 * x[0] + 3.0 * x[1] + 10.0 * x[2].powi(2) + x[3] - x[4];
         g[2] = -196.0 + 23.0 * x[0] + x[1].powi(2) + 6.0 * x[5].powi(2) - 8.0 * x[6];
-        g[3] = 4.0 * x[0].powi(2) + x[1].powi(2) - 3.0 * x[0] * x[1] + 2.0 * x[2].powi(2) + 5.0 * x[5]
-            - 11.0 * x[6];
+        g[3] =
+            4.0 * x[0].powi(2) + x[1].powi(2) - 3.0 * x[0] * x[1] + 2.0 * x[2].powi(2) + 5.0 * x[5]
+                - 11.0 * x[6];
     }
     fn repair(&self, _x: &mut [f64]) -> Result<(), RepairError> {
         Err(RepairError::Unsupported)
@@ -89,22 +99,39 @@ fn check(result: &GaResult, problem: &dyn Problem, optimum: f64) {
     assert!(g.iter().all(|&v| v <= 0.0), "best is infeasible: g = {g:?}");
     let f = best.value().unwrap();
     let relative = (f - optimum).abs() / optimum.abs();
-    assert!(relative < 0.01, "best {f} is {:.3}% from the optimum {optimum} at x = {:?}", relative * 100.0, best.x);
-    assert!(f >= optimum - 1e-6 * optimum.abs(), "best {f} is below the known optimum {optimum}: a constraint is wrong");
+    assert!(
+        relative < 0.01,
+        "best {f} is {:.3}% from the optimum {optimum} at x = {:?}",
+        relative * 100.0,
+        best.x
+    );
+    assert!(
+        f >= optimum - 1e-6 * optimum.abs(),
+        "best {f} is below the known optimum {optimum}: a constraint is wrong"
+    );
     // Elitism: the population's best never gets worse.
     let bests: Vec<f64> = result.history.iter().filter_map(|s| s.best).collect();
-    assert!(bests.windows(2).all(|w| w[1] <= w[0]), "the best got worse between generations");
+    assert!(
+        bests.windows(2).all(|w| w[1] <= w[0]),
+        "the best got worse between generations"
+    );
     assert_eq!(result.history.len(), 500);
 }
 
 #[test]
 fn g06_reaches_the_optimum_within_one_percent() {
-    let result = Ga::new(config(1, Survival::MuPlusLambda), &G06, &G06).unwrap().run().unwrap();
+    let result = Ga::new(config(1, Survival::MuPlusLambda), &G06, &G06)
+        .unwrap()
+        .run()
+        .unwrap();
     check(&result, &G06, G06_OPTIMUM);
 }
 
 #[test]
 fn g09_reaches_the_optimum_within_one_percent() {
-    let result = Ga::new(config(1, Survival::MuPlusLambda), &G09, &G09).unwrap().run().unwrap();
+    let result = Ga::new(config(1, Survival::MuPlusLambda), &G09, &G09)
+        .unwrap()
+        .run()
+        .unwrap();
     check(&result, &G09, G09_OPTIMUM);
 }

@@ -94,7 +94,9 @@ fn distribution_index(field: &'static str, value: f64) -> Result<(), GaError> {
     } else {
         Err(GaError::InvalidConfig {
             field,
-            reason: format!("{value} is not a distribution index; give a finite value >= 0 (typically 2 to 100)"),
+            reason: format!(
+                "{value} is not a distribution index; give a finite value >= 0 (typically 2 to 100)"
+            ),
         })
     }
 }
@@ -105,13 +107,18 @@ impl GaConfig {
         if self.population < 2 {
             return Err(GaError::InvalidConfig {
                 field: "population",
-                reason: format!("{} is too small; a tournament needs at least 2 individuals", self.population),
+                reason: format!(
+                    "{} is too small; a tournament needs at least 2 individuals",
+                    self.population
+                ),
             });
         }
         if self.generations < 1 {
             return Err(GaError::InvalidConfig {
                 field: "generations",
-                reason: "0 generations would not even evaluate the initial population; give at least 1".into(),
+                reason:
+                    "0 generations would not even evaluate the initial population; give at least 1"
+                        .into(),
             });
         }
         probability("crossover_prob", self.crossover_prob)?;

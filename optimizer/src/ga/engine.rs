@@ -320,7 +320,11 @@ impl<'a, P: Problem + ?Sized, E: Evaluator + ?Sized> Ga<'a, P, E> {
         let (offspring, counts) = self.assess_and_evaluate(candidates)?;
         let population = self.survive(offspring);
         self.finish_generation(generation, population, counts);
-        Ok(self.state.history.last().expect("a generation was just recorded"))
+        Ok(self
+            .state
+            .history
+            .last()
+            .expect("a generation was just recorded"))
     }
 
     /// Runs the remaining generations up to [`GaConfig::generations`] and returns the result.
@@ -500,7 +504,12 @@ impl<'a, P: Problem + ?Sized, E: Evaluator + ?Sized> Ga<'a, P, E> {
         }
     }
 
-    fn finish_generation(&mut self, generation: usize, population: Vec<Individual>, counts: Counts) {
+    fn finish_generation(
+        &mut self,
+        generation: usize,
+        population: Vec<Individual>,
+        counts: Counts,
+    ) {
         let state = &mut self.state;
         state.evaluations += counts.evaluations as u64;
         state.failed_evaluations += counts.failures.len() as u64;
@@ -520,7 +529,10 @@ impl<'a, P: Problem + ?Sized, E: Evaluator + ?Sized> Ga<'a, P, E> {
         }
 
         let values: Vec<f64> = population.iter().filter_map(Individual::value).collect();
-        let fitness: Vec<f64> = penalized_fitness(&population).into_iter().flatten().collect();
+        let fitness: Vec<f64> = penalized_fitness(&population)
+            .into_iter()
+            .flatten()
+            .collect();
         let feasible = population.iter().filter(|ind| ind.is_feasible()).count();
         let stats = GenerationStats {
             generation,
