@@ -6,3 +6,4 @@
 
 pub mod ga;
 pub mod gait;
+pub mod report;
