@@ -33,7 +33,10 @@ fn sbx_children_always_inside_bounds() {
             let (c1, c2) = sbx_crossover(&p1, &p2, &BOUNDS, eta, 1.0, &mut rng);
             for child in [&c1, &c2] {
                 for (i, (&v, &(l, u))) in child.iter().zip(&BOUNDS).enumerate() {
-                    assert!(v.is_finite() && v >= l && v <= u, "eta {eta}, gene {i}: {v} outside [{l}, {u}] (parents {p1:?} {p2:?})");
+                    assert!(
+                        v.is_finite() && v >= l && v <= u,
+                        "eta {eta}, gene {i}: {v} outside [{l}, {u}] (parents {p1:?} {p2:?})"
+                    );
                 }
             }
         }
@@ -42,7 +45,10 @@ fn sbx_children_always_inside_bounds() {
     for &u in &[0.0, 1e-300, 0.5, 1.0 - 1e-16, 1.0 - f64::EPSILON] {
         for &(p1, p2) in &[(0.0, 1.0), (0.0, 1e-12), (1.0 - 1e-9, 1.0), (0.0, 0.5)] {
             let (c1, c2) = sbx_variable(p1, p2, 0.0, 1.0, 20.0, u);
-            assert!((0.0..=1.0).contains(&c1) && (0.0..=1.0).contains(&c2), "u {u}: {c1} {c2}");
+            assert!(
+                (0.0..=1.0).contains(&c1) && (0.0..=1.0).contains(&c2),
+                "u {u}: {c1} {c2}"
+            );
         }
     }
 }
@@ -57,7 +63,10 @@ fn sbx_preserves_parents_mean_far_from_bounds() {
         let (c1, c2) = sbx_crossover(&p1, &p2, &bounds, 15.0, 1.0, &mut rng);
         for i in 0..4 {
             let diff = (c1[i] + c2[i]) - (p1[i] + p2[i]);
-            assert!(diff.abs() < 1e-12, "variable {i}: children sum differs by {diff}");
+            assert!(
+                diff.abs() < 1e-12,
+                "variable {i}: children sum differs by {diff}"
+            );
         }
     }
 }
@@ -78,7 +87,10 @@ fn sbx_mean_is_exact_for_parents_symmetric_in_the_box_and_biased_away_from_a_nea
         sum += 0.5 * (c1 + c2);
     }
     let mean = sum / n as f64;
-    assert!(mean > 0.25 + 0.005 && mean < 0.35, "mean of children {mean}");
+    assert!(
+        mean > 0.25 + 0.005 && mean < 0.35,
+        "mean of children {mean}"
+    );
 }
 
 /// For unbounded SBX, E|c1 - p1| = (p2 - p1)/2 * E|beta - 1| = (p2 - p1)/4 * (1/(eta+2) + 1/eta).
@@ -116,7 +128,11 @@ fn sbx_variable_probability_controls_how_many_genes_cross() {
     let trials = 5_000;
     for _ in 0..trials {
         let (c1, c2) = sbx_crossover(&p1, &p2, &bounds, 20.0, 0.5, &mut rng);
-        crossed += c1.iter().zip(&c2).filter(|(a, b)| **a != 0.2 && **b != 0.8).count();
+        crossed += c1
+            .iter()
+            .zip(&c2)
+            .filter(|(a, b)| **a != 0.2 && **b != 0.8)
+            .count();
     }
     let share = crossed as f64 / (trials * 10) as f64;
     assert!((share - 0.5).abs() < 0.02, "share of crossed genes {share}");
@@ -130,7 +146,10 @@ fn mutation_always_inside_bounds() {
             let mut x: Vec<f64> = BOUNDS.iter().map(|&(l, u)| gene(&mut rng, l, u)).collect();
             polynomial_mutation(&mut x, &BOUNDS, eta, 1.0, &mut rng);
             for (i, (&v, &(l, u))) in x.iter().zip(&BOUNDS).enumerate() {
-                assert!(v.is_finite() && v >= l && v <= u, "eta {eta}, gene {i}: {v} outside [{l}, {u}]");
+                assert!(
+                    v.is_finite() && v >= l && v <= u,
+                    "eta {eta}, gene {i}: {v} outside [{l}, {u}]"
+                );
             }
         }
     }
@@ -184,7 +203,10 @@ fn mutation_probability_is_per_gene() {
         changed += x.iter().filter(|&&v| v != 0.5).count();
     }
     let share = changed as f64 / (trials * 7) as f64;
-    assert!((share - 1.0 / 7.0).abs() < 0.005, "share of mutated genes {share}");
+    assert!(
+        (share - 1.0 / 7.0).abs() < 0.005,
+        "share of mutated genes {share}"
+    );
 }
 
 #[test]

@@ -41,7 +41,10 @@ impl Problem for Annulus {
 }
 
 fn objective(x: &[f64]) -> f64 {
-    (x[0] - 0.3).powi(2) + (x[1] + 1.7).powi(2) + (3.0 * x[2]).sin() + x[3] * x[3] * (5.0 * x[0]).cos()
+    (x[0] - 0.3).powi(2)
+        + (x[1] + 1.7).powi(2)
+        + (3.0 * x[2]).sin()
+        + x[3] * x[3] * (5.0 * x[0]).cos()
 }
 
 /// Evaluates a batch in parallel in its own rayon pool of `threads` threads; records which threads worked.
@@ -52,7 +55,10 @@ struct Parallel {
 impl Parallel {
     fn new(threads: usize) -> Self {
         Self {
-            pool: rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap(),
+            pool: rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap(),
             threads_used: Mutex::new(HashSet::new()),
         }
     }
@@ -63,7 +69,10 @@ impl Evaluator for Parallel {
             batch
                 .par_iter()
                 .map(|x| {
-                    self.threads_used.lock().unwrap().insert(rayon::current_thread_index().unwrap());
+                    self.threads_used
+                        .lock()
+                        .unwrap()
+                        .insert(rayon::current_thread_index().unwrap());
                     std::thread::sleep(Duration::from_micros(100));
                     if x[3] > 0.95 {
                         Err(EvalError::new("deterministic failure region"))
@@ -82,32 +91,58 @@ impl Evaluator for Sequential {
     fn evaluate(&self, batch: &[Vec<f64>]) -> Vec<Result<f64, EvalError>> {
         batch
             .iter()
-            .map(|x| if x[3] > 0.95 { Err(EvalError::new("deterministic failure region")) } else { Ok(objective(x)) })
+            .map(|x| {
+                if x[3] > 0.95 {
+                    Err(EvalError::new("deterministic failure region"))
+                } else {
+                    Ok(objective(x))
+                }
+            })
             .collect()
     }
 }
 
 fn config(method: ConstraintHandling, survival: Survival) -> GaConfig {
-    GaConfig { population: 24, generations: 15, method, survival, seed: 42, run: 3, ..GaConfig::default() }
+    GaConfig {
+        population: 24,
+        generations: 15,
+        method,
+        survival,
+        seed: 42,
+        run: 3,
+        ..GaConfig::default()
+    }
 }
 
-const ALL: [(ConstraintHandling, Survival); 4] = [
-    (ConstraintHandling::Tournament, Survival::Generational),
-    (ConstraintHandling::Tournament, Survival::MuPlusLambda),
-    (ConstraintHandling::Repair, Survival::Generational),
-    (ConstraintHandling::Repair, Survival::MuPlusLambda),
-];
+/// Every method x survival combination, plus duplicate elimination.
+fn all_configs() -> Vec<GaConfig> {
+    let mut out = Vec::new();
+    for method in [ConstraintHandling::Tournament, ConstraintHandling::Repair] {
+        for survival in [Survival::Generational, Survival::MuPlusLambda] {
+            out.push(config(method, survival));
+        }
+    }
+    out.push(GaConfig {
+        eliminate_duplicates: true,
+        ..config(ConstraintHandling::Tournament, Survival::MuPlusLambda)
+    });
+    out
+}
 
 #[test]
 fn one_and_two_evaluator_threads_give_identical_statistics() {
-    for (method, survival) in ALL {
+    for c in all_configs() {
         let one = Parallel::new(1);
         let two = Parallel::new(2);
-        let a = Ga::new(config(method, survival), &Annulus, &one).unwrap().run().unwrap();
-        let b = Ga::new(config(method, survival), &Annulus, &two).unwrap().run().unwrap();
+        let a = Ga::new(c.clone(), &Annulus, &one).unwrap().run().unwrap();
+        let b = Ga::new(c.clone(), &Annulus, &two).unwrap().run().unwrap();
         assert_eq!(one.threads_used.lock().unwrap().len(), 1);
-        assert_eq!(two.threads_used.lock().unwrap().len(), 2, "the 2-thread pool should really use 2 threads");
-        assert_eq!(a.history, b.history, "{method:?} {survival:?}");
+        assert_eq!(
+            two.threads_used.lock().unwrap().len(),
+            2,
+            "the 2-thread pool should really use 2 threads"
+        );
+        assert_eq!(a.history, b.history, "{c:?}");
         assert_eq!(a, b);
         assert!(a.evaluations > 0 && a.best.is_some());
     }
@@ -116,12 +151,31 @@ fn one_and_two_evaluator_threads_give_identical_statistics() {
 #[test]
 fn same_seed_same_result_and_other_seed_or_run_differs() {
     let c = config(ConstraintHandling::Tournament, Survival::Generational);
-    let a = Ga::new(c.clone(), &Annulus, &Sequential).unwrap().run().unwrap();
-    let b = Ga::new(c.clone(), &Annulus, &Sequential).unwrap().run().unwrap();
+    let a = Ga::new(c.clone(), &Annulus, &Sequential)
+        .unwrap()
+        .run()
+        .unwrap();
+    let b = Ga::new(c.clone(), &Annulus, &Sequential)
+        .unwrap()
+        .run()
+        .unwrap();
     assert_eq!(a, b);
-    let other_seed = Ga::new(GaConfig { seed: 43, ..c.clone() }, &Annulus, &Sequential).unwrap().run().unwrap();
+    let other_seed = Ga::new(
+        GaConfig {
+            seed: 43,
+            ..c.clone()
+        },
+        &Annulus,
+        &Sequential,
+    )
+    .unwrap()
+    .run()
+    .unwrap();
     assert_ne!(a.history, other_seed.history);
-    let other_run = Ga::new(GaConfig { run: 4, ..c }, &Annulus, &Sequential).unwrap().run().unwrap();
+    let other_run = Ga::new(GaConfig { run: 4, ..c }, &Annulus, &Sequential)
+        .unwrap()
+        .run()
+        .unwrap();
     assert_ne!(a.history, other_run.history);
 }
 
@@ -136,17 +190,25 @@ fn resume_through_json(config: &GaConfig, k: usize) -> GaResult {
     };
     let state: GaState = serde_json::from_str(&json).unwrap();
     assert_eq!(state.completed_generations, k);
-    Ga::from_state(config.clone(), state, &Annulus, &Sequential).unwrap().run().unwrap()
+    Ga::from_state(config.clone(), state, &Annulus, &Sequential)
+        .unwrap()
+        .run()
+        .unwrap()
 }
 
 #[test]
 fn checkpoint_resume_equals_uninterrupted_run() {
-    for (method, survival) in ALL {
-        let c = config(method, survival);
-        let uninterrupted = Ga::new(c.clone(), &Annulus, &Sequential).unwrap().run().unwrap();
+    for c in all_configs() {
+        let uninterrupted = Ga::new(c.clone(), &Annulus, &Sequential)
+            .unwrap()
+            .run()
+            .unwrap();
         for k in [0, 1, 7, 14, 15] {
             let resumed = resume_through_json(&c, k);
-            assert_eq!(resumed, uninterrupted, "{method:?} {survival:?} resumed after {k} generations");
+            assert_eq!(
+                resumed, uninterrupted,
+                "{c:?} resumed after {k} generations"
+            );
         }
     }
 }
@@ -154,8 +216,14 @@ fn checkpoint_resume_equals_uninterrupted_run() {
 #[test]
 fn checkpoint_can_extend_a_finished_run() {
     let short = config(ConstraintHandling::Tournament, Survival::Generational);
-    let long = GaConfig { generations: 25, ..short.clone() };
-    let uninterrupted = Ga::new(long.clone(), &Annulus, &Sequential).unwrap().run().unwrap();
+    let long = GaConfig {
+        generations: 25,
+        ..short.clone()
+    };
+    let uninterrupted = Ga::new(long.clone(), &Annulus, &Sequential)
+        .unwrap()
+        .run()
+        .unwrap();
     let first = Ga::new(short, &Annulus, &Sequential).unwrap();
     let mut first = first;
     while !first.is_done() {
@@ -163,7 +231,10 @@ fn checkpoint_can_extend_a_finished_run() {
     }
     let json = serde_json::to_string(first.state()).unwrap();
     let state: GaState = serde_json::from_str(&json).unwrap();
-    let extended = Ga::from_state(long, state, &Annulus, &Sequential).unwrap().run().unwrap();
+    let extended = Ga::from_state(long, state, &Annulus, &Sequential)
+        .unwrap()
+        .run()
+        .unwrap();
     assert_eq!(extended, uninterrupted);
 }
 
@@ -173,13 +244,23 @@ fn checkpoint_with_other_settings_is_rejected() {
     let mut ga = Ga::new(c.clone(), &Annulus, &Sequential).unwrap();
     ga.next_generation().unwrap();
     let state = ga.into_state();
-    let other = GaConfig { seed: 1, ..c.clone() };
-    let err = Ga::from_state(other, state.clone(), &Annulus, &Sequential).err().unwrap();
+    let other = GaConfig {
+        seed: 1,
+        ..c.clone()
+    };
+    let err = Ga::from_state(other, state.clone(), &Annulus, &Sequential)
+        .err()
+        .unwrap();
     assert!(matches!(err, GaError::StateMismatch { .. }), "{err:?}");
-    assert!(err.to_string().contains("resume with the settings"), "{err}");
+    assert!(
+        err.to_string().contains("resume with the settings"),
+        "{err}"
+    );
     let mut broken = state;
     broken.population.pop();
-    let err = Ga::from_state(c, broken, &Annulus, &Sequential).err().unwrap();
+    let err = Ga::from_state(c, broken, &Annulus, &Sequential)
+        .err()
+        .unwrap();
     assert!(matches!(err, GaError::StateMismatch { .. }), "{err:?}");
 }
 
@@ -190,7 +271,13 @@ fn generation_streams_are_reproducible_and_distinct() {
         (0..8).map(|_| rng.random::<u64>()).collect()
     };
     assert_eq!(draw(1, 2, 3), draw(1, 2, 3));
-    let all = [draw(1, 2, 3), draw(1, 2, 4), draw(1, 3, 3), draw(2, 2, 3), draw(1, 2, 0)];
+    let all = [
+        draw(1, 2, 3),
+        draw(1, 2, 4),
+        draw(1, 3, 3),
+        draw(2, 2, 3),
+        draw(1, 2, 0),
+    ];
     for i in 0..all.len() {
         for j in i + 1..all.len() {
             assert_ne!(all[i], all[j], "streams {i} and {j} coincide");

@@ -4,6 +4,10 @@ use serde::{Deserialize, Serialize};
 
 use super::GaError;
 
+/// With [`GaConfig::eliminate_duplicates`], breeding stops looking for unique children after this many times
+/// the number of offspring wanted.
+pub const MAX_MATING_ROUNDS: usize = 100;
+
 /// How infeasible chromosomes are handled.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum ConstraintHandling {
@@ -51,6 +55,11 @@ pub struct GaConfig {
     pub survival: Survival,
     /// Constraint handling method. Default [`ConstraintHandling::Tournament`].
     pub method: ConstraintHandling,
+    /// Discard offspring that are exact copies of a current member or of an earlier offspring of the same
+    /// generation and breed again (as pymoo's GA does), so no evaluation is spent twice on one chromosome and
+    /// the population keeps its diversity. After [`MAX_MATING_ROUNDS`] rounds without enough unique children
+    /// the remaining places are filled with duplicates. Default `false` (the paper's GA has no such step).
+    pub eliminate_duplicates: bool,
     /// Seed of the random number generator. Default 0.
     pub seed: u64,
     /// Index of the independent run: runs with the same seed and different `run` use independent random
@@ -71,6 +80,7 @@ impl Default for GaConfig {
             elitism: 1,
             survival: Survival::Generational,
             method: ConstraintHandling::Tournament,
+            eliminate_duplicates: false,
             seed: 0,
             run: 0,
         }
@@ -94,7 +104,9 @@ fn distribution_index(field: &'static str, value: f64) -> Result<(), GaError> {
     } else {
         Err(GaError::InvalidConfig {
             field,
-            reason: format!("{value} is not a distribution index; give a finite value >= 0 (typically 2 to 100)"),
+            reason: format!(
+                "{value} is not a distribution index; give a finite value >= 0 (typically 2 to 100)"
+            ),
         })
     }
 }
@@ -105,13 +117,18 @@ impl GaConfig {
         if self.population < 2 {
             return Err(GaError::InvalidConfig {
                 field: "population",
-                reason: format!("{} is too small; a tournament needs at least 2 individuals", self.population),
+                reason: format!(
+                    "{} is too small; a tournament needs at least 2 individuals",
+                    self.population
+                ),
             });
         }
         if self.generations < 1 {
             return Err(GaError::InvalidConfig {
                 field: "generations",
-                reason: "0 generations would not even evaluate the initial population; give at least 1".into(),
+                reason:
+                    "0 generations would not even evaluate the initial population; give at least 1"
+                        .into(),
             });
         }
         probability("crossover_prob", self.crossover_prob)?;

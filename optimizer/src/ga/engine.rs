@@ -1,13 +1,15 @@
 //! The generational loop, its statistics and its checkpointable state.
 
+use std::collections::HashSet;
+
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::{
-    ConstraintHandling, Evaluator, GaConfig, GaError, Individual, Objective, Problem, Survival,
-    binary_tournament, clamp_to_bounds, deb_compare, penalized_fitness, polynomial_mutation,
-    sbx_crossover, total_violation,
+    ConstraintHandling, Evaluator, GaConfig, GaError, Individual, MAX_MATING_ROUNDS, Objective,
+    Problem, Survival, binary_tournament, clamp_to_bounds, deb_compare, penalized_fitness,
+    polynomial_mutation, sbx_crossover, total_violation,
 };
 
 /// Number of ChaCha8 words reserved for one generation (2^40, far more than any generation draws).
@@ -320,7 +322,11 @@ impl<'a, P: Problem + ?Sized, E: Evaluator + ?Sized> Ga<'a, P, E> {
         let (offspring, counts) = self.assess_and_evaluate(candidates)?;
         let population = self.survive(offspring);
         self.finish_generation(generation, population, counts);
-        Ok(self.state.history.last().expect("a generation was just recorded"))
+        Ok(self
+            .state
+            .history
+            .last()
+            .expect("a generation was just recorded"))
     }
 
     /// Runs the remaining generations up to [`GaConfig::generations`] and returns the result.
@@ -361,6 +367,14 @@ impl<'a, P: Problem + ?Sized, E: Evaluator + ?Sized> Ga<'a, P, E> {
         let population = &self.state.population;
         let count = self.config.offspring_per_generation();
         let mutation_prob = self.config.mutation_prob_for(bounds.len());
+        let dedupe = self.config.eliminate_duplicates;
+        let mut seen: HashSet<Vec<u64>> = if dedupe {
+            population.iter().map(|ind| bit_key(&ind.x)).collect()
+        } else {
+            HashSet::new()
+        };
+        let max_children = count.saturating_mul(MAX_MATING_ROUNDS);
+        let mut bred = 0usize;
         let mut out = Vec::with_capacity(count + 1);
         while out.len() < count {
             let a = binary_tournament(population, rng);
@@ -381,9 +395,13 @@ impl<'a, P: Problem + ?Sized, E: Evaluator + ?Sized> Ga<'a, P, E> {
                 polynomial_mutation(child, bounds, self.config.eta_m, mutation_prob, rng);
                 clamp_to_bounds(child, bounds);
             }
-            out.push(c1);
-            if out.len() < count {
-                out.push(c2);
+            for child in [c1, c2] {
+                bred += 1;
+                if out.len() < count
+                    && (!dedupe || bred > max_children || seen.insert(bit_key(&child)))
+                {
+                    out.push(child);
+                }
             }
         }
         out
@@ -500,7 +518,12 @@ impl<'a, P: Problem + ?Sized, E: Evaluator + ?Sized> Ga<'a, P, E> {
         }
     }
 
-    fn finish_generation(&mut self, generation: usize, population: Vec<Individual>, counts: Counts) {
+    fn finish_generation(
+        &mut self,
+        generation: usize,
+        population: Vec<Individual>,
+        counts: Counts,
+    ) {
         let state = &mut self.state;
         state.evaluations += counts.evaluations as u64;
         state.failed_evaluations += counts.failures.len() as u64;
@@ -520,7 +543,10 @@ impl<'a, P: Problem + ?Sized, E: Evaluator + ?Sized> Ga<'a, P, E> {
         }
 
         let values: Vec<f64> = population.iter().filter_map(Individual::value).collect();
-        let fitness: Vec<f64> = penalized_fitness(&population).into_iter().flatten().collect();
+        let fitness: Vec<f64> = penalized_fitness(&population)
+            .into_iter()
+            .flatten()
+            .collect();
         let feasible = population.iter().filter(|ind| ind.is_feasible()).count();
         let stats = GenerationStats {
             generation,
@@ -547,6 +573,11 @@ impl<'a, P: Problem + ?Sized, E: Evaluator + ?Sized> Ga<'a, P, E> {
         state.history.push(stats);
         state.completed_generations = generation + 1;
     }
+}
+
+/// Exact identity of a chromosome (with -0.0 and 0.0 identified), for duplicate elimination.
+fn bit_key(x: &[f64]) -> Vec<u64> {
+    x.iter().map(|&v| (v + 0.0).to_bits()).collect()
 }
 
 fn mean(values: &[f64]) -> Option<f64> {

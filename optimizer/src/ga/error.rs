@@ -47,7 +47,9 @@ pub enum GaError {
         reason: String,
     },
     /// The problem has no variables.
-    #[error("the problem has no variables: Problem::bounds() must return at least one (lower, upper) pair")]
+    #[error(
+        "the problem has no variables: Problem::bounds() must return at least one (lower, upper) pair"
+    )]
     NoVariables,
     /// A variable's bounds are not finite or are reversed.
     #[error(
@@ -74,7 +76,9 @@ pub enum GaError {
         reason: String,
     },
     /// More initial chromosomes than the population holds.
-    #[error("{given} initial chromosomes were given but the population holds only {population}; give fewer")]
+    #[error(
+        "{given} initial chromosomes were given but the population holds only {population}; give fewer"
+    )]
     TooManyInitial {
         /// Number given.
         given: usize,
@@ -111,7 +115,9 @@ pub enum GaError {
         x: Vec<f64>,
     },
     /// The evaluator returned a different number of results than chromosomes it was given.
-    #[error("the evaluator returned {got} results for a batch of {expected} chromosomes; it must return one per chromosome, in order")]
+    #[error(
+        "the evaluator returned {got} results for a batch of {expected} chromosomes; it must return one per chromosome, in order"
+    )]
     EvaluatorLength {
         /// Batch size.
         expected: usize,
@@ -119,7 +125,9 @@ pub enum GaError {
         got: usize,
     },
     /// A checkpoint does not belong to this configuration or problem.
-    #[error("the checkpoint does not fit this run: {reason}; resume with the settings the checkpoint was written with")]
+    #[error(
+        "the checkpoint does not fit this run: {reason}; resume with the settings the checkpoint was written with"
+    )]
     StateMismatch {
         /// What differs.
         reason: String,

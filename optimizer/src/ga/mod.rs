@@ -42,7 +42,7 @@ mod mutation;
 mod sbx;
 mod selection;
 
-pub use config::{ConstraintHandling, GaConfig, Survival};
+pub use config::{ConstraintHandling, GaConfig, MAX_MATING_ROUNDS, Survival};
 pub use engine::{EvalFailure, Ga, GaResult, GaState, GenerationStats, generation_rng};
 pub use error::{EvalError, GaError, RepairError};
 pub use mutation::{clamp_to_bounds, polynomial_mutate_value, polynomial_mutation};
