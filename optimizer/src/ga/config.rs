@@ -30,8 +30,10 @@ pub enum Survival {
     MuPlusLambda,
 }
 
-/// All GA settings. [`GaConfig::default`] gives the reference defaults (paper section 5).
+/// All GA settings. [`GaConfig::default`] gives the reference defaults (paper section 5); when deserialized,
+/// missing fields take their default.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct GaConfig {
     /// Number of individuals per generation (at least 2). Default 50.
     pub population: usize,

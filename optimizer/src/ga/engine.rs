@@ -60,13 +60,13 @@ pub struct GenerationStats {
     pub best_x: Option<Vec<f64>>,
     /// Lowest objective found in this run so far, in any generation.
     pub best_so_far: Option<f64>,
-    /// Objective evaluations made in this generation.
+    /// Objective evaluations made in this generation (failed ones included).
     pub evaluations: usize,
     /// New chromosomes of this generation that were repaired (Repair method).
     pub repaired: usize,
     /// New chromosomes of this generation that were infeasible and therefore not evaluated (Tournament method).
     pub skipped_infeasible: usize,
-    /// Objective evaluations in this run up to and including this generation.
+    /// Objective evaluations (failed ones included) in this run up to and including this generation.
     pub evaluations_so_far: u64,
     /// Failed evaluations in this run up to and including this generation.
     pub failed_so_far: u64,

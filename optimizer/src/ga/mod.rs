@@ -35,6 +35,8 @@
 //! # Ok::<(), optimizer::ga::GaError>(())
 //! ```
 
+#![warn(missing_docs)]
+
 mod config;
 mod engine;
 mod error;
@@ -46,6 +48,8 @@ pub use config::{ConstraintHandling, GaConfig, MAX_MATING_ROUNDS, Survival};
 pub use engine::{EvalFailure, Ga, GaResult, GaState, GenerationStats, generation_rng};
 pub use error::{EvalError, GaError, RepairError};
 pub use mutation::{clamp_to_bounds, polynomial_mutate_value, polynomial_mutation};
+/// The portable, seedable generator the GA draws from (see [`generation_rng`]).
+pub use rand_chacha::ChaCha8Rng;
 pub use sbx::{SBX_MIN_DISTANCE, sbx_crossover, sbx_variable};
 pub use selection::{
     Individual, Objective, binary_tournament, deb_compare, penalized_fitness, worst_feasible,
@@ -60,7 +64,8 @@ pub trait Problem: Sync {
     /// Writes `g_j(x)` into `g` (length [`Problem::n_constraints`]); `g_j(x) <= 0` means satisfied. Values should
     /// be normalized so that no constraint dominates the total violation by its units.
     fn constraints(&self, x: &[f64], g: &mut [f64]);
-    /// Moves an infeasible `x` to a feasible one (used by [`ConstraintHandling::Repair`]);
+    /// Moves an infeasible `x` to a feasible one (used by [`ConstraintHandling::Repair`], which calls it only for
+    /// infeasible chromosomes, then clamps the result to the bounds and checks that it is feasible);
     /// `Err(RepairError::Unsupported)` if the problem has no repair.
     fn repair(&self, x: &mut [f64]) -> Result<(), RepairError>;
 }
