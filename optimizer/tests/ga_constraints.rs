@@ -550,3 +550,34 @@ fn initial_chromosomes_are_clamped_and_used() {
     assert_eq!(result.population[0].objective, Objective::Value(-1.0));
     assert_eq!(result.population[1].objective, Objective::NotEvaluated);
 }
+
+fn evaluated_with(eliminate_duplicates: bool) -> Vec<Vec<f64>> {
+    let evaluator = Counting::default();
+    let config = GaConfig {
+        population: 20,
+        generations: 40,
+        seed: 3,
+        survival: Survival::MuPlusLambda,
+        eliminate_duplicates,
+        ..GaConfig::default()
+    };
+    Ga::new(config, &Box2, &evaluator).unwrap().run().unwrap();
+    evaluator.seen.into_inner().unwrap()
+}
+
+#[test]
+fn duplicate_elimination_never_evaluates_a_chromosome_twice() {
+    let unique = |seen: &[Vec<f64>]| {
+        seen.iter()
+            .map(|x| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>())
+            .collect::<std::collections::HashSet<_>>()
+            .len()
+    };
+    let with = evaluated_with(true);
+    assert_eq!(with.len(), 20 * 40);
+    assert_eq!(unique(&with), with.len(), "a duplicate was evaluated");
+    // Without it, copies of parents (no crossover, no mutation) are evaluated again.
+    let without = evaluated_with(false);
+    assert_eq!(without.len(), 20 * 40);
+    assert!(unique(&without) < without.len());
+}

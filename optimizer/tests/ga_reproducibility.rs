@@ -114,33 +114,35 @@ fn config(method: ConstraintHandling, survival: Survival) -> GaConfig {
     }
 }
 
-const ALL: [(ConstraintHandling, Survival); 4] = [
-    (ConstraintHandling::Tournament, Survival::Generational),
-    (ConstraintHandling::Tournament, Survival::MuPlusLambda),
-    (ConstraintHandling::Repair, Survival::Generational),
-    (ConstraintHandling::Repair, Survival::MuPlusLambda),
-];
+/// Every method x survival combination, plus duplicate elimination.
+fn all_configs() -> Vec<GaConfig> {
+    let mut out = Vec::new();
+    for method in [ConstraintHandling::Tournament, ConstraintHandling::Repair] {
+        for survival in [Survival::Generational, Survival::MuPlusLambda] {
+            out.push(config(method, survival));
+        }
+    }
+    out.push(GaConfig {
+        eliminate_duplicates: true,
+        ..config(ConstraintHandling::Tournament, Survival::MuPlusLambda)
+    });
+    out
+}
 
 #[test]
 fn one_and_two_evaluator_threads_give_identical_statistics() {
-    for (method, survival) in ALL {
+    for c in all_configs() {
         let one = Parallel::new(1);
         let two = Parallel::new(2);
-        let a = Ga::new(config(method, survival), &Annulus, &one)
-            .unwrap()
-            .run()
-            .unwrap();
-        let b = Ga::new(config(method, survival), &Annulus, &two)
-            .unwrap()
-            .run()
-            .unwrap();
+        let a = Ga::new(c.clone(), &Annulus, &one).unwrap().run().unwrap();
+        let b = Ga::new(c.clone(), &Annulus, &two).unwrap().run().unwrap();
         assert_eq!(one.threads_used.lock().unwrap().len(), 1);
         assert_eq!(
             two.threads_used.lock().unwrap().len(),
             2,
             "the 2-thread pool should really use 2 threads"
         );
-        assert_eq!(a.history, b.history, "{method:?} {survival:?}");
+        assert_eq!(a.history, b.history, "{c:?}");
         assert_eq!(a, b);
         assert!(a.evaluations > 0 && a.best.is_some());
     }
@@ -196,8 +198,7 @@ fn resume_through_json(config: &GaConfig, k: usize) -> GaResult {
 
 #[test]
 fn checkpoint_resume_equals_uninterrupted_run() {
-    for (method, survival) in ALL {
-        let c = config(method, survival);
+    for c in all_configs() {
         let uninterrupted = Ga::new(c.clone(), &Annulus, &Sequential)
             .unwrap()
             .run()
@@ -206,7 +207,7 @@ fn checkpoint_resume_equals_uninterrupted_run() {
             let resumed = resume_through_json(&c, k);
             assert_eq!(
                 resumed, uninterrupted,
-                "{method:?} {survival:?} resumed after {k} generations"
+                "{c:?} resumed after {k} generations"
             );
         }
     }

@@ -4,6 +4,10 @@ use serde::{Deserialize, Serialize};
 
 use super::GaError;
 
+/// With [`GaConfig::eliminate_duplicates`], breeding stops looking for unique children after this many times
+/// the number of offspring wanted.
+pub const MAX_MATING_ROUNDS: usize = 100;
+
 /// How infeasible chromosomes are handled.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum ConstraintHandling {
@@ -26,8 +30,10 @@ pub enum Survival {
     MuPlusLambda,
 }
 
-/// All GA settings. [`GaConfig::default`] gives the reference defaults (paper section 5).
+/// All GA settings. [`GaConfig::default`] gives the reference defaults (paper section 5); when deserialized,
+/// missing fields take their default.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct GaConfig {
     /// Number of individuals per generation (at least 2). Default 50.
     pub population: usize,
@@ -51,6 +57,11 @@ pub struct GaConfig {
     pub survival: Survival,
     /// Constraint handling method. Default [`ConstraintHandling::Tournament`].
     pub method: ConstraintHandling,
+    /// Discard offspring that are exact copies of a current member or of an earlier offspring of the same
+    /// generation and breed again (as pymoo's GA does), so no evaluation is spent twice on one chromosome and
+    /// the population keeps its diversity. After [`MAX_MATING_ROUNDS`] rounds without enough unique children
+    /// the remaining places are filled with duplicates. Default `false` (the paper's GA has no such step).
+    pub eliminate_duplicates: bool,
     /// Seed of the random number generator. Default 0.
     pub seed: u64,
     /// Index of the independent run: runs with the same seed and different `run` use independent random
@@ -71,6 +82,7 @@ impl Default for GaConfig {
             elitism: 1,
             survival: Survival::Generational,
             method: ConstraintHandling::Tournament,
+            eliminate_duplicates: false,
             seed: 0,
             run: 0,
         }

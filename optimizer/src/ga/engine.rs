@@ -1,13 +1,15 @@
 //! The generational loop, its statistics and its checkpointable state.
 
+use std::collections::HashSet;
+
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::{
-    ConstraintHandling, Evaluator, GaConfig, GaError, Individual, Objective, Problem, Survival,
-    binary_tournament, clamp_to_bounds, deb_compare, penalized_fitness, polynomial_mutation,
-    sbx_crossover, total_violation,
+    ConstraintHandling, Evaluator, GaConfig, GaError, Individual, MAX_MATING_ROUNDS, Objective,
+    Problem, Survival, binary_tournament, clamp_to_bounds, deb_compare, penalized_fitness,
+    polynomial_mutation, sbx_crossover, total_violation,
 };
 
 /// Number of ChaCha8 words reserved for one generation (2^40, far more than any generation draws).
@@ -58,13 +60,13 @@ pub struct GenerationStats {
     pub best_x: Option<Vec<f64>>,
     /// Lowest objective found in this run so far, in any generation.
     pub best_so_far: Option<f64>,
-    /// Objective evaluations made in this generation.
+    /// Objective evaluations made in this generation (failed ones included).
     pub evaluations: usize,
     /// New chromosomes of this generation that were repaired (Repair method).
     pub repaired: usize,
     /// New chromosomes of this generation that were infeasible and therefore not evaluated (Tournament method).
     pub skipped_infeasible: usize,
-    /// Objective evaluations in this run up to and including this generation.
+    /// Objective evaluations (failed ones included) in this run up to and including this generation.
     pub evaluations_so_far: u64,
     /// Failed evaluations in this run up to and including this generation.
     pub failed_so_far: u64,
@@ -365,6 +367,14 @@ impl<'a, P: Problem + ?Sized, E: Evaluator + ?Sized> Ga<'a, P, E> {
         let population = &self.state.population;
         let count = self.config.offspring_per_generation();
         let mutation_prob = self.config.mutation_prob_for(bounds.len());
+        let dedupe = self.config.eliminate_duplicates;
+        let mut seen: HashSet<Vec<u64>> = if dedupe {
+            population.iter().map(|ind| bit_key(&ind.x)).collect()
+        } else {
+            HashSet::new()
+        };
+        let max_children = count.saturating_mul(MAX_MATING_ROUNDS);
+        let mut bred = 0usize;
         let mut out = Vec::with_capacity(count + 1);
         while out.len() < count {
             let a = binary_tournament(population, rng);
@@ -385,9 +395,13 @@ impl<'a, P: Problem + ?Sized, E: Evaluator + ?Sized> Ga<'a, P, E> {
                 polynomial_mutation(child, bounds, self.config.eta_m, mutation_prob, rng);
                 clamp_to_bounds(child, bounds);
             }
-            out.push(c1);
-            if out.len() < count {
-                out.push(c2);
+            for child in [c1, c2] {
+                bred += 1;
+                if out.len() < count
+                    && (!dedupe || bred > max_children || seen.insert(bit_key(&child)))
+                {
+                    out.push(child);
+                }
             }
         }
         out
@@ -559,6 +573,11 @@ impl<'a, P: Problem + ?Sized, E: Evaluator + ?Sized> Ga<'a, P, E> {
         state.history.push(stats);
         state.completed_generations = generation + 1;
     }
+}
+
+/// Exact identity of a chromosome (with -0.0 and 0.0 identified), for duplicate elimination.
+fn bit_key(x: &[f64]) -> Vec<u64> {
+    x.iter().map(|&v| (v + 0.0).to_bits()).collect()
 }
 
 fn mean(values: &[f64]) -> Option<f64> {
