@@ -329,8 +329,9 @@ impl ModelDescription {
             .iter()
             .filter_map(|v| {
                 let d = edit_distance(&lower, &v.name.to_lowercase());
-                let contains = !lower.is_empty()
-                    && (v.name.to_lowercase().contains(&lower) || lower.contains(&v.name.to_lowercase()));
+                let other = v.name.to_lowercase();
+                let contains = lower.len().min(other.len()) >= 3
+                    && (other.contains(&lower) || lower.contains(&other));
                 (d <= limit || contains).then_some((d, v.name.as_str()))
             })
             .collect();
@@ -969,7 +970,10 @@ mod tests {
         ));
         let broken = XML.replace("</ModelVariables>", "</ModelVariable>");
         match ModelDescription::parse(&broken) {
-            Err(FmiError::MalformedXml { line, .. }) => assert_eq!(line, 26),
+            Err(FmiError::MalformedXml { line, .. }) => {
+                let want = broken.lines().position(|l| l.contains("</ModelVariable>")).unwrap() + 1;
+                assert_eq!(line, want);
+            }
             other => panic!("expected MalformedXml, got {other:?}"),
         }
         let bad_index = XML.replace("<Unknown index=\"5\"/>", "<Unknown index=\"7\"/>");
