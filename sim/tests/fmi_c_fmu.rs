@@ -83,12 +83,12 @@ fn linear_fmu_gives_analytic_result() {
     let md = fmu.model_description();
     assert_eq!(md.model_name, "cfmu");
     assert_eq!(md.guid, common::guid_for("cfmu"));
-    assert_eq!(md.model_variables.len(), 9);
+    assert_eq!(md.model_variables.len(), 10);
     assert_eq!(md.co_simulation.as_ref().unwrap().model_identifier, "cfmu");
     assert!(md.co_simulation.as_ref().unwrap().can_serialize);
     assert_eq!(md.variable("omega").unwrap().unit.as_deref(), Some("rad/s"));
-    assert_eq!(md.model_structure.outputs.len(), 5);
-    assert_eq!(md.model_structure.initial_unknowns.len(), 4);
+    assert_eq!(md.model_structure.outputs.len(), 6);
+    assert_eq!(md.model_structure.initial_unknowns.len(), 5);
 
     let mut inst = fmu.instantiate("lin").unwrap();
     inst.setup_experiment(None, 0.0, Some(2.0)).unwrap();
@@ -110,7 +110,10 @@ fn linear_fmu_gives_analytic_result() {
         inst.do_step(t, H).unwrap();
         inst.get_real(&vrs, &mut out).unwrap();
         let t1 = (i + 1) as f64 * H;
-        assert!((out[0] - (1.0 + 3.0 * 0.25 * t1)).abs() < 1e-12, "x at {t1}");
+        assert!(
+            (out[0] - (1.0 + 3.0 * 0.25 * t1)).abs() < 1e-12,
+            "x at {t1}"
+        );
         let y = 3.0 * (std::f64::consts::TAU * t1).sin();
         assert!((out[1] - y).abs() < 1e-12, "y at {t1}: {} vs {y}", out[1]);
         if i == 249 {
@@ -140,7 +143,12 @@ fn linear_fmu_gives_analytic_result() {
             function, messages, ..
         } => {
             assert_eq!(*function, "fmi2DoStep");
-            assert!(messages.iter().any(|m| m.contains("differs from the FMU time")), "{messages:?}");
+            assert!(
+                messages
+                    .iter()
+                    .any(|m| m.contains("differs from the FMU time")),
+                "{messages:?}"
+            );
         }
         other => panic!("expected Status, got {other:?}"),
     }
@@ -154,19 +162,32 @@ fn by_name_checks_type_causality_and_names() {
     let mut inst = fmu.instantiate("names").unwrap();
     assert!(matches!(
         inst.set_real_by_name("y", 1.0),
-        Err(FmiError::NotSettable { causality: "output", .. })
+        Err(FmiError::NotSettable {
+            causality: "output",
+            ..
+        })
     ));
     assert!(matches!(
         inst.set_real_by_name("steps", 1.0),
-        Err(FmiError::WrongType { expected: "Real", found: "Integer", .. })
+        Err(FmiError::WrongType {
+            expected: "Real",
+            found: "Integer",
+            ..
+        })
     ));
     assert!(matches!(
         inst.get_integer_by_name("x"),
-        Err(FmiError::WrongType { expected: "Integer", found: "Real", .. })
+        Err(FmiError::WrongType {
+            expected: "Integer",
+            found: "Real",
+            ..
+        })
     ));
     match inst.get_real_by_name("omgea") {
         Err(e @ FmiError::UnknownVariable { .. }) => {
-            let FmiError::UnknownVariable { close, .. } = &e else { unreachable!() };
+            let FmiError::UnknownVariable { close, .. } = &e else {
+                unreachable!()
+            };
             assert_eq!(close.first().map(String::as_str), Some("omega"));
             assert!(e.to_string().contains("did you mean omega"), "{e}");
         }
@@ -174,7 +195,11 @@ fn by_name_checks_type_causality_and_names() {
     }
     assert!(matches!(
         inst.get_real(&[0, 1], &mut [0.0]),
-        Err(FmiError::LengthMismatch { vrs: 2, values: 1, .. })
+        Err(FmiError::LengthMismatch {
+            vrs: 2,
+            values: 1,
+            ..
+        })
     ));
     // An output with initial="exact" may be set before initialization.
     inst.set_real_by_name("x", 5.0).unwrap();
@@ -182,7 +207,12 @@ fn by_name_checks_type_causality_and_names() {
     // A value reference the FMU does not know: its own error, with its message.
     match inst.get_real(&[99], &mut [0.0]) {
         Err(FmiError::Status { messages, .. }) => {
-            assert!(messages.iter().any(|m| m.contains("unknown value reference 99")), "{messages:?}")
+            assert!(
+                messages
+                    .iter()
+                    .any(|m| m.contains("unknown value reference 99")),
+                "{messages:?}"
+            )
         }
         other => panic!("expected Status, got {other:?}"),
     }
@@ -282,13 +312,21 @@ fn fmu_state_round_trips() {
             function: "fmi2DeSerializeFMUstate",
             messages,
             ..
-        }) => assert!(messages.iter().any(|m| m.contains("11 bytes are not a state")), "{messages:?}"),
+        }) => assert!(
+            messages
+                .iter()
+                .any(|m| m.contains("11 bytes are not a state")),
+            "{messages:?}"
+        ),
         other => panic!("expected Status, got {other:?}"),
     }
 
     // A state of another instance is refused by the wrapper.
     let mut other = fmu.instantiate("other").unwrap();
-    assert!(matches!(other.set_state(&restored), Err(FmiError::ForeignState)));
+    assert!(matches!(
+        other.set_state(&restored),
+        Err(FmiError::ForeignState)
+    ));
 
     // A state keeps the instance alive after the Instance value is dropped.
     let dir = fmu.extracted_dir().to_path_buf();
@@ -304,13 +342,15 @@ fn fmu_state_round_trips() {
 fn trace(fmu: &Arc<Fmu>, i: usize) -> Vec<(u64, u64)> {
     let mut inst = fmu.instantiate(&format!("worker-{i}")).unwrap();
     inst.set_real_by_name("k", 1.0 + i as f64).unwrap();
-    inst.set_real_by_name("omega", 0.5 * (i + 1) as f64).unwrap();
+    inst.set_real_by_name("omega", 0.5 * (i + 1) as f64)
+        .unwrap();
     start(&mut inst);
     let vrs = [2, 3];
     let mut out = [0.0; 2];
     let mut trace = Vec::with_capacity(2000);
     for s in 0..2000 {
-        inst.set_real(&[1], &[(s % 7) as f64 * 0.1 * (i + 1) as f64]).unwrap();
+        inst.set_real(&[1], &[(s % 7) as f64 * 0.1 * (i + 1) as f64])
+            .unwrap();
         inst.do_step(s as f64 * H, H).unwrap();
         inst.get_real(&vrs, &mut out).unwrap();
         trace.push((out[0].to_bits(), out[1].to_bits()));
@@ -343,7 +383,9 @@ fn eight_instances_on_eight_threads_equal_sequential() {
     // The instances really differ from each other (so cross-talk would show).
     assert_ne!(sequential[0], sequential[1]);
     // Instances created on one thread and moved to others also work.
-    let instances: Vec<Instance> = (0..8).map(|i| fmu.instantiate(&format!("moved-{i}")).unwrap()).collect();
+    let instances: Vec<Instance> = (0..8)
+        .map(|i| fmu.instantiate(&format!("moved-{i}")).unwrap())
+        .collect();
     let xs: Vec<f64> = std::thread::scope(|s| {
         let hs: Vec<_> = instances
             .into_iter()
@@ -365,7 +407,10 @@ fn cpg_outputs_rad(unit: AngleUnit) -> Vec<[f64; 8]> {
     let f = fixture(&CFmuOptions::cpg(unit));
     let fmu = open(&f);
     let md = fmu.model_description();
-    let vrs: Vec<u32> = JOINTS.iter().map(|n| md.variable(n).unwrap().value_reference).collect();
+    let vrs: Vec<u32> = JOINTS
+        .iter()
+        .map(|n| md.variable(n).unwrap().value_reference)
+        .collect();
     let factors: Vec<(f64, f64)> = JOINTS
         .iter()
         .map(|n| md.si_factor(md.variable(n).unwrap()).unwrap())
@@ -390,7 +435,13 @@ fn cpg_outputs_rad(unit: AngleUnit) -> Vec<[f64; 8]> {
         for j in 0..8 {
             rad[j] = factors[j].0 * raw[j] + factors[j].1;
             let want = cpg_expected_deg(j, t, 25.0).to_radians();
-            assert!((rad[j] - want).abs() < 1e-12, "{:?} {} at {t}: {} vs {want}", unit, JOINTS[j], rad[j]);
+            assert!(
+                (rad[j] - want).abs() < 1e-12,
+                "{:?} {} at {t}: {} vs {want}",
+                unit,
+                JOINTS[j],
+                rad[j]
+            );
         }
         rows.push(rad);
     }
@@ -480,12 +531,65 @@ fn write_with_start_values_round_trip() {
     assert_eq!(k.start, Some(StartValue::Real(4.5)));
 
     // Errors.
-    let bad = |starts: &[(&str, f64)]| write_with_start_values(&f.fmu_path, &dst, starts).unwrap_err();
-    assert!(matches!(bad(&[("kk", 1.0)]), FmiError::UnknownVariable { .. }));
-    assert!(matches!(bad(&[("k", 1000.0)]), FmiError::BadStartValue { .. }));
-    assert!(matches!(bad(&[("k", f64::NAN)]), FmiError::BadStartValue { .. }));
+    let bad =
+        |starts: &[(&str, f64)]| write_with_start_values(&f.fmu_path, &dst, starts).unwrap_err();
+    assert!(matches!(
+        bad(&[("kk", 1.0)]),
+        FmiError::UnknownVariable { .. }
+    ));
+    assert!(matches!(
+        bad(&[("k", 1000.0)]),
+        FmiError::BadStartValue { .. }
+    ));
+    assert!(matches!(
+        bad(&[("k", f64::NAN)]),
+        FmiError::BadStartValue { .. }
+    ));
     assert!(matches!(bad(&[("y", 1.0)]), FmiError::BadStartValue { .. }));
     assert!(matches!(bad(&[("label", 1.0)]), FmiError::WrongType { .. }));
     // The failed calls left the earlier output intact.
     assert_eq!(read_entries(&dst).len(), after.len());
+}
+
+#[test]
+fn instances_are_freed_exactly_once() {
+    let f = fixture(&CFmuOptions::default());
+    let fmu = open(&f);
+    let live = |inst: &mut Instance| inst.get_integer_by_name("live_instances").unwrap();
+    let mut a = fmu.instantiate("a").unwrap();
+    let b = fmu.instantiate("b").unwrap();
+    let mut c = fmu.instantiate("c").unwrap();
+    assert_eq!(live(&mut a), 3);
+    drop(b);
+    assert_eq!(live(&mut a), 2);
+    start(&mut c);
+    let state = c.get_state().unwrap();
+    drop(c);
+    // The state still needs its component: not freed yet.
+    assert_eq!(live(&mut a), 2);
+    drop(state);
+    assert_eq!(live(&mut a), 1);
+    let failed = fmu.instantiate("bad\0name");
+    assert!(matches!(failed, Err(FmiError::NulInString { .. })));
+    assert_eq!(live(&mut a), 1);
+}
+
+#[test]
+fn warnings_are_logged_not_errors() {
+    let f = fixture(&CFmuOptions {
+        warn_step_at: Some(0.01),
+        ..CFmuOptions::default()
+    });
+    let fmu = open(&f);
+    let mut inst = fmu.instantiate("warn").unwrap();
+    start(&mut inst);
+    for i in 0..20 {
+        inst.do_step(i as f64 * H, H).unwrap();
+    }
+    assert_eq!(inst.get_integer_by_name("steps").unwrap(), 20);
+    let msgs = inst.recent_messages();
+    assert_eq!(
+        msgs,
+        vec!["[logStatusWarning] step at t=0.01 is suspicious but done".to_string()]
+    );
 }

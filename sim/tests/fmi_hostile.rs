@@ -5,7 +5,9 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use common::{CFmuOptions, build_c_fmu, c_fmu_entries, list_tree, model_description_xml, write_zip};
+use common::{
+    CFmuOptions, build_c_fmu, c_fmu_entries, list_tree, model_description_xml, write_zip,
+};
 use sim::fmi::{FmiError, FmiStatus, Fmu, OpenOptions, REQUIRED_SYMBOLS, first_non_finite};
 
 /// A test area: `base/a/b/root` is the extraction root, so `../../evil` from a folder inside `root`
@@ -81,14 +83,14 @@ fn truncated_zip() {
         let p = a.build.join(format!("cut{cut}.fmu"));
         std::fs::write(&p, &bytes[..cut]).unwrap();
         let err = open_err(&a, &p);
-        assert!(matches!(err, FmiError::TruncatedZip { .. }), "cut {cut}: {err:?}");
+        assert!(
+            matches!(err, FmiError::TruncatedZip { .. }),
+            "cut {cut}: {err:?}"
+        );
     }
     // Central directory intact but the compressed data of an entry damaged: the CRC check catches it.
     let mut damaged = bytes.clone();
-    let pos = damaged
-        .windows(4)
-        .position(|w| w == b"PK\x03\x04")
-        .unwrap();
+    let pos = damaged.windows(4).position(|w| w == b"PK\x03\x04").unwrap();
     // Flip bytes well inside the first entry's data (after its local header).
     for b in &mut damaged[pos + 80..pos + 120] {
         *b ^= 0x5a;
@@ -103,7 +105,11 @@ fn truncated_zip() {
 fn parent_dir_entry_is_rejected_and_nothing_escapes() {
     let a = area();
     for name in ["../../evil", "resources/../../../evil", "../../../../evil"] {
-        let p = fmu_with(&a, "dotdot.fmu", vec![(name.to_string(), b"pwned".to_vec())]);
+        let p = fmu_with(
+            &a,
+            "dotdot.fmu",
+            vec![(name.to_string(), b"pwned".to_vec())],
+        );
         match open_err(&a, &p) {
             FmiError::UnsafeEntry { entry, .. } => assert_eq!(entry, name),
             other => panic!("expected UnsafeEntry, got {other:?}"),
@@ -146,7 +152,8 @@ fn symlink_entry_is_rejected() {
         zip.start_file(name, opts).unwrap();
         zip.write_all(&data).unwrap();
     }
-    zip.add_symlink("resources/passwd", "/etc/passwd", opts).unwrap();
+    zip.add_symlink("resources/passwd", "/etc/passwd", opts)
+        .unwrap();
     zip.finish().unwrap();
     match open_err(&a, &p) {
         FmiError::UnsafeEntry { entry, reason, .. } => {
@@ -160,7 +167,11 @@ fn symlink_entry_is_rejected() {
 #[test]
 fn extraction_size_is_bounded() {
     let a = area();
-    let p = fmu_with(&a, "big.fmu", vec![("resources/zeros.bin".to_string(), vec![0u8; 4 << 20])]);
+    let p = fmu_with(
+        &a,
+        "big.fmu",
+        vec![("resources/zeros.bin".to_string(), vec![0u8; 4 << 20])],
+    );
     let before = list_tree(&a.base);
     let err = Fmu::open_with(
         &p,
@@ -170,7 +181,10 @@ fn extraction_size_is_bounded() {
         },
     )
     .unwrap_err();
-    assert!(matches!(err, FmiError::TooLarge { limit, .. } if limit == 1 << 20), "{err:?}");
+    assert!(
+        matches!(err, FmiError::TooLarge { limit, .. } if limit == 1 << 20),
+        "{err:?}"
+    );
     assert_eq!(list_tree(&a.base), before);
     // The same archive is fine with the default bound.
     let fmu = Fmu::open_with(&p, &options(&a)).unwrap();
@@ -188,7 +202,10 @@ fn missing_model_description() {
             ..CFmuOptions::default()
         },
     );
-    assert!(matches!(open_err(&a, &p), FmiError::MissingModelDescription { .. }));
+    assert!(matches!(
+        open_err(&a, &p),
+        FmiError::MissingModelDescription { .. }
+    ));
 }
 
 #[test]
@@ -199,7 +216,11 @@ fn malformed_xml_reports_position() {
         ..CFmuOptions::default()
     };
     let xml = model_description_xml(&o);
-    let bad_line = xml.lines().position(|l| l.contains("</ModelVariable>")).unwrap() + 1;
+    let bad_line = xml
+        .lines()
+        .position(|l| l.contains("</ModelVariable>"))
+        .unwrap()
+        + 1;
     let p = build_c_fmu(&a.build, &o);
     match open_err(&a, &p) {
         FmiError::MalformedXml { line, message, .. } => {
@@ -238,7 +259,13 @@ fn model_exchange_only() {
     );
     let err = open_err(&a, &p);
     assert!(err.to_string().contains("Model Exchange only"), "{err}");
-    assert!(matches!(err, FmiError::NoCoSimulation { model_exchange: true, .. }));
+    assert!(matches!(
+        err,
+        FmiError::NoCoSimulation {
+            model_exchange: true,
+            ..
+        }
+    ));
 }
 
 #[test]
@@ -252,7 +279,9 @@ fn missing_binary() {
         },
     );
     match open_err(&a, &p) {
-        FmiError::MissingBinary { expected, .. } => assert_eq!(expected, "binaries/linux64/cfmu.so"),
+        FmiError::MissingBinary { expected, .. } => {
+            assert_eq!(expected, "binaries/linux64/cfmu.so")
+        }
         other => panic!("expected MissingBinary, got {other:?}"),
     }
 }
@@ -267,7 +296,10 @@ fn binary_that_is_not_a_library() {
             ..CFmuOptions::default()
         },
     );
-    entries.push(("binaries/linux64/cfmu.so".to_string(), b"\x7fELF garbage".to_vec()));
+    entries.push((
+        "binaries/linux64/cfmu.so".to_string(),
+        b"\x7fELF garbage".to_vec(),
+    ));
     let p = a.build.join("garbage.fmu");
     write_zip(&p, &entries);
     assert!(matches!(open_err(&a, &p), FmiError::LoadLibrary { .. }));
@@ -313,7 +345,9 @@ fn wrong_guid() {
         } => {
             assert_eq!(instance_name, "guid-test");
             assert!(
-                messages.iter().any(|m| m.contains("wrong GUID \"{00000000-wrong}\"")),
+                messages
+                    .iter()
+                    .any(|m| m.contains("wrong GUID \"{00000000-wrong}\"")),
                 "{messages:?}"
             );
         }

@@ -169,12 +169,13 @@ pub(crate) fn extract(path: &Path, options: &OpenOptions) -> Result<tempfile::Te
                 }
             })?;
         let remaining = limit - written;
-        let copied = std::io::copy(&mut (&mut entry).take(remaining + 1), &mut out).map_err(|e| {
-            FmiError::TruncatedZip {
-                path: path.to_path_buf(),
-                detail: format!("while inflating '{}': {e}", rel.display()),
-            }
-        })?;
+        let copied =
+            std::io::copy(&mut (&mut entry).take(remaining + 1), &mut out).map_err(|e| {
+                FmiError::TruncatedZip {
+                    path: path.to_path_buf(),
+                    detail: format!("while inflating '{}': {e}", rel.display()),
+                }
+            })?;
         written += copied;
         if written > limit {
             return Err(FmiError::TooLarge {
@@ -203,16 +204,18 @@ pub fn write_with_start_values(
         detail: e.to_string(),
     };
     let xml = {
-        let mut entry = zip
-            .by_name("modelDescription.xml")
-            .map_err(|_| FmiError::MissingModelDescription {
-                archive: src.to_path_buf(),
-            })?;
+        let mut entry =
+            zip.by_name("modelDescription.xml")
+                .map_err(|_| FmiError::MissingModelDescription {
+                    archive: src.to_path_buf(),
+                })?;
         let mut xml = String::new();
-        entry.read_to_string(&mut xml).map_err(|e| FmiError::TruncatedZip {
-            path: src.to_path_buf(),
-            detail: format!("while reading modelDescription.xml: {e}"),
-        })?;
+        entry
+            .read_to_string(&mut xml)
+            .map_err(|e| FmiError::TruncatedZip {
+                path: src.to_path_buf(),
+                detail: format!("while reading modelDescription.xml: {e}"),
+            })?;
         xml
     };
     let md = ModelDescription::parse(&xml)?;
@@ -273,9 +276,7 @@ pub fn write_with_start_values(
             writer
                 .start_file("modelDescription.xml", options)
                 .map_err(truncated)?;
-            writer
-                .write_all(new_xml.as_bytes())
-                .map_err(io_err(dst))?;
+            writer.write_all(new_xml.as_bytes()).map_err(io_err(dst))?;
         } else {
             writer.raw_copy_file(entry).map_err(truncated)?;
         }
@@ -307,7 +308,8 @@ fn replace_starts(xml: &str, replacements: &HashMap<&str, String>) -> Result<Str
     let mut writer = quick_xml::Writer::new(Vec::with_capacity(xml.len() + 64));
     let mut current: Option<String> = None;
     let malformed = |reader: &quick_xml::Reader<&[u8]>, e: String| {
-        let (line, column) = super::model_description::line_column(xml, reader.error_position() as usize);
+        let (line, column) =
+            super::model_description::line_column(xml, reader.error_position() as usize);
         FmiError::MalformedXml {
             line,
             column,
@@ -342,7 +344,8 @@ fn replace_starts(xml: &str, replacements: &HashMap<&str, String>) -> Result<Str
             .write_event(event)
             .map_err(|e| malformed(&reader, e.to_string()))?;
     }
-    String::from_utf8(writer.into_inner()).map_err(|e| FmiError::InvalidModelDescription(e.to_string()))
+    String::from_utf8(writer.into_inner())
+        .map_err(|e| FmiError::InvalidModelDescription(e.to_string()))
 }
 
 fn rewrite<'a>(
@@ -378,12 +381,30 @@ mod tests {
     #[test]
     fn entry_names_are_vetted() {
         let a = Path::new("x.fmu");
-        assert!(safe_relative_path(a, "binaries/linux64/m.so").unwrap().is_some());
-        assert!(safe_relative_path(a, "./modelDescription.xml").unwrap().is_some());
+        assert!(
+            safe_relative_path(a, "binaries/linux64/m.so")
+                .unwrap()
+                .is_some()
+        );
+        assert!(
+            safe_relative_path(a, "./modelDescription.xml")
+                .unwrap()
+                .is_some()
+        );
         assert!(safe_relative_path(a, "resources/").unwrap().is_some());
-        for bad in ["../../evil", "a/../../b", "/etc/passwd", "..\\evil", "C:/x", "\\abs"] {
+        for bad in [
+            "../../evil",
+            "a/../../b",
+            "/etc/passwd",
+            "..\\evil",
+            "C:/x",
+            "\\abs",
+        ] {
             assert!(
-                matches!(safe_relative_path(a, bad), Err(FmiError::UnsafeEntry { .. })),
+                matches!(
+                    safe_relative_path(a, bad),
+                    Err(FmiError::UnsafeEntry { .. })
+                ),
                 "{bad} accepted"
             );
         }
@@ -391,7 +412,16 @@ mod tests {
 
     #[test]
     fn format_real_round_trips() {
-        for v in [0.0, 1.0, -10.5, 0.1, 1e-300, 6.02214076e23, 900.0, 1.0 / 3.0] {
+        for v in [
+            0.0,
+            1.0,
+            -10.5,
+            0.1,
+            1e-300,
+            6.02214076e23,
+            900.0,
+            1.0 / 3.0,
+        ] {
             assert_eq!(format_real(v).parse::<f64>().unwrap(), v);
         }
     }

@@ -84,7 +84,9 @@ pub enum FmiError {
         path: PathBuf,
     },
     /// The file starts like a zip but its directory or an entry cannot be read.
-    #[error("{path} is a truncated or corrupt zip archive ({detail}): re-export or re-download the FMU")]
+    #[error(
+        "{path} is a truncated or corrupt zip archive ({detail}): re-export or re-download the FMU"
+    )]
     TruncatedZip {
         /// The archive.
         path: PathBuf,
@@ -112,7 +114,9 @@ pub enum FmiError {
         limit: u64,
     },
     /// `modelDescription.xml` is not at the root of the archive.
-    #[error("{archive} has no modelDescription.xml at its root: not an FMU, or packed one folder too deep")]
+    #[error(
+        "{archive} has no modelDescription.xml at its root: not an FMU, or packed one folder too deep"
+    )]
     MissingModelDescription {
         /// The archive.
         archive: PathBuf,
@@ -131,7 +135,9 @@ pub enum FmiError {
     #[error("invalid modelDescription.xml: {0}")]
     InvalidModelDescription(String),
     /// `fmiVersion` is not 2.0.
-    #[error("unsupported fmiVersion \"{found}\": this importer needs FMI 2.0; export the model as FMI 2.0")]
+    #[error(
+        "unsupported fmiVersion \"{found}\": this importer needs FMI 2.0; export the model as FMI 2.0"
+    )]
     UnsupportedVersion {
         /// The value found.
         found: String,
@@ -148,7 +154,9 @@ pub enum FmiError {
         model_exchange: bool,
     },
     /// The binary for this platform is missing.
-    #[error("{archive} has no binary for this platform: expected {expected} (the FMU must be built for linux64)")]
+    #[error(
+        "{archive} has no binary for this platform: expected {expected} (the FMU must be built for linux64)"
+    )]
     MissingBinary {
         /// The archive.
         archive: PathBuf,
@@ -156,7 +164,9 @@ pub enum FmiError {
         expected: String,
     },
     /// `dlopen` failed.
-    #[error("cannot load {path}: {message} (wrong architecture or missing dependency? try `ldd` on it)")]
+    #[error(
+        "cannot load {path}: {message} (wrong architecture or missing dependency? try `ldd` on it)"
+    )]
     LoadLibrary {
         /// The shared library.
         path: PathBuf,
@@ -164,7 +174,9 @@ pub enum FmiError {
         message: String,
     },
     /// A required fmi2 function is not exported.
-    #[error("{path} does not export {symbol}: every FMI 2.0 Co-Simulation function must be exported")]
+    #[error(
+        "{path} does not export {symbol}: every FMI 2.0 Co-Simulation function must be exported"
+    )]
     MissingSymbol {
         /// The shared library.
         path: PathBuf,
@@ -172,7 +184,9 @@ pub enum FmiError {
         symbol: &'static str,
     },
     /// `fmi2GetVersion` of the binary is not 2.x.
-    #[error("{path} reports fmi2GetVersion() = \"{found}\", expected \"2.0\": binary and modelDescription disagree")]
+    #[error(
+        "{path} reports fmi2GetVersion() = \"{found}\", expected \"2.0\": binary and modelDescription disagree"
+    )]
     BinaryVersion {
         /// The shared library.
         path: PathBuf,
@@ -245,23 +259,31 @@ pub enum FmiError {
         messages: Vec<String>,
     },
     /// An earlier call returned fmi2Fatal, so no further calls are allowed on this instance.
-    #[error("instance '{instance_name}' returned fmi2Fatal earlier; it can only be dropped: open the FMU again")]
+    #[error(
+        "instance '{instance_name}' returned fmi2Fatal earlier; it can only be dropped: open the FMU again"
+    )]
     InstanceDead {
         /// The instance.
         instance_name: String,
     },
     /// A capability the call needs is not declared in modelDescription.xml.
-    #[error("this FMU does not declare {capability}=\"true\" in <CoSimulation>; the call is not available")]
+    #[error(
+        "this FMU does not declare {capability}=\"true\" in <CoSimulation>; the call is not available"
+    )]
     Unsupported {
         /// The capability attribute.
         capability: &'static str,
     },
     /// An FMU state was passed to an instance other than the one that made it.
-    #[error("this FMU state belongs to another instance; use it only with the instance it came from")]
+    #[error(
+        "this FMU state belongs to another instance; use it only with the instance it came from"
+    )]
     ForeignState,
     /// A value read from the FMU is NaN or infinite (for masters to report; the importer itself passes
     /// values through).
-    #[error("output '{name}' of the FMU is {value} (not finite) at t = {time} s: the model diverged")]
+    #[error(
+        "output '{name}' of the FMU is {value} (not finite) at t = {time} s: the model diverged"
+    )]
     NonFinite {
         /// The variable.
         name: String,
@@ -271,7 +293,9 @@ pub enum FmiError {
         time: f64,
     },
     /// The unit of a variable is used but not defined in UnitDefinitions, or has no BaseUnit.
-    #[error("unit '{unit}' of variable '{name}' {problem}: add it to <UnitDefinitions> with a <BaseUnit>")]
+    #[error(
+        "unit '{unit}' of variable '{name}' {problem}: add it to <UnitDefinitions> with a <BaseUnit>"
+    )]
     UnitNotConvertible {
         /// The variable.
         name: String,

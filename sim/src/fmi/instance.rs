@@ -8,7 +8,7 @@ use std::sync::{Arc, Mutex, MutexGuard};
 
 use fmi_sys::fmi2;
 
-use super::model_description::{Causality, Initial, ScalarVariable, VariableType, Variability};
+use super::model_description::{Causality, Initial, ScalarVariable, Variability, VariableType};
 use super::{FmiError, FmiStatus, Fmu};
 
 unsafe extern "C" {
@@ -174,7 +174,9 @@ pub struct Instance {
 
 impl std::fmt::Debug for Instance {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Instance").field("name", &self.comp.name).finish()
+        f.debug_struct("Instance")
+            .field("name", &self.comp.name)
+            .finish()
     }
 }
 
@@ -233,7 +235,9 @@ const BOOL_CHUNK: usize = 64;
 impl Instance {
     pub(crate) fn new(fmu: Arc<Fmu>, instance_name: &str) -> Result<Instance, FmiError> {
         let c_name = to_c_string(instance_name, || format!("instance name '{instance_name}'"))?;
-        let guid = to_c_string(&fmu.model_description().guid, || "the FMU's guid".to_string())?;
+        let guid = to_c_string(&fmu.model_description().guid, || {
+            "the FMU's guid".to_string()
+        })?;
         let resources = to_c_string(fmu.resource_uri(), || "the resource path".to_string())?;
         let sink = Box::new(LogSink::new(instance_name));
         let callbacks = Box::new(Callbacks(fmi2::fmi2CallbackFunctions {
@@ -589,7 +593,9 @@ impl Instance {
             ptr: std::ptr::null_mut(),
         };
         let ptr = &mut state.ptr;
-        self.call("fmi2GetFMUstate", |f, c| unsafe { (f.get_fmu_state)(c, ptr) })?;
+        self.call("fmi2GetFMUstate", |f, c| unsafe {
+            (f.get_fmu_state)(c, ptr)
+        })?;
         if state.ptr.is_null() {
             return Err(FmiError::Status {
                 function: "fmi2GetFMUstate",
@@ -604,7 +610,9 @@ impl Instance {
     pub fn update_state(&mut self, state: &mut FmuState) -> Result<(), FmiError> {
         self.check_own(state)?;
         let ptr = &mut state.ptr;
-        self.call("fmi2GetFMUstate", |f, c| unsafe { (f.get_fmu_state)(c, ptr) })
+        self.call("fmi2GetFMUstate", |f, c| unsafe {
+            (f.get_fmu_state)(c, ptr)
+        })
     }
 
     /// `fmi2SetFMUstate`: restore a state taken from this instance.

@@ -101,12 +101,13 @@ impl Library {
     pub(crate) fn load(path: &Path) -> Result<Library, FmiError> {
         use libloading::os::unix::{Library as UnixLibrary, RTLD_LOCAL, RTLD_NOW};
         // SAFETY: loading runs the library's initialisers; an FMU is code we chose to run.
-        let lib: libloading::Library = unsafe { UnixLibrary::open(Some(path), RTLD_NOW | RTLD_LOCAL) }
-            .map_err(|e| FmiError::LoadLibrary {
-                path: path.to_path_buf(),
-                message: e.to_string(),
-            })?
-            .into();
+        let lib: libloading::Library =
+            unsafe { UnixLibrary::open(Some(path), RTLD_NOW | RTLD_LOCAL) }
+                .map_err(|e| FmiError::LoadLibrary {
+                    path: path.to_path_buf(),
+                    message: e.to_string(),
+                })?
+                .into();
         let functions = Functions::resolve(&lib, path)?;
         // SAFETY: resolved above; fmi2GetVersion takes no arguments and returns a static C string.
         let version = unsafe { (functions.get_version)() };

@@ -23,11 +23,12 @@ pub use error::{FmiError, FmiStatus};
 pub use instance::{FmuState, Instance};
 pub use model_description::{
     BaseUnit, Causality, CoSimulation, DefaultExperiment, Initial, LogCategory, ModelDescription,
-    ModelStructure, ScalarVariable, SimpleType, StartValue, Unit, Unknown, VariableType, Variability,
+    ModelStructure, ScalarVariable, SimpleType, StartValue, Unit, Unknown, Variability,
+    VariableType,
 };
 
-pub use library::REQUIRED_SYMBOLS;
 use library::Library;
+pub use library::REQUIRED_SYMBOLS;
 
 /// Options for [`Fmu::open_with`].
 #[derive(Debug, Clone)]

@@ -336,7 +336,11 @@ impl ModelDescription {
             })
             .collect();
         scored.sort();
-        scored.into_iter().take(5).map(|(_, n)| n.to_string()).collect()
+        scored
+            .into_iter()
+            .take(5)
+            .map(|(_, n)| n.to_string())
+            .collect()
     }
 
     /// The unit of a variable: its own `unit`, else that of its `declaredType`.
@@ -406,7 +410,10 @@ pub(crate) fn line_column(text: &str, offset: usize) -> (usize, usize) {
     let offset = offset.min(text.len());
     let before = &text.as_bytes()[..offset];
     let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
-    let line_start = before.iter().rposition(|&b| b == b'\n').map_or(0, |p| p + 1);
+    let line_start = before
+        .iter()
+        .rposition(|&b| b == b'\n')
+        .map_or(0, |p| p + 1);
     (line, offset - line_start + 1)
 }
 
@@ -433,7 +440,10 @@ impl Attrs {
     }
 
     fn get(&self, key: &str) -> Option<&str> {
-        self.list.iter().find(|(k, _)| k == key).map(|(_, v)| v.as_str())
+        self.list
+            .iter()
+            .find(|(k, _)| k == key)
+            .map(|(_, v)| v.as_str())
     }
 
     fn string(&self, key: &str) -> Option<String> {
@@ -475,7 +485,11 @@ impl Attrs {
 
     fn parse<T: std::str::FromStr>(&self, key: &str, what: &str) -> Result<Option<T>, FmiError> {
         self.get(key)
-            .map(|v| v.trim().parse::<T>().map_err(|_| self.invalid(key, v, what)))
+            .map(|v| {
+                v.trim()
+                    .parse::<T>()
+                    .map_err(|_| self.invalid(key, v, what))
+            })
             .transpose()
     }
 
@@ -530,9 +544,9 @@ impl Parser {
         config.check_end_names = true;
         loop {
             let pos = reader.buffer_position() as usize;
-            let event = reader.read_event().map_err(|err| {
-                malformed(xml, reader.error_position() as usize, err.to_string())
-            })?;
+            let event = reader
+                .read_event()
+                .map_err(|err| malformed(xml, reader.error_position() as usize, err.to_string()))?;
             match event {
                 Event::Start(e) => {
                     let attrs = Attrs::read(&e, xml, pos)?;
@@ -567,7 +581,9 @@ impl Parser {
     }
 
     fn md(&mut self) -> &mut ModelDescription {
-        self.md.as_mut().expect("root element parsed before children")
+        self.md
+            .as_mut()
+            .expect("root element parsed before children")
     }
 
     fn open(&mut self, a: Attrs) -> Result<(), FmiError> {
@@ -740,16 +756,15 @@ impl Parser {
     fn close(&mut self, name: &str) -> Result<(), FmiError> {
         if self.path_is(&["fmiModelDescription", "ModelVariables", "ScalarVariable"])
             && name == "ScalarVariable"
+            && let Some((attrs, var)) = self.var.take()
         {
-            if let Some((attrs, var)) = self.var.take() {
-                let var = var.ok_or_else(|| {
-                    FmiError::InvalidModelDescription(format!(
-                        "ScalarVariable '{}' has no type element (Real, Integer, Boolean, String or Enumeration)",
-                        attrs.get("name").unwrap_or("?")
-                    ))
-                })?;
-                self.md().model_variables.push(var);
-            }
+            let var = var.ok_or_else(|| {
+                FmiError::InvalidModelDescription(format!(
+                    "ScalarVariable '{}' has no type element (Real, Integer, Boolean, String or Enumeration)",
+                    attrs.get("name").unwrap_or("?")
+                ))
+            })?;
+            self.md().model_variables.push(var);
         }
         self.stack.pop();
         Ok(())
@@ -804,7 +819,8 @@ fn scalar_variable(
         None => None,
         Some(v) => Some(match var_type {
             VariableType::Real => StartValue::Real(
-                parse_xs_double(v).ok_or_else(|| t.invalid("start", v, "a floating-point number"))?,
+                parse_xs_double(v)
+                    .ok_or_else(|| t.invalid("start", v, "a floating-point number"))?,
             ),
             VariableType::Integer | VariableType::Enumeration => StartValue::Integer(
                 v.trim()
@@ -921,15 +937,24 @@ mod tests {
         assert!(cs.can_handle_variable_step && cs.can_get_and_set_state && !cs.can_serialize);
         assert_eq!(md.unit_definitions.len(), 3);
         assert_eq!(md.log_categories[0].name, "logAll");
-        assert_eq!(md.default_experiment.as_ref().unwrap().stop_time, Some(12.0));
+        assert_eq!(
+            md.default_experiment.as_ref().unwrap().stop_time,
+            Some(12.0)
+        );
         assert_eq!(md.model_variables.len(), 6);
         let k = md.variable("k").unwrap();
         assert_eq!(k.start, Some(StartValue::Real(2.5)));
         assert_eq!(k.max, Some(10.0));
         assert_eq!(k.description.as_deref(), Some("gain & more"));
         assert_eq!(k.initial, Some(Initial::Exact));
-        assert_eq!(md.variable("n").unwrap().start, Some(StartValue::Integer(-3)));
-        assert_eq!(md.variable("on").unwrap().start, Some(StartValue::Boolean(true)));
+        assert_eq!(
+            md.variable("n").unwrap().start,
+            Some(StartValue::Integer(-3))
+        );
+        assert_eq!(
+            md.variable("on").unwrap().start,
+            Some(StartValue::Boolean(true))
+        );
         assert_eq!(md.variable("on").unwrap().causality, Causality::Input);
         assert_eq!(md.model_structure.outputs[0].dependencies, Some(vec![1]));
         assert_eq!(md.model_structure.outputs[1].index, 5);
@@ -942,7 +967,10 @@ mod tests {
         let (f, o) = md.si_factor(md.variable("angle").unwrap()).unwrap();
         assert_eq!((f, o), (std::f64::consts::PI / 180.0, 0.0));
         assert_eq!(md.si_factor(md.variable("k").unwrap()).unwrap(), (1.0, 0.0));
-        assert_eq!(md.si_factor(md.variable("temp").unwrap()).unwrap(), (1.0, 273.15));
+        assert_eq!(
+            md.si_factor(md.variable("temp").unwrap()).unwrap(),
+            (1.0, 273.15)
+        );
         assert!(matches!(
             md.si_factor(md.variable("weird").unwrap()),
             Err(FmiError::UnitNotConvertible { .. })
@@ -971,7 +999,11 @@ mod tests {
         let broken = XML.replace("</ModelVariables>", "</ModelVariable>");
         match ModelDescription::parse(&broken) {
             Err(FmiError::MalformedXml { line, .. }) => {
-                let want = broken.lines().position(|l| l.contains("</ModelVariable>")).unwrap() + 1;
+                let want = broken
+                    .lines()
+                    .position(|l| l.contains("</ModelVariable>"))
+                    .unwrap()
+                    + 1;
                 assert_eq!(line, want);
             }
             other => panic!("expected MalformedXml, got {other:?}"),

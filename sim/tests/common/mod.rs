@@ -59,6 +59,9 @@ pub const FMI2_FUNCTIONS: [&str; 34] = [
     "fmi2GetStringStatus",
 ];
 
+/// Integer value reference reading the number of live instances of the binary (Linear model).
+pub const LIVE_VR: u32 = 1;
+
 /// Unit of the CPG-like model's joint outputs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum AngleUnit {
@@ -92,6 +95,8 @@ pub struct CFmuOptions {
     pub omit_symbol: Option<String>,
     /// doStep returns fmi2Error (with a logged message) once the communication point `t >= this`.
     pub fail_step_at: Option<f64>,
+    /// doStep returns fmi2Warning (with a logged message) at the communication point nearest this.
+    pub warn_step_at: Option<f64>,
     /// All Real outputs become NaN once `t >= this`.
     pub nan_after: Option<f64>,
     /// A variable left out of the XML (the CPG test for a missing joint output).
@@ -117,6 +122,7 @@ impl Default for CFmuOptions {
             xml_guid: None,
             omit_symbol: None,
             fail_step_at: None,
+            warn_step_at: None,
             nan_after: None,
             omit_variable: None,
             model_exchange_only: false,
@@ -152,7 +158,10 @@ pub fn cpg_expected_deg(j: usize, t: f64, amp_hip: f64) -> f64 {
 
 /// The GUID compiled into the binary for a model identifier.
 pub fn guid_for(model_identifier: &str) -> String {
-    format!("{{8c4e810f-3df3-4a00-8276-176fa3c9f0{}}}", model_identifier.len() % 10)
+    format!(
+        "{{8c4e810f-3df3-4a00-8276-176fa3c9f0{}}}",
+        model_identifier.len() % 10
+    )
 }
 
 struct Var {
@@ -223,6 +232,15 @@ fn model_code(o: &CFmuOptions) -> ModelCode {
                     )
                 },
                 var("steps", "Integer", 0, "output", "discrete", Some("calculated"), None),
+                var(
+                    "live_instances",
+                    "Integer",
+                    LIVE_VR,
+                    "output",
+                    "discrete",
+                    Some("calculated"),
+                    None,
+                ),
                 var("positive", "Boolean", 0, "output", "discrete", Some("calculated"), None),
                 var("label", "String", 0, "parameter", "fixed", Some("exact"), Some("hello".into())),
                 var("resource_uri", "String", 1, "output", "discrete", Some("calculated"), None),
@@ -316,6 +334,9 @@ typedef struct {
   char s[NS][512];
 } Model;
 
+/* Number of live instances of this binary: lets tests check fmi2FreeInstance is called exactly once. */
+static int g_live = 0;
+
 typedef struct {
   Model m;
   fmi2CallbackFunctions cb;
@@ -370,10 +391,14 @@ VIS_fmi2Instantiate fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type
   snprintf(c->name, sizeof c->name, "%s", name);
   snprintf(c->resources, sizeof c->resources, "%s", res ? res : "");
   set_start(c);
+  __atomic_add_fetch(&g_live, 1, __ATOMIC_SEQ_CST);
   return c;
 }
 
-VIS_fmi2FreeInstance void fmi2FreeInstance(fmi2Component c) { free(c); }
+VIS_fmi2FreeInstance void fmi2FreeInstance(fmi2Component c) {
+  if (c) __atomic_sub_fetch(&g_live, 1, __ATOMIC_SEQ_CST);
+  free(c);
+}
 
 VIS_fmi2SetupExperiment fmi2Status fmi2SetupExperiment(fmi2Component c_, fmi2Boolean tolDef, fmi2Real tol, fmi2Real start,
                                fmi2Boolean stopDef, fmi2Real stop) {
@@ -408,7 +433,10 @@ VIS_fmi2GetReal fmi2Status fmi2GetReal(fmi2Component c_, const fmi2ValueReferenc
 }
 VIS_fmi2GetInteger fmi2Status fmi2GetInteger(fmi2Component c_, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]) {
   Comp *c = c_;
-  for (size_t k = 0; k < n; ++k) { CHECK_VR(vr[k], NI, "fmi2GetInteger"); v[k] = c->m.i[vr[k]]; }
+  for (size_t k = 0; k < n; ++k) {
+    CHECK_VR(vr[k], NI, "fmi2GetInteger");
+    v[k] = vr[k] == LIVE_VR ? __atomic_load_n(&g_live, __ATOMIC_SEQ_CST) : c->m.i[vr[k]];
+  }
   return fmi2OK;
 }
 VIS_fmi2GetBoolean fmi2Status fmi2GetBoolean(fmi2Component c_, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]) {
@@ -510,10 +538,16 @@ VIS_fmi2DoStep fmi2Status fmi2DoStep(fmi2Component c_, fmi2Real t, fmi2Real h, f
     LOG(c, fmi2Error, "injected failure in instance %s: doStep at t=%.3f s (100%% on purpose)", c->name, t);
     c->mode = 4; return fmi2Error;
   }
+  fmi2Status status = fmi2OK;
+  if (WARN_STEP_AT >= 0.0 && fabs(t - WARN_STEP_AT) < 0.5 * h) {
+    c->cb.logger(c->cb.componentEnvironment, c->name, fmi2Warning, "logStatusWarning",
+                 "step at t=%g is suspicious but done", t);
+    status = fmi2Warning;
+  }
   STEP_CODE
   m->time = t + h;
   calc(c);
-  return fmi2OK;
+  return status;
 }
 VIS_fmi2CancelStep fmi2Status fmi2CancelStep(fmi2Component c_) { Comp *c = c_; LOG(c, fmi2Error, "no asynchronous steps"); return fmi2Error; }
 VIS_fmi2GetStatus fmi2Status fmi2GetStatus(fmi2Component c_, const fmi2StatusKind s, fmi2Status *v) { (void)c_; (void)s; (void)v; return fmi2Discard; }
@@ -536,8 +570,25 @@ fn c_source(o: &CFmuOptions, code: &ModelCode) -> String {
         writeln!(head, "#define VIS_{f} {vis}").unwrap();
     }
     writeln!(head, "#define GUID \"{}\"", guid_for(&o.model_identifier)).unwrap();
-    writeln!(head, "#define NAN_AFTER ({:?})", o.nan_after.unwrap_or(-1.0)).unwrap();
-    writeln!(head, "#define FAIL_STEP_AT ({:?})", o.fail_step_at.unwrap_or(-1.0)).unwrap();
+    writeln!(
+        head,
+        "#define NAN_AFTER ({:?})",
+        o.nan_after.unwrap_or(-1.0)
+    )
+    .unwrap();
+    writeln!(
+        head,
+        "#define FAIL_STEP_AT ({:?})",
+        o.fail_step_at.unwrap_or(-1.0)
+    )
+    .unwrap();
+    writeln!(
+        head,
+        "#define WARN_STEP_AT ({:?})",
+        o.warn_step_at.unwrap_or(-1.0)
+    )
+    .unwrap();
+    writeln!(head, "#define LIVE_VR {LIVE_VR}").unwrap();
     writeln!(head, "#define NAN_CODE {}", code.nan).unwrap();
     writeln!(head, "#define INIT_CODE {}", code.init).unwrap();
     writeln!(head, "#define STEP_CODE {}", code.step).unwrap();
@@ -553,7 +604,10 @@ pub fn model_description_xml(o: &CFmuOptions) -> String {
         .iter()
         .filter(|v| o.omit_variable.as_deref() != Some(v.name))
         .collect();
-    let guid = o.xml_guid.clone().unwrap_or_else(|| guid_for(&o.model_identifier));
+    let guid = o
+        .xml_guid
+        .clone()
+        .unwrap_or_else(|| guid_for(&o.model_identifier));
     let mut x = String::new();
     writeln!(x, r#"<?xml version="1.0" encoding="UTF-8"?>"#).unwrap();
     writeln!(
@@ -563,7 +617,12 @@ pub fn model_description_xml(o: &CFmuOptions) -> String {
     )
     .unwrap();
     if o.model_exchange_only {
-        writeln!(x, r#"  <ModelExchange modelIdentifier="{}"/>"#, o.model_identifier).unwrap();
+        writeln!(
+            x,
+            r#"  <ModelExchange modelIdentifier="{}"/>"#,
+            o.model_identifier
+        )
+        .unwrap();
     } else {
         writeln!(
             x,
@@ -633,7 +692,14 @@ pub fn compile_binary(dir: &Path, o: &CFmuOptions) -> PathBuf {
     std::fs::write(&src, c_source(o, &code)).unwrap();
     let so = dir.join(format!("{}.so", o.model_identifier));
     let out = Command::new("gcc")
-        .args(["-shared", "-fPIC", "-O2", "-Wall", "-fvisibility=hidden", "-o"])
+        .args([
+            "-shared",
+            "-fPIC",
+            "-O2",
+            "-Wall",
+            "-fvisibility=hidden",
+            "-o",
+        ])
         .arg(&so)
         .arg(&src)
         .arg("-lm")
@@ -699,7 +765,9 @@ pub fn build_c_fmu(dir: &Path, o: &CFmuOptions) -> PathBuf {
 /// Every file and folder below `dir`, relative, sorted.
 pub fn list_tree(dir: &Path) -> Vec<PathBuf> {
     fn walk(base: &Path, dir: &Path, out: &mut Vec<PathBuf>) {
-        let Ok(rd) = std::fs::read_dir(dir) else { return };
+        let Ok(rd) = std::fs::read_dir(dir) else {
+            return;
+        };
         for e in rd.flatten() {
             let p = e.path();
             out.push(p.strip_prefix(base).unwrap().to_path_buf());

@@ -1,0 +1,83 @@
+//! The 1 ms path (`set_real`, `do_step`, `get_real`) does not allocate: checked with a counting global
+//! allocator in this test binary.
+
+mod common;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use common::{CFmuOptions, build_c_fmu};
+use sim::fmi::{Fmu, OpenOptions};
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+}
+
+// SAFETY: forwards to the system allocator; only counts.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if COUNTING.with(Cell::get) {
+            ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        }
+        // SAFETY: same contract as ours.
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        // SAFETY: same contract as ours.
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn count<R>(f: impl FnOnce() -> R) -> (R, usize) {
+    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    COUNTING.with(|c| c.set(true));
+    let r = f();
+    COUNTING.with(|c| c.set(false));
+    (r, ALLOCATIONS.load(Ordering::Relaxed) - before)
+}
+
+#[test]
+fn step_loop_does_not_allocate() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = build_c_fmu(&dir.path().join("build"), &CFmuOptions::default());
+    let root = dir.path().join("root");
+    std::fs::create_dir(&root).unwrap();
+    let fmu = Fmu::open_with(
+        &p,
+        &OpenOptions {
+            temp_root: Some(root),
+            ..OpenOptions::default()
+        },
+    )
+    .unwrap();
+    let mut inst = fmu.instantiate("noalloc").unwrap();
+    inst.setup_experiment(None, 0.0, None).unwrap();
+    inst.enter_initialization_mode().unwrap();
+    inst.exit_initialization_mode().unwrap();
+    let h = 0.001;
+    let vrs = [2u32, 3];
+    let mut out = [0.0; 2];
+    let mut flags = [false];
+    let ((), n) = count(|| {
+        for i in 0..1000 {
+            inst.set_real(&[1], &[0.5]).unwrap();
+            inst.do_step(i as f64 * h, h).unwrap();
+            inst.get_real(&vrs, &mut out).unwrap();
+            inst.get_boolean(&[0], &mut flags).unwrap();
+        }
+    });
+    assert_eq!(n, 0, "{n} allocations in 1000 steps");
+    assert!((out[0] - 2.0).abs() < 1e-12);
+    // The counter works: an error path allocates (its message).
+    let (r, n) = count(|| inst.do_step(5.0, h));
+    assert!(r.is_err());
+    assert!(n > 0);
+}
