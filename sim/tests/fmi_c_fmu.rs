@@ -593,3 +593,69 @@ fn warnings_are_logged_not_errors() {
         vec!["[logStatusWarning] step at t=0.01 is suspicious but done".to_string()]
     );
 }
+
+/// Cross-check with fmpy (the FMI project's Python importer): the fixture FMUs pass `validate_fmu`, and
+/// fmpy's simulation of the linear FMU gives the same outputs as this importer. Needs `python3` with
+/// fmpy 0.3.32 (`pip install fmpy==0.3.32`), hence ignored by default: `cargo test -- --ignored`.
+#[test]
+#[ignore = "needs python3 with fmpy installed"]
+fn fixtures_pass_fmpy_validation_and_match_fmpy_simulation() {
+    let lin = fixture(&CFmuOptions::default());
+    let cpg = fixture(&CFmuOptions::cpg(AngleUnit::Rad));
+    let script = r#"
+import sys
+from fmpy import simulate_fmu
+from fmpy.validation import validate_fmu
+for p in validate_fmu(sys.argv[1]) + validate_fmu(sys.argv[2]):
+    print('PROBLEM', str(p).replace('\n', ' '))
+r = simulate_fmu(sys.argv[1], stop_time=1.0, output_interval=0.001,
+                 start_values={'k': 3.0, 'u': 0.25}, output=['x', 'y'])
+for row in r:
+    print('ROW', repr(float(row['time'])), repr(float(row['x'])), repr(float(row['y'])))
+"#;
+    let out = std::process::Command::new("python3")
+        .arg("-c")
+        .arg(script)
+        .arg(&lin.fmu_path)
+        .arg(&cpg.fmu_path)
+        .output()
+        .expect("python3 must be installed");
+    assert!(
+        out.status.success(),
+        "fmpy failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    let problems: Vec<&str> = text.lines().filter(|l| l.starts_with("PROBLEM")).collect();
+    assert!(
+        problems.is_empty(),
+        "fmpy validation problems: {problems:#?}"
+    );
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .filter_map(|l| l.strip_prefix("ROW "))
+        .map(|l| l.split(' ').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    let times: Vec<f64> = rows.iter().map(|r| r[0]).collect();
+    let xs: Vec<f64> = rows.iter().map(|r| r[1]).collect();
+    let ys: Vec<f64> = rows.iter().map(|r| r[2]).collect();
+    assert_eq!(times.len(), 1001);
+
+    let fmu = open(&lin);
+    let mut inst = fmu.instantiate("vs-fmpy").unwrap();
+    inst.setup_experiment(None, 0.0, Some(1.0)).unwrap();
+    inst.set_real_by_name("k", 3.0).unwrap();
+    inst.set_real_by_name("u", 0.25).unwrap();
+    inst.enter_initialization_mode().unwrap();
+    inst.exit_initialization_mode().unwrap();
+    let mut out = [0.0; 2];
+    inst.get_real(&[2, 3], &mut out).unwrap();
+    assert!((out[0] - xs[0]).abs() < 1e-9 && (out[1] - ys[0]).abs() < 1e-9);
+    for i in 0..1000 {
+        inst.do_step(i as f64 * H, H).unwrap();
+        inst.get_real(&[2, 3], &mut out).unwrap();
+        assert!((times[i + 1] - (i + 1) as f64 * H).abs() < 1e-9);
+        assert!((out[0] - xs[i + 1]).abs() < 1e-9, "x at step {i}");
+        assert!((out[1] - ys[i + 1]).abs() < 1e-9, "y at step {i}");
+    }
+}
