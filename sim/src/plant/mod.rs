@@ -1,0 +1,947 @@
+//! The Sony AIBO ERS-7 plant: the URDF model simulated by Rapier as one multibody (reduced
+//! coordinates) on a flat ground, with a position servo on every joint and the sensors the
+//! paper's robot would read.
+//!
+//! Build a [`Plant`] once with [`Plant::new`] (this parses the URDF), then for every evaluation
+//! call [`Plant::reset`], and in a loop [`Plant::set_targets`] and [`Plant::step`] (1 ms by
+//! default), reading [`Plant::sense`] whenever a sample is due.
+//!
+//! Conventions: world frame x forward (initial heading), y left, z up, SI units. Joint angles
+//! follow the URDF (= ERS-7) convention: fore J1 positive swings the paw forward, hind J1 positive
+//! swings it backward, J2 positive abducts outward, J3 positive flexes the knee.
+//!
+//! The servo on every joint is a PD controller solved implicitly by Rapier's constraint solver
+//! (`MotorModel::ForceBased`, so the gains are a true torque law, in N m/rad and N m s/rad),
+//! its torque capped at the joint's URDF `effort` (5.4542 N m on the ERS-7). The ERS-7 speed limit
+//! (URDF `velocity`) is respected by ramping the servo's internal reference towards the commanded
+//! target at most at that speed, with the ramp's velocity as the servo's velocity reference.
+
+pub mod model;
+
+use std::path::PathBuf;
+
+use rapier3d::prelude::*;
+use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
+
+use model::RobotSpec;
+
+/// Leg order everywhere: FL, FR, HL, HR.
+pub const LEGS: [&str; 4] = ["FL", "FR", "HL", "HR"];
+
+/// Standard gravity (m/s^2), used for the gravity vector and to express accelerations in g.
+pub const STANDARD_GRAVITY: f64 = 9.80665;
+
+/// Errors of the plant. Each message says what went wrong and what to do about it.
+#[derive(Debug, thiserror::Error)]
+pub enum PlantError {
+    /// The URDF file could not be read.
+    #[error(
+        "cannot read the URDF file {path}: {source}; check PlantConfig::urdf_path (the ERS-7 model is models/ers7.urdf)"
+    )]
+    UrdfRead {
+        /// The path that was tried.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The URDF text is not valid URDF XML.
+    #[error("the URDF file {path} is malformed: {message}; fix the XML or use models/ers7.urdf")]
+    UrdfParse {
+        /// The file.
+        path: PathBuf,
+        /// The parser's message.
+        message: String,
+    },
+    /// A link the plant needs is not in the URDF.
+    #[error("the URDF file {path} has no link named `{link}`; the plant needs a root link `trunk`")]
+    MissingLink {
+        /// The file.
+        path: PathBuf,
+        /// The missing link.
+        link: String,
+    },
+    /// A joint refers to a link that does not exist.
+    #[error("in the URDF file {path}, joint `{joint}` refers to link `{link}`, which is not defined; add the link or fix the name")]
+    JointLinkMissing {
+        /// The file.
+        path: PathBuf,
+        /// The joint.
+        joint: String,
+        /// The link it names.
+        link: String,
+    },
+    /// The links do not form a tree rooted at `trunk`.
+    #[error("in the URDF file {path}, link `{link}` is the child of more than one joint (or is the trunk); the links must form a tree rooted at `trunk`")]
+    NotATree {
+        /// The file.
+        path: PathBuf,
+        /// The offending link.
+        link: String,
+    },
+    /// A link has no positive mass.
+    #[error("in the URDF file {path}, link `{link}` has mass {mass}; every link needs an <inertial> with a positive mass")]
+    BadMass {
+        /// The file.
+        path: PathBuf,
+        /// The link.
+        link: String,
+        /// The mass found.
+        mass: f64,
+    },
+    /// A joint the plant drives is missing.
+    #[error("the URDF file {path} has no joint named `{joint}`; the plant expects revolute joints FL_J1..FL_J3, FR_J1.., HL_J1.., HR_J1..HR_J3 (see models/ers7.urdf)")]
+    MissingJoint {
+        /// The file.
+        path: PathBuf,
+        /// The missing joint.
+        joint: String,
+    },
+    /// A driven joint is not revolute.
+    #[error("in the URDF file {path}, joint `{joint}` is {found}, but the plant drives it as a revolute joint; make it type=\"revolute\"")]
+    WrongJointType {
+        /// The file.
+        path: PathBuf,
+        /// The joint.
+        joint: String,
+        /// The type found.
+        found: String,
+    },
+    /// A driven joint has unusable limits.
+    #[error("in the URDF file {path}, joint `{joint}` has unusable limits ({detail}); it needs finite lower < upper and positive effort and velocity")]
+    BadLimit {
+        /// The file.
+        path: PathBuf,
+        /// The joint.
+        joint: String,
+        /// The values found.
+        detail: String,
+    },
+    /// The lower-leg link has no (single) paw sphere.
+    #[error("in the URDF file {path}, link `{link}` (child of a J3 joint) needs exactly one <sphere> collision: the paw")]
+    MissingPaw {
+        /// The file.
+        path: PathBuf,
+        /// The link.
+        link: String,
+    },
+    /// A configuration value is out of range.
+    #[error("invalid plant configuration: {0}")]
+    InvalidConfig(String),
+    /// A joint target is NaN or infinite.
+    #[error("joint target {joint} = {value} is not a finite angle; targets must be finite, in rad")]
+    NonFiniteTarget {
+        /// The joint, e.g. `FL_J1`.
+        joint: String,
+        /// The value given.
+        value: f64,
+    },
+    /// The simulation produced a non-finite state.
+    #[error("the simulation diverged at t = {time} s ({what} is not finite); call reset(), and consider a smaller dt or more solver iterations")]
+    Diverged {
+        /// Simulation time of the failure.
+        time: f64,
+        /// Which quantity.
+        what: &'static str,
+    },
+}
+
+/// Joint angles (rad) indexed by [`LEGS`]: used both as servo targets and as measured angles.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct JointTargets {
+    /// J1 (hip pitch, "rotator"), driven by the CPG.
+    pub hip: [f64; 4],
+    /// J2 (abductor), held at 0 in the crawl.
+    pub abductor: [f64; 4],
+    /// J3 (knee).
+    pub knee: [f64; 4],
+}
+
+impl JointTargets {
+    /// All hips and abductors at 0 and every knee at `knee` (rad).
+    pub fn standing(knee: f64) -> Self {
+        Self {
+            hip: [0.0; 4],
+            abductor: [0.0; 4],
+            knee: [knee; 4],
+        }
+    }
+
+    /// Angle of leg `leg`, joint `joint` (0 = J1, 1 = J2, 2 = J3).
+    pub fn get(&self, leg: usize, joint: usize) -> f64 {
+        match joint {
+            0 => self.hip[leg],
+            1 => self.abductor[leg],
+            _ => self.knee[leg],
+        }
+    }
+
+    fn set(&mut self, leg: usize, joint: usize, v: f64) {
+        match joint {
+            0 => self.hip[leg] = v,
+            1 => self.abductor[leg] = v,
+            _ => self.knee[leg] = v,
+        }
+    }
+}
+
+/// What the robot senses at one instant. Plain arrays, world frame, SI units.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Sensors {
+    /// Simulation time (s).
+    pub time: f64,
+    /// Trunk frame origin (the body centre between the four hips) in the world (m).
+    pub trunk_position: [f64; 3],
+    /// Trunk orientation as roll, pitch, yaw (rad), Z-Y-X convention (R = Rz(yaw) Ry(pitch)
+    /// Rx(roll)). Positive pitch is nose down; positive roll lowers the right side.
+    pub orientation: [f64; 3],
+    /// Linear velocity of the trunk's centre of mass (m/s).
+    pub trunk_velocity: [f64; 3],
+    /// Linear acceleration of the trunk's centre of mass (m/s^2), world frame, gravity
+    /// excluded: the mean over the last [`PlantConfig::accel_window_steps`] steps, i.e. the
+    /// velocity change over that window divided by its duration (an accelerometer with a box
+    /// filter; add 9.80665 m/s^2 on z for what a real accelerometer reads at rest).
+    pub trunk_acceleration: [f64; 3],
+    /// Whole-robot centre of mass (m).
+    pub com: [f64; 3],
+    /// Paw sphere centres (m), [`LEGS`] order.
+    pub paw_position: [[f64; 3]; 4],
+    /// Whether each paw touches the ground (an active contact in Rapier's narrow phase).
+    pub paw_contact: [bool; 4],
+}
+
+/// Servo gains of the PD position servos (implicit, torque based).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ServoGains {
+    /// Proportional gain (N m/rad).
+    pub kp: f64,
+    /// Derivative gain (N m s/rad).
+    pub kd: f64,
+}
+
+/// Plant configuration. Every field is public; see [`PlantConfig::default`] for the values.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlantConfig {
+    /// Path of the URDF. Default: `models/ers7.urdf` next to the `sim` crate (absolute, from
+    /// the crate's build location).
+    pub urdf_path: PathBuf,
+    /// Time step (s). Default 0.001.
+    pub dt: f64,
+    /// Rapier solver iterations per step. Default 2 (see the crate README for the measurements
+    /// behind it: the standing and crawl tests pass with 2; 1 is cheaper but less accurate).
+    pub solver_iterations: usize,
+    /// Internal stabilization iterations per solver iteration. Default 1 (Rapier's default).
+    pub stabilization_iterations: usize,
+    /// Coulomb friction coefficient between paw and ground (both colliders get it, averaged).
+    /// Default 0.99, as in the Webots ERS-7 model.
+    pub friction: f64,
+    /// Restitution of all contacts. Default 0.0: Webots uses 0.5 but only above 0.01 m/s
+    /// impact speed; Rapier has no such threshold, and a bounce at every slow footfall is not
+    /// what the ERS-7 does. Set it on purpose if you want bouncing.
+    pub restitution: f64,
+    /// Servo gains for J1 (hip). Default kp 10 N m/rad, kd 0.1 N m s/rad (stiffer servos made
+    /// the standing robot chatter and creep with 2 solver iterations; see models/README.md).
+    pub hip_gains: ServoGains,
+    /// Servo gains for J2 (abductor). Default as the hip.
+    pub abductor_gains: ServoGains,
+    /// Servo gains for J3 (knee). Default as the hip.
+    pub knee_gains: ServoGains,
+    /// Cap on servo torque (N m); the smaller of this and the URDF `effort` is used.
+    /// Default 5.4542 (ERS-7).
+    pub max_torque: f64,
+    /// Whether to respect the URDF `velocity` limit by ramping the servo reference. Default true.
+    pub limit_speed: bool,
+    /// Viscous damping (N m s/rad) on every leg joint, besides the servo's kd. Rapier's default
+    /// multibody damping (0.1 on every rotation, the floating trunk included) is removed; this
+    /// puts back only joint damping, on purpose. Default 0.
+    pub joint_damping: f64,
+    /// Initial joint angles (rad). Default: hips and abductors 0, knees 30 deg.
+    pub initial_pose: JointTargets,
+    /// Clearance (m) between the lowest paw and the ground at reset. Default 0 (paws on the
+    /// ground, trunk pitched so that all four touch). Set e.g. 0.02 for a drop test.
+    pub drop_height: f64,
+    /// If true the trunk is fixed in the air (robot lifted), for servo tests. Default false.
+    pub fixed_trunk: bool,
+    /// Height (m) of the trunk origin when `fixed_trunk` is set. Default 0.3.
+    pub lifted_height: f64,
+    /// Steps over which [`Sensors::trunk_acceleration`] is averaged. Default 30 (= the 30 ms
+    /// sample interval at dt = 1 ms). Must be >= 1.
+    pub accel_window_steps: usize,
+}
+
+impl Default for PlantConfig {
+    fn default() -> Self {
+        let gains = ServoGains { kp: 10.0, kd: 0.1 };
+        Self {
+            urdf_path: PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../models/ers7.urdf")),
+            dt: 0.001,
+            solver_iterations: 2,
+            stabilization_iterations: 1,
+            friction: 0.99,
+            restitution: 0.0,
+            hip_gains: gains,
+            abductor_gains: gains,
+            knee_gains: gains,
+            max_torque: 5.4542,
+            limit_speed: true,
+            joint_damping: 0.0,
+            initial_pose: JointTargets::standing(30f64.to_radians()),
+            drop_height: 0.0,
+            fixed_trunk: false,
+            lifted_height: 0.3,
+            accel_window_steps: 30,
+        }
+    }
+}
+
+impl PlantConfig {
+    fn validate(&self) -> Result<(), PlantError> {
+        let bad = |m: String| Err(PlantError::InvalidConfig(m));
+        if !(self.dt.is_finite() && self.dt > 0.0 && self.dt <= 0.01) {
+            return bad(format!("dt = {} s; use a step in (0, 0.01] s, e.g. 0.001", self.dt));
+        }
+        if self.solver_iterations == 0 {
+            return bad("solver_iterations = 0; use at least 1".into());
+        }
+        if !(self.friction.is_finite() && self.friction >= 0.0) {
+            return bad(format!("friction = {}; use a value >= 0", self.friction));
+        }
+        if !(self.restitution.is_finite() && (0.0..=1.0).contains(&self.restitution)) {
+            return bad(format!("restitution = {}; use a value in [0, 1]", self.restitution));
+        }
+        for (n, g) in [
+            ("hip_gains", self.hip_gains),
+            ("abductor_gains", self.abductor_gains),
+            ("knee_gains", self.knee_gains),
+        ] {
+            if !(g.kp.is_finite() && g.kd.is_finite() && g.kp >= 0.0 && g.kd >= 0.0)
+                || g.kp + g.kd <= 0.0
+            {
+                return bad(format!(
+                    "{n} = kp {} kd {}; gains must be finite, >= 0, not both 0",
+                    g.kp, g.kd
+                ));
+            }
+        }
+        if !(self.max_torque.is_finite() && self.max_torque > 0.0) {
+            return bad(format!("max_torque = {}; use a positive torque", self.max_torque));
+        }
+        if !(self.joint_damping.is_finite() && self.joint_damping >= 0.0) {
+            return bad(format!("joint_damping = {}; use a value >= 0", self.joint_damping));
+        }
+        if !(self.drop_height.is_finite() && (0.0..=1.0).contains(&self.drop_height)) {
+            return bad(format!("drop_height = {} m; use [0, 1] m", self.drop_height));
+        }
+        if !(self.lifted_height.is_finite() && self.lifted_height > 0.0) {
+            return bad(format!("lifted_height = {} m; use a positive height", self.lifted_height));
+        }
+        if self.accel_window_steps == 0 {
+            return bad("accel_window_steps = 0; use at least 1".into());
+        }
+        Ok(())
+    }
+}
+
+/// One driven joint inside the multibody.
+#[derive(Clone, Copy, Debug)]
+struct JointSlot {
+    /// Link id inside the multibody.
+    link: usize,
+    lower: f64,
+    upper: f64,
+    max_speed: f64,
+    max_torque: f64,
+    gains: ServoGains,
+}
+
+/// The Rapier state that `reset` restores.
+#[derive(Clone)]
+struct World {
+    bodies: RigidBodySet,
+    colliders: ColliderSet,
+    impulse_joints: ImpulseJointSet,
+    multibodies: MultibodyJointSet,
+    islands: IslandManager,
+    broad_phase: BroadPhaseBvh,
+    narrow_phase: NarrowPhase,
+    ccd: CCDSolver,
+    soft_bodies: SoftBodySet,
+}
+
+/// The ERS-7 simulation. `Send`: use one per worker thread.
+pub struct Plant {
+    cfg: PlantConfig,
+    spec: RobotSpec,
+    world: World,
+    initial: World,
+    pipeline: PhysicsPipeline,
+    params: IntegrationParameters,
+    gravity: Vector,
+    multibody: MultibodyIndex,
+    trunk: RigidBodyHandle,
+    ground: ColliderHandle,
+    /// `[leg][joint]`.
+    joints: [[JointSlot; 3]; 4],
+    paw_body: [RigidBodyHandle; 4],
+    paw_collider: [ColliderHandle; 4],
+    paw_center: [Vector; 4],
+    /// (body, mass, local centre of mass) of every link, for the whole-robot CoM.
+    masses: Vec<(RigidBodyHandle, f64, Vector)>,
+    total_mass: f64,
+    targets: JointTargets,
+    /// Servo references (rate limited towards `targets`), `[leg][joint]`.
+    refs: [[f64; 3]; 4],
+    time: f64,
+    steps: u64,
+    /// Ring of the trunk CoM velocity over the last `accel_window_steps + 1` steps.
+    vel_ring: Vec<[f64; 3]>,
+    ring_head: usize,
+    ring_filled: usize,
+}
+
+fn v3(v: Vector) -> [f64; 3] {
+    [v.x as f64, v.y as f64, v.z as f64]
+}
+
+impl Plant {
+    /// Parses the URDF, builds the Rapier world and puts the robot in its initial pose.
+    pub fn new(cfg: PlantConfig) -> Result<Plant, PlantError> {
+        cfg.validate()?;
+        let spec = model::load(&cfg.urdf_path)?;
+        Self::from_spec(cfg, spec)
+    }
+
+    /// Like [`Plant::new`] but from URDF text (`cfg.urdf_path` is only used in messages, and
+    /// as the mesh directory, which this model does not use).
+    pub fn from_urdf_str(cfg: PlantConfig, urdf: &str) -> Result<Plant, PlantError> {
+        cfg.validate()?;
+        let spec = model::parse(urdf, &cfg.urdf_path)?;
+        Self::from_spec(cfg, spec)
+    }
+
+    fn from_spec(cfg: PlantConfig, spec: RobotSpec) -> Result<Plant, PlantError> {
+        let friction = cfg.friction as Real;
+        let restitution = cfg.restitution as Real;
+        let options = UrdfLoaderOptions {
+            create_colliders_from_collision_shapes: true,
+            create_colliders_from_visual_shapes: false,
+            apply_imported_mass_props: true,
+            enable_joint_collisions: false,
+            make_roots_fixed: cfg.fixed_trunk,
+            squeeze_empty_fixed_links: false,
+            collider_blueprint: ColliderBuilder::default()
+                .density(0.0)
+                .friction(friction)
+                .restitution(restitution),
+            rigid_body_blueprint: RigidBodyBuilder::dynamic().can_sleep(false),
+            ..Default::default()
+        };
+        let mesh_dir = cfg
+            .urdf_path
+            .parent()
+            .map(|p| p.to_path_buf())
+            .unwrap_or_default();
+        let urdf = UrdfRobot::from_robot(&spec.robot, options, &mesh_dir);
+        // Which loader link / joint is which URDF element.
+        let link_index_of = |name: &str| -> Option<usize> {
+            let urdf_idx = spec.robot.links.iter().position(|l| l.name == name)?;
+            urdf.links
+                .iter()
+                .position(|l| l.urdf_link_index == urdf_idx)
+        };
+        let trunk_i = link_index_of(model::TRUNK_LINK)
+            .ok_or_else(|| PlantError::InvalidConfig("loader dropped the trunk link".into()))?;
+        let mut joint_link_i = [[0usize; 3]; 4];
+        for (leg, specs) in spec.joints.iter().enumerate() {
+            for (j, js) in specs.iter().enumerate() {
+                joint_link_i[leg][j] = link_index_of(&js.child).ok_or_else(|| {
+                    PlantError::InvalidConfig(format!("loader dropped link {}", js.child))
+                })?;
+            }
+        }
+        let link_masses: Vec<(usize, f64, [f64; 3])> = spec
+            .robot
+            .links
+            .iter()
+            .filter_map(|l| {
+                link_index_of(&l.name)
+                    .map(|i| (i, l.inertial.mass.value, l.inertial.origin.xyz.0))
+            })
+            .collect();
+
+        let mut bodies = RigidBodySet::new();
+        let mut colliders = ColliderSet::new();
+        let mut multibodies = MultibodyJointSet::new();
+        let handles = urdf.insert_using_multibody_joints(
+            &mut bodies,
+            &mut colliders,
+            &mut multibodies,
+            UrdfMultibodyOptions::DISABLE_SELF_CONTACTS,
+        );
+        let trunk = handles.links[trunk_i].body;
+        let ground_body = bodies.insert(RigidBodyBuilder::fixed());
+        let ground = colliders.insert_with_parent(
+            ColliderBuilder::new(SharedShape::halfspace(Vector::Z))
+                .friction(friction)
+                .restitution(restitution),
+            ground_body,
+            &mut bodies,
+        );
+
+        let lower_body = |leg: usize| handles.links[joint_link_i[leg][2]].body;
+        let paw_body: [RigidBodyHandle; 4] = std::array::from_fn(lower_body);
+        let mut paw_collider = [ColliderHandle::invalid(); 4];
+        let mut paw_center = [Vector::ZERO; 4];
+        for leg in 0..4 {
+            let l = &handles.links[joint_link_i[leg][2]];
+            // The J3 child has exactly one collider: the paw sphere (checked in `model`).
+            let c = l.colliders.first().ok_or_else(|| {
+                PlantError::InvalidConfig(format!("paw collider of leg {} missing", LEGS[leg]))
+            })?;
+            paw_collider[leg] = c.handle;
+            let p = spec.paws[leg].center;
+            paw_center[leg] = Vector::new(p[0] as Real, p[1] as Real, p[2] as Real);
+        }
+        let masses: Vec<(RigidBodyHandle, f64, Vector)> = link_masses
+            .iter()
+            .map(|&(i, m, c)| {
+                (
+                    handles.links[i].body,
+                    m,
+                    Vector::new(c[0] as Real, c[1] as Real, c[2] as Real),
+                )
+            })
+            .collect();
+
+        let multibody = multibodies
+            .rigid_body_link(trunk)
+            .ok_or_else(|| PlantError::InvalidConfig("the trunk is not in a multibody".into()))?
+            .multibody;
+        let mut joints = [[JointSlot {
+            link: 0,
+            lower: 0.0,
+            upper: 0.0,
+            max_speed: 0.0,
+            max_torque: 0.0,
+            gains: cfg.hip_gains,
+        }; 3]; 4];
+        for leg in 0..4 {
+            for j in 0..3 {
+                let body = handles.links[joint_link_i[leg][j]].body;
+                let link = multibodies
+                    .rigid_body_link(body)
+                    .ok_or_else(|| {
+                        PlantError::InvalidConfig(format!(
+                            "joint {} is not part of the multibody",
+                            spec.joints[leg][j].name
+                        ))
+                    })?
+                    .id;
+                let js = &spec.joints[leg][j];
+                joints[leg][j] = JointSlot {
+                    link,
+                    lower: js.lower,
+                    upper: js.upper,
+                    max_speed: js.velocity,
+                    max_torque: js.effort.min(cfg.max_torque),
+                    gains: [cfg.hip_gains, cfg.abductor_gains, cfg.knee_gains][j],
+                };
+            }
+        }
+
+        let mut params = IntegrationParameters::default();
+        params.dt = cfg.dt as Real;
+        params.num_solver_iterations = cfg.solver_iterations;
+        params.num_internal_stabilization_iterations = cfg.stabilization_iterations;
+        // A standing robot creeps a few mm/s without friction in the bias pass (ers7.md).
+        params.friction_in_bias_pass = true;
+        // Nothing here is fast enough to tunnel: 1 ms steps, 17 mm paws.
+        params.max_ccd_substeps = 0;
+        // Contact recycling keeps contact points until a pair moved 5 cm: too coarse for paws
+        // that roll and lift every step, and ball-halfspace contacts are cheap to recompute.
+        params.contact_recycling = false;
+
+        let world = World {
+            bodies,
+            colliders,
+            impulse_joints: ImpulseJointSet::new(),
+            multibodies,
+            islands: IslandManager::new(),
+            broad_phase: BroadPhaseBvh::default(),
+            narrow_phase: NarrowPhase::new(),
+            ccd: CCDSolver::new(),
+            soft_bodies: SoftBodySet::default(),
+        };
+        let total_mass = spec.total_mass;
+        let window = cfg.accel_window_steps;
+        let mut plant = Plant {
+            initial: world.clone(),
+            world,
+            pipeline: PhysicsPipeline::new(),
+            params,
+            gravity: Vector::new(0.0, 0.0, -STANDARD_GRAVITY as Real),
+            multibody,
+            trunk,
+            ground,
+            joints,
+            paw_body,
+            paw_collider,
+            paw_center,
+            masses,
+            total_mass,
+            targets: cfg.initial_pose,
+            refs: [[0.0; 3]; 4],
+            time: 0.0,
+            steps: 0,
+            vel_ring: vec![[0.0; 3]; window + 1],
+            ring_head: 0,
+            ring_filled: 0,
+            cfg,
+            spec,
+        };
+        plant.check_targets(&plant.cfg.initial_pose.clone())?;
+        plant.pose_initial();
+        plant.initial = plant.world.clone();
+        plant.reset();
+        Ok(plant)
+    }
+
+    /// Puts the freshly built world in the initial pose: joint angles, trunk pitched so that
+    /// the paws are level, lowest paw `drop_height` above the ground; servo motors configured;
+    /// Rapier's default multibody damping replaced by `joint_damping`.
+    fn pose_initial(&mut self) {
+        let cfg = self.cfg.clone();
+        let w = &mut self.world;
+        let mb = w
+            .multibodies
+            .get_multibody_mut(self.multibody)
+            .expect("multibody exists");
+        // Damping: none on the root, `joint_damping` on the leg joints.
+        mb.damping_mut().fill(0.0);
+        let mut disp = vec![0.0 as Real; mb.ndofs()];
+        for leg in 0..4 {
+            for j in 0..3 {
+                let slot = self.joints[leg][j];
+                let link = mb.link(slot.link).expect("link exists");
+                let dof = link.assembly_id();
+                let q = cfg.initial_pose.get(leg, j).clamp(slot.lower, slot.upper);
+                disp[dof] = q as Real;
+                mb.damping_mut()[dof] = cfg.joint_damping as Real;
+                self.refs[leg][j] = q;
+            }
+        }
+        mb.apply_displacements(&disp);
+        // First with the trunk at the origin, to find where the paws are.
+        if !cfg.fixed_trunk {
+            w.bodies[self.trunk].set_position(Pose::IDENTITY, true);
+        } else {
+            w.bodies[self.trunk].set_position(
+                Pose::from_translation(Vector::new(0.0, 0.0, cfg.lifted_height as Real)),
+                true,
+            );
+        }
+        mb.forward_kinematics(&w.bodies, true);
+        mb.update_rigid_bodies(&mut w.bodies, true);
+        if !cfg.fixed_trunk {
+            // Level the paws: pitch the trunk about y so fore and hind paw centres are at the
+            // same height, then lower it so the lowest paw touches (plus drop_height).
+            let paw = |leg: usize, bodies: &RigidBodySet| {
+                bodies[self.paw_body[leg]].position() * self.paw_center[leg]
+            };
+            let fore = (paw(0, &w.bodies) + paw(1, &w.bodies)) * 0.5;
+            let hind = (paw(2, &w.bodies) + paw(3, &w.bodies)) * 0.5;
+            let d = fore - hind;
+            // Rotation about +y by `pitch` lowers the nose for pitch > 0; we need the paw line
+            // horizontal: rotate by the angle that brings d.z to 0.
+            let pitch = d.z.atan2(d.x);
+            let rot = Pose::from_rotation(Rotation::from_axis_angle(Vector::Y, pitch));
+            let mut min_z = Real::MAX;
+            for leg in 0..4 {
+                let p = rot * paw(leg, &w.bodies);
+                min_z = min_z.min(p.z - self.spec.paws[leg].radius as Real);
+            }
+            let lift = -min_z + cfg.drop_height as Real;
+            let pose = Pose::from_translation(Vector::new(0.0, 0.0, lift)) * rot;
+            w.bodies[self.trunk].set_position(pose, true);
+            mb.forward_kinematics(&w.bodies, true);
+            mb.update_rigid_bodies(&mut w.bodies, true);
+        }
+        // Servo motors at the initial pose.
+        for leg in 0..4 {
+            for j in 0..3 {
+                let slot = self.joints[leg][j];
+                let link = mb.link_mut(slot.link).expect("link exists");
+                let data = &mut link.joint.data;
+                data.set_motor_model(JointAxis::AngX, MotorModel::ForceBased);
+                data.set_motor(
+                    JointAxis::AngX,
+                    self.refs[leg][j] as Real,
+                    0.0,
+                    slot.gains.kp as Real,
+                    slot.gains.kd as Real,
+                );
+                data.set_motor_max_force(JointAxis::AngX, slot.max_torque as Real);
+            }
+        }
+    }
+
+    /// Back to the initial pose at t = 0, all velocities zero, contacts forgotten. Does not
+    /// reload the URDF. After `reset` the plant behaves bit for bit like a new one.
+    pub fn reset(&mut self) {
+        self.world.clone_from(&self.initial);
+        self.pipeline = PhysicsPipeline::new();
+        self.targets = self.cfg.initial_pose;
+        for leg in 0..4 {
+            for j in 0..3 {
+                let s = self.joints[leg][j];
+                self.refs[leg][j] = self.cfg.initial_pose.get(leg, j).clamp(s.lower, s.upper);
+            }
+        }
+        self.time = 0.0;
+        self.steps = 0;
+        self.vel_ring.iter_mut().for_each(|v| *v = [0.0; 3]);
+        self.ring_head = 0;
+        self.ring_filled = 0;
+        let v = v3(self.world.bodies[self.trunk].linvel());
+        self.push_velocity(v);
+    }
+
+    fn check_targets(&self, t: &JointTargets) -> Result<(), PlantError> {
+        for leg in 0..4 {
+            for j in 0..3 {
+                let v = t.get(leg, j);
+                if !v.is_finite() {
+                    return Err(PlantError::NonFiniteTarget {
+                        joint: self.spec.joints[leg][j].name.clone(),
+                        value: v,
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Sets the servo targets (rad, URDF/ERS-7 convention). Targets outside a joint's range are
+    /// clamped to it. A NaN or infinite target is an error and leaves the old targets in place.
+    pub fn set_targets(&mut self, targets: &JointTargets) -> Result<(), PlantError> {
+        self.check_targets(targets)?;
+        for leg in 0..4 {
+            for j in 0..3 {
+                let s = self.joints[leg][j];
+                self.targets
+                    .set(leg, j, targets.get(leg, j).clamp(s.lower, s.upper));
+            }
+        }
+        Ok(())
+    }
+
+    /// The current (clamped) servo targets.
+    pub fn targets(&self) -> JointTargets {
+        self.targets
+    }
+
+    /// Advances the simulation by one `dt`. Returns [`PlantError::Diverged`] if the state is no
+    /// longer finite (then call [`Plant::reset`]).
+    pub fn step(&mut self) -> Result<(), PlantError> {
+        let dt = self.cfg.dt;
+        let mb = self
+            .world
+            .multibodies
+            .get_multibody_mut(self.multibody)
+            .expect("multibody exists");
+        for leg in 0..4 {
+            for j in 0..3 {
+                let s = self.joints[leg][j];
+                let target = self.targets.get(leg, j);
+                let old = self.refs[leg][j];
+                let new = if self.cfg.limit_speed {
+                    let max = s.max_speed * dt;
+                    old + (target - old).clamp(-max, max)
+                } else {
+                    target
+                };
+                self.refs[leg][j] = new;
+                let vel = if self.cfg.limit_speed {
+                    (new - old) / dt
+                } else {
+                    0.0
+                };
+                let link = mb.link_mut(s.link).expect("link exists");
+                link.joint.data.set_motor(
+                    JointAxis::AngX,
+                    new as Real,
+                    vel as Real,
+                    s.gains.kp as Real,
+                    s.gains.kd as Real,
+                );
+            }
+        }
+        let w = &mut self.world;
+        self.pipeline.step(
+            self.gravity,
+            &self.params,
+            &mut w.islands,
+            &mut w.broad_phase,
+            &mut w.narrow_phase,
+            &mut w.bodies,
+            &mut w.colliders,
+            &mut w.impulse_joints,
+            &mut w.multibodies,
+            &mut w.soft_bodies,
+            &mut w.ccd,
+            &(),
+            &(),
+        );
+        self.steps += 1;
+        self.time = self.steps as f64 * dt;
+        let rb = &self.world.bodies[self.trunk];
+        let p = rb.translation();
+        if !(p.x.is_finite() && p.y.is_finite() && p.z.is_finite()) {
+            return Err(PlantError::Diverged {
+                time: self.time,
+                what: "trunk position",
+            });
+        }
+        let v = v3(rb.linvel());
+        if !v.iter().all(|x| x.is_finite()) {
+            return Err(PlantError::Diverged {
+                time: self.time,
+                what: "trunk velocity",
+            });
+        }
+        self.push_velocity(v);
+        Ok(())
+    }
+
+    fn push_velocity(&mut self, v: [f64; 3]) {
+        let n = self.vel_ring.len();
+        self.ring_head = (self.ring_head + 1) % n;
+        self.vel_ring[self.ring_head] = v;
+        self.ring_filled = (self.ring_filled + 1).min(n);
+    }
+
+    /// Simulation time (s) since the last reset.
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Number of steps since the last reset.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// The configuration this plant was built with.
+    pub fn config(&self) -> &PlantConfig {
+        &self.cfg
+    }
+
+    /// Total mass of the robot from the URDF (kg).
+    pub fn total_mass(&self) -> f64 {
+        self.total_mass
+    }
+
+    /// Measured joint angles (rad).
+    pub fn joint_angles(&self) -> JointTargets {
+        let mb = self
+            .world
+            .multibodies
+            .get_multibody(self.multibody)
+            .expect("multibody exists");
+        let mut out = JointTargets::default();
+        for leg in 0..4 {
+            for j in 0..3 {
+                let link = mb.link(self.joints[leg][j].link).expect("link exists");
+                out.set(leg, j, link.joint().coords()[3] as f64);
+            }
+        }
+        out
+    }
+
+    /// Measured joint speeds (rad/s).
+    pub fn joint_velocities(&self) -> JointTargets {
+        let mb = self
+            .world
+            .multibodies
+            .get_multibody(self.multibody)
+            .expect("multibody exists");
+        let mut out = JointTargets::default();
+        for leg in 0..4 {
+            for j in 0..3 {
+                let link = mb.link(self.joints[leg][j].link).expect("link exists");
+                out.set(leg, j, mb.joint_velocity(link)[0] as f64);
+            }
+        }
+        out
+    }
+
+    /// Reads all sensors.
+    pub fn sense(&self) -> Sensors {
+        let b = &self.world.bodies;
+        let trunk = &b[self.trunk];
+        let pos = trunk.position();
+        let r = pos.rotation;
+        let ex = r * Vector::X;
+        let ey = r * Vector::Y;
+        let ez = r * Vector::Z;
+        let pitch = (-(ex.z as f64)).clamp(-1.0, 1.0).asin();
+        let roll = (ey.z as f64).atan2(ez.z as f64);
+        let yaw = (ex.y as f64).atan2(ex.x as f64);
+
+        let mut com = [0.0f64; 3];
+        for &(h, m, c) in &self.masses {
+            let p = v3(b[h].position() * c);
+            for k in 0..3 {
+                com[k] += m * p[k];
+            }
+        }
+        for c in &mut com {
+            *c /= self.total_mass;
+        }
+        let mut paw_position = [[0.0; 3]; 4];
+        let mut paw_contact = [false; 4];
+        for leg in 0..4 {
+            paw_position[leg] = v3(b[self.paw_body[leg]].position() * self.paw_center[leg]);
+            paw_contact[leg] = self
+                .world
+                .narrow_phase
+                .contact_pair(self.ground, self.paw_collider[leg])
+                .is_some_and(|p| p.has_any_active_contact());
+        }
+        let n = self.vel_ring.len();
+        let span = self.ring_filled.saturating_sub(1).min(n - 1);
+        let mut acc = [0.0; 3];
+        if span > 0 {
+            let now = self.vel_ring[self.ring_head];
+            let then = self.vel_ring[(self.ring_head + n - span) % n];
+            let t = span as f64 * self.cfg.dt;
+            for k in 0..3 {
+                acc[k] = (now[k] - then[k]) / t;
+            }
+        }
+        Sensors {
+            time: self.time,
+            trunk_position: v3(pos.translation),
+            orientation: [roll, pitch, yaw],
+            trunk_velocity: v3(trunk.linvel()),
+            trunk_acceleration: acc,
+            com,
+            paw_position,
+            paw_contact,
+        }
+    }
+
+    /// Servo torque limit actually used for leg `leg`, joint `joint` (N m).
+    pub fn joint_max_torque(&self, leg: usize, joint: usize) -> f64 {
+        self.joints[leg][joint].max_torque
+    }
+
+    /// Joint range `(lower, upper)` (rad) of leg `leg`, joint `joint`, from the URDF.
+    pub fn joint_limits(&self, leg: usize, joint: usize) -> (f64, f64) {
+        let s = self.joints[leg][joint];
+        (s.lower, s.upper)
+    }
+
+    /// The checked robot description (URDF joints, paws, total mass).
+    pub fn spec(&self) -> &RobotSpec {
+        &self.spec
+    }
+}
