@@ -319,7 +319,8 @@ impl MetricsRecorder {
             self.accel[k].push(s.trunk_acceleration[k] / STANDARD_GRAVITY);
         }
         let com = [s.com[0], s.com[1]];
-        let paws: [Point2; 4] = std::array::from_fn(|i| [s.paw_position[i][0], s.paw_position[i][1]]);
+        let paws: [Point2; 4] =
+            std::array::from_fn(|i| [s.paw_position[i][0], s.paw_position[i][1]]);
         let wsm = stability_margin(com, &paws) * 1000.0;
         self.wsm_sum += wsm;
         self.wsm_min = self.wsm_min.min(wsm);
@@ -517,7 +518,11 @@ mod tests {
         assert!((m.wsm_mean - 50.0).abs() < 1e-6, "{}", m.wsm_mean);
         assert!((m.wsm_min - 50.0).abs() < 1e-6);
         // Three paws in contact (FL, FR, HL): triangle, CoM on its hypotenuse -> margin 0.
-        assert!(m.static_margin_mean.abs() < 1e-6, "{}", m.static_margin_mean);
+        assert!(
+            m.static_margin_mean.abs() < 1e-6,
+            "{}",
+            m.static_margin_mean
+        );
         assert_eq!(m.duty_factor, [1.0, 1.0, 1.0, 0.0]);
         assert_eq!(m.samples, 401);
     }

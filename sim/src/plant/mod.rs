@@ -61,7 +61,9 @@ pub enum PlantError {
         link: String,
     },
     /// A joint refers to a link that does not exist.
-    #[error("in the URDF file {path}, joint `{joint}` refers to link `{link}`, which is not defined; add the link or fix the name")]
+    #[error(
+        "in the URDF file {path}, joint `{joint}` refers to link `{link}`, which is not defined; add the link or fix the name"
+    )]
     JointLinkMissing {
         /// The file.
         path: PathBuf,
@@ -71,7 +73,9 @@ pub enum PlantError {
         link: String,
     },
     /// The links do not form a tree rooted at `trunk`.
-    #[error("in the URDF file {path}, link `{link}` is the child of more than one joint (or is the trunk); the links must form a tree rooted at `trunk`")]
+    #[error(
+        "in the URDF file {path}, link `{link}` is the child of more than one joint (or is the trunk); the links must form a tree rooted at `trunk`"
+    )]
     NotATree {
         /// The file.
         path: PathBuf,
@@ -79,7 +83,9 @@ pub enum PlantError {
         link: String,
     },
     /// A link has no positive mass.
-    #[error("in the URDF file {path}, link `{link}` has mass {mass}; every link needs an <inertial> with a positive mass")]
+    #[error(
+        "in the URDF file {path}, link `{link}` has mass {mass}; every link needs an <inertial> with a positive mass"
+    )]
     BadMass {
         /// The file.
         path: PathBuf,
@@ -89,7 +95,9 @@ pub enum PlantError {
         mass: f64,
     },
     /// A joint the plant drives is missing.
-    #[error("the URDF file {path} has no joint named `{joint}`; the plant expects revolute joints FL_J1..FL_J3, FR_J1.., HL_J1.., HR_J1..HR_J3 (see models/ers7.urdf)")]
+    #[error(
+        "the URDF file {path} has no joint named `{joint}`; the plant expects revolute joints FL_J1..FL_J3, FR_J1.., HL_J1.., HR_J1..HR_J3 (see models/ers7.urdf)"
+    )]
     MissingJoint {
         /// The file.
         path: PathBuf,
@@ -97,7 +105,9 @@ pub enum PlantError {
         joint: String,
     },
     /// A driven joint is not revolute.
-    #[error("in the URDF file {path}, joint `{joint}` is {found}, but the plant drives it as a revolute joint; make it type=\"revolute\"")]
+    #[error(
+        "in the URDF file {path}, joint `{joint}` is {found}, but the plant drives it as a revolute joint; make it type=\"revolute\""
+    )]
     WrongJointType {
         /// The file.
         path: PathBuf,
@@ -107,7 +117,9 @@ pub enum PlantError {
         found: String,
     },
     /// A driven joint has unusable limits.
-    #[error("in the URDF file {path}, joint `{joint}` has unusable limits ({detail}); it needs finite lower < upper and positive effort and velocity")]
+    #[error(
+        "in the URDF file {path}, joint `{joint}` has unusable limits ({detail}); it needs finite lower < upper and positive effort and velocity"
+    )]
     BadLimit {
         /// The file.
         path: PathBuf,
@@ -117,7 +129,9 @@ pub enum PlantError {
         detail: String,
     },
     /// The lower-leg link has no (single) paw sphere.
-    #[error("in the URDF file {path}, link `{link}` (child of a J3 joint) needs exactly one <sphere> collision: the paw")]
+    #[error(
+        "in the URDF file {path}, link `{link}` (child of a J3 joint) needs exactly one <sphere> collision: the paw"
+    )]
     MissingPaw {
         /// The file.
         path: PathBuf,
@@ -136,7 +150,9 @@ pub enum PlantError {
         value: f64,
     },
     /// The simulation produced a non-finite state.
-    #[error("the simulation diverged at t = {time} s ({what} is not finite); call reset(), and consider a smaller dt or more solver iterations")]
+    #[error(
+        "the simulation diverged at t = {time} s ({what} is not finite); call reset(), and consider a smaller dt or more solver iterations"
+    )]
     Diverged {
         /// Simulation time of the failure.
         time: f64,
@@ -297,7 +313,10 @@ impl PlantConfig {
     fn validate(&self) -> Result<(), PlantError> {
         let bad = |m: String| Err(PlantError::InvalidConfig(m));
         if !(self.dt.is_finite() && self.dt > 0.0 && self.dt <= 0.01) {
-            return bad(format!("dt = {} s; use a step in (0, 0.01] s, e.g. 0.001", self.dt));
+            return bad(format!(
+                "dt = {} s; use a step in (0, 0.01] s, e.g. 0.001",
+                self.dt
+            ));
         }
         if self.solver_iterations == 0 {
             return bad("solver_iterations = 0; use at least 1".into());
@@ -306,7 +325,10 @@ impl PlantConfig {
             return bad(format!("friction = {}; use a value >= 0", self.friction));
         }
         if !(self.restitution.is_finite() && (0.0..=1.0).contains(&self.restitution)) {
-            return bad(format!("restitution = {}; use a value in [0, 1]", self.restitution));
+            return bad(format!(
+                "restitution = {}; use a value in [0, 1]",
+                self.restitution
+            ));
         }
         for (n, g) in [
             ("hip_gains", self.hip_gains),
@@ -323,16 +345,28 @@ impl PlantConfig {
             }
         }
         if !(self.max_torque.is_finite() && self.max_torque > 0.0) {
-            return bad(format!("max_torque = {}; use a positive torque", self.max_torque));
+            return bad(format!(
+                "max_torque = {}; use a positive torque",
+                self.max_torque
+            ));
         }
         if !(self.joint_damping.is_finite() && self.joint_damping >= 0.0) {
-            return bad(format!("joint_damping = {}; use a value >= 0", self.joint_damping));
+            return bad(format!(
+                "joint_damping = {}; use a value >= 0",
+                self.joint_damping
+            ));
         }
         if !(self.drop_height.is_finite() && (0.0..=1.0).contains(&self.drop_height)) {
-            return bad(format!("drop_height = {} m; use [0, 1] m", self.drop_height));
+            return bad(format!(
+                "drop_height = {} m; use [0, 1] m",
+                self.drop_height
+            ));
         }
         if !(self.lifted_height.is_finite() && self.lifted_height > 0.0) {
-            return bad(format!("lifted_height = {} m; use a positive height", self.lifted_height));
+            return bad(format!(
+                "lifted_height = {} m; use a positive height",
+                self.lifted_height
+            ));
         }
         if self.accel_window_steps == 0 {
             return bad("accel_window_steps = 0; use at least 1".into());
@@ -463,8 +497,7 @@ impl Plant {
             .links
             .iter()
             .filter_map(|l| {
-                link_index_of(&l.name)
-                    .map(|i| (i, l.inertial.mass.value, l.inertial.origin.xyz.0))
+                link_index_of(&l.name).map(|i| (i, l.inertial.mass.value, l.inertial.origin.xyz.0))
             })
             .collect();
 

@@ -1,0 +1,273 @@
+//! Standing, dropping, servo tracking, determinism and the joint sign convention.
+
+use sim::metrics::{MetricsConfig, evaluate};
+use sim::plant::{JointTargets, Plant, PlantConfig, Sensors};
+
+const KNEE: f64 = 0.5235987755982988; // 30 deg
+
+fn lifted() -> Plant {
+    Plant::new(PlantConfig {
+        fixed_trunk: true,
+        ..Default::default()
+    })
+    .expect("plant builds")
+}
+
+#[test]
+fn forward_kinematics_matches_the_ers7_geometry() {
+    let p = lifted();
+    let s = p.sense();
+    // FL paw: hip (0.065, 0.0625, 0) + knee (0.009, 0.0047, -0.0695) + the paw offset
+    // (-0.0019, 0, -0.060) turned by J3 = 30 deg about (0, -1, 0).
+    let (c, sn) = (KNEE.cos(), KNEE.sin());
+    let fl = [
+        0.065 + 0.009 + (-0.0019 * c + 0.060 * sn),
+        0.0625 + 0.0047,
+        0.3 - 0.0695 + (-0.0019 * sn - 0.060 * c),
+    ];
+    // HR paw: hip (-0.065, -0.0625, 0) + knee (-0.009, -0.0047, -0.0695) + (0.013, 0, -0.0645)
+    // turned by 30 deg about (0, 1, 0).
+    let hr = [
+        -0.065 - 0.009 + (0.013 * c - 0.0645 * sn),
+        -0.0625 - 0.0047,
+        0.3 - 0.0695 + (-0.013 * sn - 0.0645 * c),
+    ];
+    for k in 0..3 {
+        assert!(
+            (s.paw_position[0][k] - fl[k]).abs() < 1e-5,
+            "FL {k}: {:?} vs {fl:?}",
+            s.paw_position[0]
+        );
+        assert!(
+            (s.paw_position[3][k] - hr[k]).abs() < 1e-5,
+            "HR {k}: {:?} vs {hr:?}",
+            s.paw_position[3]
+        );
+    }
+}
+
+/// Runs the lifted plant to a steady pose with `t` as targets and returns the sensors.
+fn hold(p: &mut Plant, t: &JointTargets, secs: f64) -> Sensors {
+    p.set_targets(t).unwrap();
+    for _ in 0..(secs / p.config().dt) as usize {
+        p.step().unwrap();
+    }
+    p.sense()
+}
+
+#[test]
+fn joint_signs_follow_the_ers7_convention() {
+    let mut p = lifted();
+    let rest = p.sense();
+    let mut t = JointTargets::standing(KNEE);
+    t.hip = [0.4; 4];
+    t.abductor = [0.2; 4];
+    let s = hold(&mut p, &t, 1.0);
+    let dx = |leg: usize| s.paw_position[leg][0] - rest.paw_position[leg][0];
+    let dy = |leg: usize| s.paw_position[leg][1] - rest.paw_position[leg][1];
+    // Fore J1 + swings the paw forward, hind J1 + swings it backward.
+    assert!(dx(0) > 0.03 && dx(1) > 0.03, "fore dx {} {}", dx(0), dx(1));
+    assert!(
+        dx(2) < -0.03 && dx(3) < -0.03,
+        "hind dx {} {}",
+        dx(2),
+        dx(3)
+    );
+    // J2 + abducts outward: left paws to +y, right paws to -y.
+    assert!(dy(0) > 0.01 && dy(2) > 0.01, "left dy {} {}", dy(0), dy(2));
+    assert!(
+        dy(1) < -0.01 && dy(3) < -0.01,
+        "right dy {} {}",
+        dy(1),
+        dy(3)
+    );
+    let q = p.joint_angles();
+    for leg in 0..4 {
+        assert!((q.hip[leg] - 0.4).abs() < 0.02, "hip {leg} {}", q.hip[leg]);
+        assert!(
+            (q.abductor[leg] - 0.2).abs() < 0.02,
+            "abd {leg} {}",
+            q.abductor[leg]
+        );
+    }
+}
+
+#[test]
+fn stands_for_12_s_at_the_webots_height_and_pitch() {
+    let mut p = Plant::new(PlantConfig::default()).unwrap();
+    let s0 = p.sense();
+    let mut min_z = f64::MAX;
+    let mut max_z = f64::MIN;
+    for _ in 0..12_000 {
+        p.step().unwrap();
+        let z = p.sense().trunk_position[2];
+        min_z = min_z.min(z);
+        max_z = max_z.max(z);
+    }
+    let s = p.sense();
+    let drift = ((s.trunk_position[0] - s0.trunk_position[0]).powi(2)
+        + (s.trunk_position[1] - s0.trunk_position[1]).powi(2))
+    .sqrt();
+    let pitch = s.orientation[1].to_degrees();
+    eprintln!(
+        "standing: z {:.5} m (range {:.5}..{:.5}), pitch {:.3} deg, roll {:.3} deg, drift {:.3} mm, contacts {:?}",
+        s.trunk_position[2],
+        min_z,
+        max_z,
+        pitch,
+        s.orientation[0].to_degrees(),
+        drift * 1000.0,
+        s.paw_contact
+    );
+    assert!((s.trunk_position[2] - 0.144).abs() < 0.005);
+    assert!((min_z - 0.144).abs() < 0.005 && (max_z - 0.144).abs() < 0.005);
+    assert!((pitch - 2.9).abs() < 1.0, "pitch {pitch}");
+    assert!(drift < 0.001, "drift {} mm", drift * 1000.0);
+    assert_eq!(s.paw_contact, [true; 4]);
+    assert!(s.orientation[0].abs() < 0.2f64.to_radians());
+}
+
+#[test]
+fn dropped_from_2_cm_it_settles() {
+    let mut p = Plant::new(PlantConfig {
+        drop_height: 0.02,
+        ..Default::default()
+    })
+    .unwrap();
+    let z0 = p.sense().trunk_position[2];
+    let mut max_z = z0;
+    let mut speeds = Vec::new();
+    for _ in 0..3000 {
+        p.step().unwrap();
+        let s = p.sense();
+        max_z = max_z.max(s.trunk_position[2]);
+        speeds.push(s.trunk_velocity.iter().map(|v| v * v).sum::<f64>().sqrt());
+    }
+    let s = p.sense();
+    eprintln!(
+        "drop: start z {z0:.4}, max z {max_z:.4}, final z {:.4}",
+        s.trunk_position[2]
+    );
+    // Never rises above the release height (no bounce away, no explosion).
+    assert!(max_z <= z0 + 1e-4, "max z {max_z} > start {z0}");
+    // Settles at the standing height, at rest, on four paws.
+    assert!(
+        (s.trunk_position[2] - 0.144).abs() < 0.005,
+        "{}",
+        s.trunk_position[2]
+    );
+    let late_max = speeds[2000..].iter().copied().fold(0.0, f64::max);
+    assert!(late_max < 0.01, "still moving at {late_max} m/s after 2 s");
+    assert_eq!(s.paw_contact, [true; 4]);
+}
+
+fn sine_rms(p: &mut Plant) -> [f64; 4] {
+    let dt = p.config().dt;
+    let amp = 20f64.to_radians();
+    let mut sq = [0.0; 4];
+    let mut n = 0;
+    let mut t = JointTargets::standing(KNEE);
+    for k in 0..6000 {
+        let time = k as f64 * dt;
+        let cmd = amp * (2.0 * std::f64::consts::PI * 0.5 * time).sin();
+        t.hip = [cmd; 4];
+        p.set_targets(&t).unwrap();
+        p.step().unwrap();
+        if time >= 2.0 {
+            let q = p.joint_angles();
+            let now = amp * (2.0 * std::f64::consts::PI * 0.5 * p.time()).sin();
+            for leg in 0..4 {
+                sq[leg] += (q.hip[leg] - now).powi(2);
+            }
+            n += 1;
+        }
+    }
+    sq.map(|s| (s / n as f64).sqrt().to_degrees())
+}
+
+#[test]
+fn hip_servo_tracks_a_sine_lifted() {
+    let mut p = lifted();
+    let rms = sine_rms(&mut p);
+    eprintln!("lifted hip tracking RMS error (deg): {rms:?}");
+    for r in rms {
+        assert!(r < 2.0, "{rms:?}");
+    }
+}
+
+#[test]
+fn hip_servo_tracks_a_sine_on_the_ground() {
+    let mut p = Plant::new(PlantConfig::default()).unwrap();
+    let rms = sine_rms(&mut p);
+    eprintln!("ground hip tracking RMS error (deg): {rms:?}");
+    for r in rms {
+        assert!(r < 3.0, "{rms:?}");
+    }
+    assert!(p.sense().trunk_position[2] > 0.1, "robot fell");
+}
+
+/// A crude crawl: FL 0, HR 0.25, FR 0.5, HL 0.75 of the period; stance 75 % sweeping the paw
+/// backwards, swing 25 % forwards with the knee lifted.
+fn crawl(t: f64, out: &mut JointTargets) {
+    let period = 2.0;
+    let amp = 12f64.to_radians();
+    let lift = 25f64.to_radians();
+    let delay = [0.0, 0.5, 0.75, 0.25];
+    for leg in 0..4 {
+        let s = (t / period - delay[leg]).rem_euclid(1.0);
+        let (fwd, knee) = if s < 0.75 {
+            (amp * (1.0 - 2.0 * s / 0.75), KNEE)
+        } else {
+            let u = (s - 0.75) / 0.25;
+            (
+                amp * (-1.0 + 2.0 * u),
+                KNEE + lift * (std::f64::consts::PI * u).sin(),
+            )
+        };
+        // Fore J1 + is forward, hind J1 + is backward.
+        out.hip[leg] = if leg < 2 { fwd } else { -fwd };
+        out.knee[leg] = knee;
+        out.abductor[leg] = 0.0;
+    }
+}
+
+#[test]
+fn crude_crawl_walks_forward_and_stays_up() {
+    let mut p = Plant::new(PlantConfig::default()).unwrap();
+    let m = evaluate(&mut p, 12.0, &MetricsConfig::default(), crawl).unwrap();
+    eprintln!("crawl: {m:?}");
+    assert!(m.fall.is_none(), "fell: {:?}", m.fall);
+    assert!(m.velocity > 0.005, "velocity {}", m.velocity);
+}
+
+fn trace(p: &mut Plant) -> Vec<u64> {
+    p.reset();
+    let mut t = JointTargets::default();
+    let mut out = Vec::new();
+    for _ in 0..3000 {
+        crawl(p.time(), &mut t);
+        p.set_targets(&t).unwrap();
+        p.step().unwrap();
+        let s = p.sense();
+        out.extend(
+            s.trunk_position
+                .iter()
+                .chain(&s.orientation)
+                .chain(&s.trunk_acceleration)
+                .map(|v| v.to_bits()),
+        );
+        out.extend(p.joint_angles().hip.iter().map(|v| v.to_bits()));
+    }
+    out
+}
+
+#[test]
+fn deterministic_across_runs_and_resets() {
+    let mut a = Plant::new(PlantConfig::default()).unwrap();
+    let mut b = Plant::new(PlantConfig::default()).unwrap();
+    let ta = trace(&mut a);
+    let tb = trace(&mut b);
+    assert!(ta == tb, "two plants differ");
+    let ta2 = trace(&mut a);
+    assert!(ta == ta2, "reset plant differs from its first run");
+}
