@@ -221,7 +221,8 @@ pub struct Sensors {
     pub com: [f64; 3],
     /// Paw sphere centres (m), [`LEGS`] order.
     pub paw_position: [[f64; 3]; 4],
-    /// Whether each paw touches the ground (an active contact in Rapier's narrow phase).
+    /// Whether each paw touches the ground: the paw sphere is within
+    /// [`PlantConfig::contact_distance`] of the ground plane (or penetrates it).
     pub paw_contact: [bool; 4],
 }
 
@@ -279,6 +280,9 @@ pub struct PlantConfig {
     pub fixed_trunk: bool,
     /// Height (m) of the trunk origin when `fixed_trunk` is set. Default 0.3.
     pub lifted_height: f64,
+    /// A paw counts as touching the ground when its sphere is at most this far above it (m).
+    /// Default 0.001 (contacts are slightly soft: a loaded paw sinks about 0.1 mm).
+    pub contact_distance: f64,
     /// Steps over which [`Sensors::trunk_acceleration`] is averaged. Default 30 (= the 30 ms
     /// sample interval at dt = 1 ms). Must be >= 1.
     pub accel_window_steps: usize,
@@ -304,6 +308,7 @@ impl Default for PlantConfig {
             drop_height: 0.0,
             fixed_trunk: false,
             lifted_height: 0.3,
+            contact_distance: 0.001,
             accel_window_steps: 30,
         }
     }
@@ -368,6 +373,12 @@ impl PlantConfig {
                 self.lifted_height
             ));
         }
+        if !(self.contact_distance.is_finite() && self.contact_distance >= 0.0) {
+            return bad(format!(
+                "contact_distance = {} m; use a value >= 0, e.g. 0.001",
+                self.contact_distance
+            ));
+        }
         if self.accel_window_steps == 0 {
             return bad("accel_window_steps = 0; use at least 1".into());
         }
@@ -412,12 +423,11 @@ pub struct Plant {
     gravity: Vector,
     multibody: MultibodyIndex,
     trunk: RigidBodyHandle,
-    ground: ColliderHandle,
     /// `[leg][joint]`.
     joints: [[JointSlot; 3]; 4],
     paw_body: [RigidBodyHandle; 4],
-    paw_collider: [ColliderHandle; 4],
     paw_center: [Vector; 4],
+    paw_radius: [f64; 4],
     /// (body, mass, local centre of mass) of every link, for the whole-robot CoM.
     masses: Vec<(RigidBodyHandle, f64, Vector)>,
     total_mass: f64,
@@ -512,7 +522,7 @@ impl Plant {
         );
         let trunk = handles.links[trunk_i].body;
         let ground_body = bodies.insert(RigidBodyBuilder::fixed());
-        let ground = colliders.insert_with_parent(
+        colliders.insert_with_parent(
             ColliderBuilder::new(SharedShape::halfspace(Vector::Z))
                 .friction(friction)
                 .restitution(restitution),
@@ -522,15 +532,16 @@ impl Plant {
 
         let lower_body = |leg: usize| handles.links[joint_link_i[leg][2]].body;
         let paw_body: [RigidBodyHandle; 4] = std::array::from_fn(lower_body);
-        let mut paw_collider = [ColliderHandle::invalid(); 4];
         let mut paw_center = [Vector::ZERO; 4];
         for leg in 0..4 {
             let l = &handles.links[joint_link_i[leg][2]];
             // The J3 child has exactly one collider: the paw sphere (checked in `model`).
-            let c = l.colliders.first().ok_or_else(|| {
-                PlantError::InvalidConfig(format!("paw collider of leg {} missing", LEGS[leg]))
-            })?;
-            paw_collider[leg] = c.handle;
+            if l.colliders.is_empty() {
+                return Err(PlantError::InvalidConfig(format!(
+                    "the loader made no paw collider for leg {}",
+                    LEGS[leg]
+                )));
+            }
             let p = spec.paws[leg].center;
             paw_center[leg] = Vector::new(p[0] as Real, p[1] as Real, p[2] as Real);
         }
@@ -614,11 +625,10 @@ impl Plant {
             gravity: Vector::new(0.0, 0.0, -STANDARD_GRAVITY as Real),
             multibody,
             trunk,
-            ground,
             joints,
             paw_body,
-            paw_collider,
             paw_center,
+            paw_radius: std::array::from_fn(|i| spec.paws[i].radius),
             masses,
             total_mass,
             targets: cfg.initial_pose,
@@ -933,11 +943,11 @@ impl Plant {
         let mut paw_contact = [false; 4];
         for leg in 0..4 {
             paw_position[leg] = v3(b[self.paw_body[leg]].position() * self.paw_center[leg]);
-            paw_contact[leg] = self
-                .world
-                .narrow_phase
-                .contact_pair(self.ground, self.paw_collider[leg])
-                .is_some_and(|p| p.has_any_active_contact());
+            // Rapier's "active" contacts include speculative ones up to 2 cm away, so contact is
+            // decided geometrically against the flat ground: the sphere is within
+            // `contact_distance` of it (or penetrating).
+            paw_contact[leg] =
+                paw_position[leg][2] - self.paw_radius[leg] <= self.cfg.contact_distance;
         }
         let n = self.vel_ring.len();
         let span = self.ring_filled.saturating_sub(1).min(n - 1);

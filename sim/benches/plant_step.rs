@@ -1,0 +1,85 @@
+//! Plant step benchmark: microseconds per 1 ms step and real-time factor, standing and crawling,
+//! for several solver iteration counts. Run with `cargo bench -p sim --bench plant_step`.
+//! Prints one line per case; the default configuration is marked.
+
+use std::time::Instant;
+
+use sim::plant::{JointTargets, Plant, PlantConfig};
+
+const KNEE: f64 = 0.5235987755982988;
+
+fn crawl(t: f64, out: &mut JointTargets) {
+    let period = 2.0;
+    let amp = 12f64.to_radians();
+    let lift = 25f64.to_radians();
+    let delay = [0.0, 0.5, 0.75, 0.25];
+    for leg in 0..4 {
+        let s = (t / period - delay[leg]).rem_euclid(1.0);
+        let (fwd, knee) = if s < 0.75 {
+            (amp * (1.0 - 2.0 * s / 0.75), KNEE)
+        } else {
+            let u = (s - 0.75) / 0.25;
+            (
+                amp * (-1.0 + 2.0 * u),
+                KNEE + lift * (std::f64::consts::PI * u).sin(),
+            )
+        };
+        out.hip[leg] = if leg < 2 { fwd } else { -fwd };
+        out.knee[leg] = knee;
+    }
+}
+
+/// Simulates `secs` seconds and returns (us per step, final trunk height, final x).
+fn run(p: &mut Plant, secs: f64, walk: bool) -> (f64, f64, f64) {
+    p.reset();
+    let steps = (secs / p.config().dt).round() as usize;
+    let mut t = JointTargets::standing(KNEE);
+    let start = Instant::now();
+    for _ in 0..steps {
+        if walk {
+            crawl(p.time(), &mut t);
+            p.set_targets(&t).expect("finite targets");
+        }
+        p.step().expect("no divergence");
+    }
+    let el = start.elapsed().as_secs_f64();
+    let s = p.sense();
+    (
+        el / steps as f64 * 1e6,
+        s.trunk_position[2],
+        s.trunk_position[0],
+    )
+}
+
+fn main() {
+    let default_iters = PlantConfig::default().solver_iterations;
+    let secs = 12.0;
+    println!("plant_step: {secs} s simulated per case, dt = 1 ms");
+    for iters in [1, 2, 4] {
+        let cfg = PlantConfig {
+            solver_iterations: iters,
+            ..Default::default()
+        };
+        let mut p = Plant::new(cfg).expect("plant builds");
+        for (name, walk) in [("standing", false), ("crawl", true)] {
+            // Warm-up run, then the measured one (best of 2).
+            let _ = run(&mut p, 1.0, walk);
+            let a = run(&mut p, secs, walk);
+            let b = run(&mut p, secs, walk);
+            let best = if a.0 < b.0 { a } else { b };
+            let rtf = 1000.0 / best.0;
+            println!(
+                "iters {iters}{} {name:9}: {:8.1} us/step  real-time factor {:6.1}  (final z {:.4} m, x {:+.4} m)",
+                if iters == default_iters {
+                    " (default)"
+                } else {
+                    ""
+                },
+                best.0,
+                rtf,
+                best.1,
+                best.2
+            );
+        }
+    }
+}
