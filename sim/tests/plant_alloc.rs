@@ -27,7 +27,6 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-#[test]
 fn step_sense_and_record_allocation_counts() {
     let mut p = Plant::new(PlantConfig::default()).unwrap();
     let mut rec = MetricsRecorder::new(MetricsConfig::default());
@@ -53,10 +52,16 @@ fn step_sense_and_record_allocation_counts() {
     assert!(per_step < ALLOC_BOUND, "{per_step} allocations per step");
 }
 
-/// Measured: 15.3 allocations per step with rapier3d 0.36.1 (all inside `PhysicsPipeline::step`).
+/// Measured: 12.3 allocations per step with rapier3d 0.36.1 and the default config (all inside `PhysicsPipeline::step`).
 const ALLOC_BOUND: f64 = 20.0;
 
+/// Both checks in one test: the counter is global, and parallel tests would pollute it.
 #[test]
+fn allocation_counts() {
+    step_sense_and_record_allocation_counts();
+    sense_and_record_do_not_allocate();
+}
+
 fn sense_and_record_do_not_allocate() {
     let mut p = Plant::new(PlantConfig::default()).unwrap();
     let mut rec = MetricsRecorder::new(MetricsConfig::default());

@@ -235,6 +235,19 @@ pub struct ServoGains {
     pub kd: f64,
 }
 
+/// How the PD position servos are realised in Rapier.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ServoModel {
+    /// Rapier's joint motor (`MotorModel::ForceBased`), a constraint solved with the contacts by
+    /// the PGS solver, capped at the joint's max torque.
+    MotorConstraint,
+    /// A joint spring (kp) and joint damping (kd), both integrated implicitly in the multibody's
+    /// generalized dynamics (backward Euler), outside the constraint solver. The torque cap is
+    /// applied to the spring part by moving its rest point to at most `max_torque / kp` from the
+    /// measured angle every step; the damping part is not capped.
+    ImplicitSpring,
+}
+
 /// Plant configuration. Every field is public; see [`PlantConfig::default`] for the values.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PlantConfig {
@@ -243,9 +256,15 @@ pub struct PlantConfig {
     pub urdf_path: PathBuf,
     /// Time step (s). Default 0.001.
     pub dt: f64,
-    /// Rapier solver iterations per step. Default 2 (see the crate README for the measurements
-    /// behind it: the standing and crawl tests pass with 2; 1 is cheaper but less accurate).
+    /// Rapier solver iterations per step (each is a substep). Default 1: the cost is linear in
+    /// it (about 50 us per iteration on the development machine, most of it recomputing the
+    /// multibody mass matrix), and the standing, drop, servo and crawl tests pass with 1.
     pub solver_iterations: usize,
+    /// Projected Gauss-Seidel iterations inside each solver iteration (Rapier's
+    /// `num_internal_pgs_iterations`). Cheaper than `solver_iterations`: each
+    /// solver iteration is a substep that recomputes the multibody mass matrix (most of the cost),
+    /// a PGS iteration only sweeps the constraints again. Default 2.
+    pub pgs_iterations: usize,
     /// Internal stabilization iterations per solver iteration. Default 1 (Rapier's default).
     pub stabilization_iterations: usize,
     /// Coulomb friction coefficient between paw and ground (both colliders get it, averaged).
@@ -255,6 +274,9 @@ pub struct PlantConfig {
     /// impact speed; Rapier has no such threshold, and a bounce at every slow footfall is not
     /// what the ERS-7 does. Set it on purpose if you want bouncing.
     pub restitution: f64,
+    /// How the servos are realised. Default [`ServoModel::ImplicitSpring`] (see its docs and
+    /// models/README.md for why).
+    pub servo_model: ServoModel,
     /// Servo gains for J1 (hip). Default kp 10 N m/rad, kd 0.1 N m s/rad (stiffer servos made
     /// the standing robot chatter and creep with 2 solver iterations; see models/README.md).
     pub hip_gains: ServoGains,
@@ -294,10 +316,12 @@ impl Default for PlantConfig {
         Self {
             urdf_path: PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../models/ers7.urdf")),
             dt: 0.001,
-            solver_iterations: 2,
+            solver_iterations: 1,
+            pgs_iterations: 2,
             stabilization_iterations: 1,
             friction: 0.99,
             restitution: 0.0,
+            servo_model: ServoModel::ImplicitSpring,
             hip_gains: gains,
             abductor_gains: gains,
             knee_gains: gains,
@@ -325,6 +349,9 @@ impl PlantConfig {
         }
         if self.solver_iterations == 0 {
             return bad("solver_iterations = 0; use at least 1".into());
+        }
+        if self.pgs_iterations == 0 {
+            return bad("pgs_iterations = 0; use at least 1".into());
         }
         if !(self.friction.is_finite() && self.friction >= 0.0) {
             return bad(format!("friction = {}; use a value >= 0", self.friction));
@@ -596,6 +623,7 @@ impl Plant {
         params.dt = cfg.dt as Real;
         params.num_solver_iterations = cfg.solver_iterations;
         params.num_internal_stabilization_iterations = cfg.stabilization_iterations;
+        params.num_internal_pgs_iterations = cfg.pgs_iterations;
         // A standing robot creeps a few mm/s without friction in the bias pass (ers7.md).
         params.friction_in_bias_pass = true;
         // Nothing here is fast enough to tunnel: 1 ms steps, 17 mm paws.
@@ -668,7 +696,11 @@ impl Plant {
                 let dof = link.assembly_id();
                 let q = cfg.initial_pose.get(leg, j).clamp(slot.lower, slot.upper);
                 disp[dof] = q as Real;
-                mb.damping_mut()[dof] = cfg.joint_damping as Real;
+                let servo_kd = match cfg.servo_model {
+                    ServoModel::MotorConstraint => 0.0,
+                    ServoModel::ImplicitSpring => slot.gains.kd,
+                };
+                mb.damping_mut()[dof] = (cfg.joint_damping + servo_kd) as Real;
                 self.refs[leg][j] = q;
             }
         }
@@ -711,6 +743,13 @@ impl Plant {
         // Servo motors at the initial pose.
         for leg in 0..4 {
             for j in 0..3 {
+                if cfg.servo_model == ServoModel::ImplicitSpring {
+                    let slot = self.joints[leg][j];
+                    let link = mb.link_mut(slot.link).expect("link exists");
+                    link.joint
+                        .set_spring(3, slot.gains.kp as Real, self.refs[leg][j] as Real);
+                    continue;
+                }
                 let slot = self.joints[leg][j];
                 let link = mb.link_mut(slot.link).expect("link exists");
                 let data = &mut link.joint.data;
@@ -809,13 +848,27 @@ impl Plant {
                     0.0
                 };
                 let link = mb.link_mut(s.link).expect("link exists");
-                link.joint.data.set_motor(
-                    JointAxis::AngX,
-                    new as Real,
-                    vel as Real,
-                    s.gains.kp as Real,
-                    s.gains.kd as Real,
-                );
+                match self.cfg.servo_model {
+                    ServoModel::MotorConstraint => {
+                        link.joint.data.set_motor(
+                            JointAxis::AngX,
+                            new as Real,
+                            vel as Real,
+                            s.gains.kp as Real,
+                            s.gains.kd as Real,
+                        );
+                    }
+                    ServoModel::ImplicitSpring => {
+                        // kp (r - q) - kd v with r = ref + (kd / kp) vref gives
+                        // kp (ref - q) + kd (vref - v); the spring part capped at max_torque.
+                        let q = link.joint.coords()[3] as f64;
+                        let kp = s.gains.kp.max(1e-9);
+                        let lead = s.gains.kd / kp * vel;
+                        let span = s.max_torque / kp;
+                        let rest = q + (new + lead - q).clamp(-span, span);
+                        link.joint.set_spring(3, s.gains.kp as Real, rest as Real);
+                    }
+                }
             }
         }
         let w = &mut self.world;
