@@ -1,2 +1,13 @@
-//! placeholder
+//! `sim`: everything between a CPG FMU and a gait's metrics.
+//!
+//! - [`plant`]: the Sony AIBO ERS-7 as a Rapier multibody with position servos and sensors;
+//! - [`metrics`]: velocity, vibration, stability margins and falls from the plant's sensor samples;
+//! - [`fmi`]: an FMI 2.0 Co-Simulation importer (safe unzip, model description, dlopen, safe instances);
+//! - [`master`]: the 1 ms co-simulation loop joining an FMU instance and a plant.
+//!
+//! The plant knows nothing of FMI or of the master; the importer knows nothing of robots.
+
 pub mod fmi;
+pub mod master;
+pub mod metrics;
+pub mod plant;
