@@ -594,6 +594,44 @@ fn warnings_are_logged_not_errors() {
     );
 }
 
+#[test]
+fn fatal_status_ends_the_instance() {
+    let f = fixture(&CFmuOptions {
+        fatal_step_at: Some(0.002),
+        ..CFmuOptions::default()
+    });
+    let fmu = open(&f);
+    let mut witness = fmu.instantiate("witness").unwrap();
+    let mut inst = fmu.instantiate("doomed").unwrap();
+    start(&mut inst);
+    inst.do_step(0.0, H).unwrap();
+    inst.do_step(H, H).unwrap();
+    match inst.do_step(2.0 * H, H) {
+        Err(FmiError::Status {
+            status: sim::fmi::FmiStatus::Fatal,
+            messages,
+            ..
+        }) => assert_eq!(
+            messages,
+            vec![
+                "[logStatusFatal] instance doomed is corrupted beyond repair at t=0.002"
+                    .to_string()
+            ]
+        ),
+        other => panic!("expected fatal Status, got {other:?}"),
+    }
+    // No further call reaches the FMU.
+    assert!(matches!(
+        inst.get_real_by_name("x"),
+        Err(FmiError::InstanceDead { .. })
+    ));
+    assert!(matches!(inst.reset(), Err(FmiError::InstanceDead { .. })));
+    assert_eq!(witness.get_integer_by_name("live_instances").unwrap(), 2);
+    // After fmi2Fatal the standard allows no calls at all, so drop does not call fmi2FreeInstance.
+    drop(inst);
+    assert_eq!(witness.get_integer_by_name("live_instances").unwrap(), 2);
+}
+
 /// Cross-check with fmpy (the FMI project's Python importer): the fixture FMUs pass `validate_fmu`, and
 /// fmpy's simulation of the linear FMU gives the same outputs as this importer. Needs `python3` with
 /// fmpy 0.3.32 (`pip install fmpy==0.3.32`), hence ignored by default: `cargo test -- --ignored`.
@@ -658,4 +696,32 @@ for row in r:
         assert!((out[0] - xs[i + 1]).abs() < 1e-9, "x at step {i}");
         assert!((out[1] - ys[i + 1]).abs() < 1e-9, "y at step {i}");
     }
+}
+
+#[test]
+fn cpg_fixture_can_leave_out_a_joint() {
+    let f = fixture(&CFmuOptions {
+        omit_variable: Some("hip_HL".to_string()),
+        amp_hip_deg: 30.0,
+        ..CFmuOptions::cpg(AngleUnit::Deg)
+    });
+    let fmu = open(&f);
+    let md = fmu.model_description();
+    assert!(md.variable("hip_HL").is_none());
+    assert_eq!(md.model_structure.outputs.len(), 7);
+    match md.require_variable("hip_HL") {
+        Err(FmiError::UnknownVariable { close, .. }) => {
+            assert!(close.contains(&"hip_HR".to_string()), "{close:?}")
+        }
+        other => panic!("expected UnknownVariable, got {other:?}"),
+    }
+    assert_eq!(
+        md.variable("amp_hip").unwrap().start,
+        Some(StartValue::Real(30.0))
+    );
+    let mut inst = fmu.instantiate("seven").unwrap();
+    start(&mut inst);
+    inst.do_step(0.0, 0.25).unwrap();
+    // hip_FL = 30 sin(2 pi * 0.25) = 30 deg.
+    assert!((inst.get_real_by_name("hip_FL").unwrap() - 30.0).abs() < 1e-12);
 }

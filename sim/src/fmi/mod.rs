@@ -8,6 +8,7 @@
 //!
 //! The temporary folder and the shared library live as long as the last `Arc<Fmu>` and the last
 //! [`Instance`] made from it.
+#![warn(missing_docs)]
 
 mod archive;
 mod error;

@@ -95,6 +95,8 @@ pub struct CFmuOptions {
     pub omit_symbol: Option<String>,
     /// doStep returns fmi2Error (with a logged message) once the communication point `t >= this`.
     pub fail_step_at: Option<f64>,
+    /// doStep returns fmi2Fatal once the communication point `t >= this`.
+    pub fatal_step_at: Option<f64>,
     /// doStep returns fmi2Warning (with a logged message) at the communication point nearest this.
     pub warn_step_at: Option<f64>,
     /// All Real outputs become NaN once `t >= this`.
@@ -123,6 +125,7 @@ impl Default for CFmuOptions {
             omit_symbol: None,
             fail_step_at: None,
             warn_step_at: None,
+            fatal_step_at: None,
             nan_after: None,
             omit_variable: None,
             model_exchange_only: false,
@@ -538,6 +541,11 @@ VIS_fmi2DoStep fmi2Status fmi2DoStep(fmi2Component c_, fmi2Real t, fmi2Real h, f
     LOG(c, fmi2Error, "injected failure in instance %s: doStep at t=%.3f s (100%% on purpose)", c->name, t);
     c->mode = 4; return fmi2Error;
   }
+  if (FATAL_STEP_AT >= 0.0 && t >= FATAL_STEP_AT) {
+    c->cb.logger(c->cb.componentEnvironment, c->name, fmi2Fatal, "logStatusFatal",
+                 "instance %s is corrupted beyond repair at t=%g", c->name, t);
+    return fmi2Fatal;
+  }
   fmi2Status status = fmi2OK;
   if (WARN_STEP_AT >= 0.0 && fabs(t - WARN_STEP_AT) < 0.5 * h) {
     c->cb.logger(c->cb.componentEnvironment, c->name, fmi2Warning, "logStatusWarning",
@@ -589,6 +597,12 @@ fn c_source(o: &CFmuOptions, code: &ModelCode) -> String {
     )
     .unwrap();
     writeln!(head, "#define LIVE_VR {LIVE_VR}").unwrap();
+    writeln!(
+        head,
+        "#define FATAL_STEP_AT ({:?})",
+        o.fatal_step_at.unwrap_or(-1.0)
+    )
+    .unwrap();
     writeln!(head, "#define NAN_CODE {}", code.nan).unwrap();
     writeln!(head, "#define INIT_CODE {}", code.init).unwrap();
     writeln!(head, "#define STEP_CODE {}", code.step).unwrap();
