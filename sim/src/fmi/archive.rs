@@ -100,9 +100,10 @@ pub(crate) fn extract(path: &Path, options: &OpenOptions) -> Result<tempfile::Te
         detail: e.to_string(),
     };
     if zip.len() > MAX_ENTRIES {
-        return Err(FmiError::TooLarge {
+        return Err(FmiError::TooManyEntries {
             archive: path.to_path_buf(),
-            limit: options.max_extracted_bytes,
+            count: zip.len(),
+            limit: MAX_ENTRIES,
         });
     }
     let limit = options.max_extracted_bytes;

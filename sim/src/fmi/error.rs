@@ -113,6 +113,16 @@ pub enum FmiError {
         /// The bound in bytes.
         limit: u64,
     },
+    /// The archive has more entries than allowed.
+    #[error("{archive} has {count} entries, more than the {limit} allowed: not a plausible FMU")]
+    TooManyEntries {
+        /// The archive.
+        archive: PathBuf,
+        /// Number of entries.
+        count: usize,
+        /// The bound.
+        limit: usize,
+    },
     /// `modelDescription.xml` is not at the root of the archive.
     #[error(
         "{archive} has no modelDescription.xml at its root: not an FMU, or packed one folder too deep"

@@ -233,7 +233,11 @@ fn check_len(function: &'static str, vrs: usize, values: usize) -> Result<(), Fm
 const BOOL_CHUNK: usize = 64;
 
 impl Instance {
-    pub(crate) fn new(fmu: Arc<Fmu>, instance_name: &str) -> Result<Instance, FmiError> {
+    pub(crate) fn new(
+        fmu: Arc<Fmu>,
+        instance_name: &str,
+        logging_on: bool,
+    ) -> Result<Instance, FmiError> {
         let c_name = to_c_string(instance_name, || format!("instance name '{instance_name}'"))?;
         let guid = to_c_string(&fmu.model_description().guid, || {
             "the FMU's guid".to_string()
@@ -257,7 +261,7 @@ impl Instance {
                 resources.as_ptr(),
                 &callbacks.0,
                 0,
-                0,
+                i32::from(logging_on),
             )
         };
         if ptr.is_null() {

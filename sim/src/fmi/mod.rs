@@ -8,6 +8,30 @@
 //!
 //! The temporary folder and the shared library live as long as the last `Arc<Fmu>` and the last
 //! [`Instance`] made from it.
+//!
+//! ```no_run
+//! use sim::fmi::Fmu;
+//!
+//! # fn main() -> Result<(), sim::fmi::FmiError> {
+//! let fmu = Fmu::open("target/fmu/cpg.fmu")?;
+//! let md = fmu.model_description();
+//! let hip = md.require_variable("hip_FL")?;
+//! let (to_rad, offset) = md.si_factor(hip)?; // deg -> rad: (0.01745..., 0)
+//! let vrs = [hip.value_reference];
+//! let mut inst = fmu.instantiate("worker-0")?;
+//! inst.setup_experiment(None, 0.0, None)?;
+//! inst.set_real_by_name("muFL", 900.0)?;
+//! inst.enter_initialization_mode()?;
+//! inst.exit_initialization_mode()?;
+//! let mut out = [0.0];
+//! for k in 0..12_000 {
+//!     inst.do_step(k as f64 * 1e-3, 1e-3)?;
+//!     inst.get_real(&vrs, &mut out)?;
+//!     let _angle_rad = to_rad * out[0] + offset;
+//! }
+//! # Ok(())
+//! # }
+//! ```
 #![warn(missing_docs)]
 
 mod archive;
@@ -150,9 +174,19 @@ impl Fmu {
         &self.archive_path
     }
 
-    /// Creates a Co-Simulation instance (`visible = false`, logging on) whose messages go to the `log` crate.
+    /// Creates a Co-Simulation instance (`visible = false`, `loggingOn = false`: the FMU still reports
+    /// warnings and errors through the logger) whose messages go to the `log` crate.
     pub fn instantiate(self: &Arc<Self>, instance_name: &str) -> Result<Instance, FmiError> {
-        Instance::new(Arc::clone(self), instance_name)
+        Instance::new(Arc::clone(self), instance_name, false)
+    }
+
+    /// Like [`Fmu::instantiate`], choosing `loggingOn` (debug logging of the FMU, can be verbose).
+    pub fn instantiate_with_logging(
+        self: &Arc<Self>,
+        instance_name: &str,
+        logging_on: bool,
+    ) -> Result<Instance, FmiError> {
+        Instance::new(Arc::clone(self), instance_name, logging_on)
     }
 
     pub(crate) fn library(&self) -> &Library {
