@@ -306,6 +306,22 @@ fn binary_that_is_not_a_library() {
 }
 
 #[test]
+fn binary_reporting_another_fmi_version() {
+    let a = area();
+    let p = build_c_fmu(
+        &a.build,
+        &CFmuOptions {
+            binary_version: "3.0".to_string(),
+            ..CFmuOptions::default()
+        },
+    );
+    match open_err(&a, &p) {
+        FmiError::BinaryVersion { found, .. } => assert_eq!(found, "3.0"),
+        other => panic!("expected BinaryVersion, got {other:?}"),
+    }
+}
+
+#[test]
 fn every_missing_symbol_is_named() {
     let a = area();
     assert_eq!(REQUIRED_SYMBOLS.len(), 34);

@@ -89,6 +89,8 @@ pub struct CFmuOptions {
     pub model_identifier: String,
     /// `fmiVersion` written into the XML.
     pub fmi_version: String,
+    /// What the binary's `fmi2GetVersion()` returns.
+    pub binary_version: String,
     /// GUID written into the XML; `None` = the one compiled into the binary.
     pub xml_guid: Option<String>,
     /// An fmi2 function made `static` (not exported).
@@ -121,6 +123,7 @@ impl Default for CFmuOptions {
             model: Model::Linear,
             model_identifier: "cfmu".to_string(),
             fmi_version: "2.0".to_string(),
+            binary_version: "2.0".to_string(),
             xml_guid: None,
             omit_symbol: None,
             fail_step_at: None,
@@ -369,7 +372,7 @@ static void calc(Comp *c) {
 }
 
 VIS_fmi2GetTypesPlatform const char *fmi2GetTypesPlatform(void) { return "default"; }
-VIS_fmi2GetVersion const char *fmi2GetVersion(void) { return "2.0"; }
+VIS_fmi2GetVersion const char *fmi2GetVersion(void) { return BINARY_VERSION; }
 
 VIS_fmi2SetDebugLogging fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cat[]) {
   (void)c; (void)on; (void)n; (void)cat; return fmi2OK;
@@ -597,6 +600,7 @@ fn c_source(o: &CFmuOptions, code: &ModelCode) -> String {
     )
     .unwrap();
     writeln!(head, "#define LIVE_VR {LIVE_VR}").unwrap();
+    writeln!(head, "#define BINARY_VERSION \"{}\"", o.binary_version).unwrap();
     writeln!(
         head,
         "#define FATAL_STEP_AT ({:?})",
