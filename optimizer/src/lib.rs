@@ -7,3 +7,5 @@
 pub mod ga;
 pub mod gait;
 pub mod report;
+pub mod evaluate;
+pub mod session;

@@ -1,0 +1,396 @@
+//! An optimization session: methods x runs of the GA on the gait problem, with a checkpoint after every
+//! generation, a progress bar, and the result files of [`crate::report`].
+//!
+//! Files in the output folder:
+//! - `checkpoint.json`: everything needed to continue (`--resume DIR`), written atomically after every
+//!   generation, so a Ctrl-C or a kill loses at most the generation in progress;
+//! - `generations.csv`, `summary.md`, `fitness.svg`, `best.json`, `best.fmu` (rewritten as runs finish).
+
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::{Deserialize, Serialize};
+
+use crate::evaluate::{GaitEvaluator, fitness_inputs};
+use crate::ga::{ConstraintHandling, Ga, GaConfig, GaState};
+use crate::gait::{GaitProblem, PARAMETERS};
+use crate::report::{self, GaitSummary, GenerationRow, RunSummary};
+
+/// What defines an experiment (stored in the checkpoint; a resumed session uses these).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Settings {
+    /// The FMU optimized.
+    pub fmu: PathBuf,
+    /// Constraint-handling methods, in order.
+    pub methods: Vec<ConstraintHandling>,
+    /// Independent runs per method.
+    pub runs: usize,
+    /// GA settings (method, run and seed are set per run).
+    pub ga: GaConfig,
+    /// Simulated seconds per evaluation.
+    pub duration: f64,
+    /// Put the FMU's start values (the hand-tuned gait) into the first population.
+    pub seed_gait: bool,
+    /// Parameter bounds in [`PARAMETERS`] order.
+    pub bounds: Vec<(f64, f64)>,
+    /// Extra FMU parameters set before every evaluation.
+    pub fixed: Vec<(String, f64)>,
+}
+
+/// The run in progress.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CurrentRun {
+    /// Method.
+    pub method: ConstraintHandling,
+    /// Run index.
+    pub run: usize,
+    /// The GA state after the last completed generation.
+    pub state: GaState,
+    /// Rows so far.
+    pub rows: Vec<GenerationRow>,
+    /// Wall time spent on this run so far (s).
+    pub elapsed_s: f64,
+}
+
+/// The checkpoint file's content.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Checkpoint {
+    /// Format version.
+    pub version: u32,
+    /// The experiment.
+    pub settings: Settings,
+    /// Finished runs.
+    pub finished: Vec<RunSummary>,
+    /// The run in progress, if any.
+    pub current: Option<CurrentRun>,
+    /// Metrics of the hand-tuned gait (with `seed_gait`).
+    pub hand_tuned: Option<GaitSummary>,
+}
+
+const CHECKPOINT: &str = "checkpoint.json";
+const CHECKPOINT_VERSION: u32 = 1;
+
+/// Lower-case name of a method as used on the command line and in files.
+pub fn method_name(m: ConstraintHandling) -> &'static str {
+    match m {
+        ConstraintHandling::Tournament => "tournament",
+        ConstraintHandling::Repair => "repair",
+    }
+}
+
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let tmp = path.with_extension("tmp");
+    fs::write(&tmp, bytes).with_context(|| format!("writing {}", tmp.display()))?;
+    fs::rename(&tmp, path).with_context(|| format!("replacing {}", path.display()))?;
+    Ok(())
+}
+
+impl Checkpoint {
+    /// A new experiment.
+    pub fn new(settings: Settings) -> Checkpoint {
+        Checkpoint {
+            version: CHECKPOINT_VERSION,
+            settings,
+            finished: vec![],
+            current: None,
+            hand_tuned: None,
+        }
+    }
+
+    /// Reads `DIR/checkpoint.json`.
+    pub fn load(dir: &Path) -> Result<Checkpoint> {
+        let path = dir.join(CHECKPOINT);
+        let text = fs::read_to_string(&path).with_context(|| {
+            format!(
+                "reading {}: --resume needs the output folder of an earlier run",
+                path.display()
+            )
+        })?;
+        let c: Checkpoint = serde_json::from_str(&text)
+            .with_context(|| format!("{} is not a checkpoint of this optimizer", path.display()))?;
+        if c.version != CHECKPOINT_VERSION {
+            bail!(
+                "{} has checkpoint version {}, this optimizer reads version {CHECKPOINT_VERSION}",
+                path.display(),
+                c.version
+            );
+        }
+        Ok(c)
+    }
+
+    fn save(&self, dir: &Path) -> Result<()> {
+        write_atomic(&dir.join(CHECKPOINT), &serde_json::to_vec(self)?)
+    }
+
+    fn all_runs(&self) -> Vec<RunSummary> {
+        let mut runs = self.finished.clone();
+        if let Some(c) = &self.current {
+            runs.push(RunSummary {
+                run: c.run,
+                method: method_name(c.method).into(),
+                rows: c.rows.clone(),
+                best_params: None,
+                best: None,
+            });
+        }
+        runs
+    }
+}
+
+/// The best gait of a session, as written to `best.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BestGait {
+    /// Constraint-handling method that found it.
+    pub method: String,
+    /// Run index.
+    pub run: usize,
+    /// The session's seed.
+    pub seed: u64,
+    /// Fitness (lower is better).
+    pub fitness: f64,
+    /// Parameter values by FMU variable name.
+    pub parameters: serde_json::Map<String, serde_json::Value>,
+    /// Metrics of the gait.
+    pub metrics: GaitSummary,
+    /// The FMU optimized.
+    pub fmu: PathBuf,
+}
+
+/// Options that do not change the result.
+pub struct RunControl {
+    /// Stop (as if interrupted) after this many generations in this invocation; for tests.
+    pub halt_after: Option<usize>,
+    /// Show a progress bar (else one line per generation on stderr).
+    pub progress: bool,
+}
+
+/// Metrics of a chromosome as the report shows them.
+pub fn gait_summary(ev: &GaitEvaluator, x: &[f64]) -> Result<GaitSummary> {
+    let m = ev.simulate(x)?;
+    let fitness = ev.fitness().of(&fitness_inputs(&m, ev.master_config().duration));
+    Ok(GaitSummary {
+        velocity: m.velocity,
+        vibration: m.vibration,
+        wsm: m.wsm_mean,
+        static_margin: m.static_margin_mean,
+        fitness,
+        fell: m.fall.is_some(),
+    })
+}
+
+fn header(s: &Settings, threads: usize) -> String {
+    format!(
+        "FMU `{}`; methods {}; {} run(s) of population {} x {} generations; {} s evaluations; seed {}; \
+         seed gait {}; {} thread(s).",
+        s.fmu.display(),
+        s.methods
+            .iter()
+            .map(|m| method_name(*m))
+            .collect::<Vec<_>>()
+            .join(" and "),
+        s.runs,
+        s.ga.population,
+        s.ga.generations,
+        s.duration,
+        s.ga.seed,
+        if s.seed_gait { "yes" } else { "no" },
+        threads
+    )
+}
+
+/// Writes every result file from the checkpoint.
+pub fn write_results(dir: &Path, ck: &Checkpoint, ev: &GaitEvaluator) -> Result<Option<BestGait>> {
+    let runs = ck.all_runs();
+    report::write_generations_csv(&dir.join("generations.csv"), &runs)?;
+    let md = report::summary_markdown(
+        &ck.finished,
+        ck.hand_tuned.as_ref(),
+        &header(&ck.settings, ev.threads()),
+    );
+    fs::write(dir.join("summary.md"), md)?;
+    report::fitness_svg(&dir.join("fitness.svg"), &runs)?;
+    let best = ck
+        .finished
+        .iter()
+        .filter_map(|r| r.best.map(|b| (b, r)))
+        .min_by(|a, b| a.0.fitness.total_cmp(&b.0.fitness));
+    let Some((metrics, run)) = best else {
+        return Ok(None);
+    };
+    let params = run.best_params.clone().unwrap_or_default();
+    let best = BestGait {
+        method: run.method.clone(),
+        run: run.run,
+        seed: ck.settings.ga.seed,
+        fitness: metrics.fitness,
+        parameters: params
+            .iter()
+            .map(|(k, v)| (k.clone(), serde_json::json!(v)))
+            .collect(),
+        metrics,
+        fmu: ck.settings.fmu.clone(),
+    };
+    write_atomic(
+        &dir.join("best.json"),
+        serde_json::to_string_pretty(&best)?.as_bytes(),
+    )?;
+    let starts: Vec<(&str, f64)> = params.iter().map(|(k, v)| (k.as_str(), *v)).collect();
+    sim::fmi::write_with_start_values(&ck.settings.fmu, &dir.join("best.fmu"), &starts)
+        .context("writing best.fmu")?;
+    Ok(Some(best))
+}
+
+/// Runs (or continues) the experiment of `ck` in `dir`.
+pub fn run(dir: &Path, mut ck: Checkpoint, ev: &GaitEvaluator, ctl: &RunControl) -> Result<bool> {
+    fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let s = ck.settings.clone();
+    let problem = GaitProblem {
+        bounds: s.bounds.clone(),
+        ..GaitProblem::default()
+    };
+    let hand: Vec<f64> = ev
+        .parameter_specs()
+        .iter()
+        .map(|p| p.start.unwrap_or(0.5 * (p.min + p.max)))
+        .collect();
+    if s.seed_gait && ck.hand_tuned.is_none() {
+        ck.hand_tuned = Some(gait_summary(ev, &hand).context("simulating the hand-tuned gait")?);
+        ck.save(dir)?;
+    }
+    let total = (s.methods.len() * s.runs * s.ga.generations) as u64;
+    let done_before = (ck.finished.len() * s.ga.generations) as u64
+        + ck.current
+            .as_ref()
+            .map(|c| c.state.completed_generations as u64)
+            .unwrap_or(0);
+    let pb = if ctl.progress {
+        ProgressBar::new(total)
+    } else {
+        ProgressBar::hidden()
+    };
+    pb.set_style(
+        ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:30}] {pos}/{len} generations, {eta} left | {msg}",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
+    );
+    pb.set_position(done_before);
+    let mut generations_this_call = 0usize;
+    for &method in &s.methods {
+        for run in 0..s.runs {
+            let name = method_name(method);
+            if ck.finished.iter().any(|r| r.method == name && r.run == run) {
+                continue;
+            }
+            let config = GaConfig {
+                method,
+                run: run as u64,
+                ..s.ga.clone()
+            };
+            let (mut ga, mut rows, mut elapsed) = match ck.current.take() {
+                Some(c) if c.method == method && c.run == run => (
+                    Ga::from_state(config, c.state, &problem, ev)?,
+                    c.rows,
+                    c.elapsed_s,
+                ),
+                Some(c) => bail!(
+                    "the checkpoint's run in progress ({} run {}) does not match the next run ({name} run {run})",
+                    method_name(c.method),
+                    c.run
+                ),
+                None => {
+                    let ga = Ga::new(config, &problem, ev)?;
+                    let ga = if s.seed_gait {
+                        ga.with_initial(vec![hand.clone()])?
+                    } else {
+                        ga
+                    };
+                    (ga, vec![], 0.0)
+                }
+            };
+            while !ga.is_done() {
+                if ctl.halt_after == Some(generations_this_call) {
+                    pb.abandon_with_message("halted");
+                    return Ok(false);
+                }
+                let t0 = Instant::now();
+                let sims0 = ev.simulations();
+                let st = ga.next_generation()?.clone();
+                let dt = t0.elapsed().as_secs_f64();
+                elapsed += dt;
+                generations_this_call += 1;
+                let row = GenerationRow {
+                    run,
+                    method: name.into(),
+                    generation: st.generation,
+                    best: st.best,
+                    mean: st.mean,
+                    worst: st.worst,
+                    feasible_share: st.feasible_share,
+                    simulations: st.evaluations_so_far,
+                    wall_time_s: elapsed,
+                };
+                let rate = (ev.simulations() - sims0) as f64 / dt.max(1e-9);
+                let msg = format!(
+                    "{name} run {}/{} gen {} | best {} mean {} | feasible {:.0}% | {:.1} sim/s",
+                    run + 1,
+                    s.runs,
+                    st.generation,
+                    st.best_so_far.map(|b| format!("{b:.4}")).unwrap_or("-".into()),
+                    st.mean.map(|b| format!("{b:.4}")).unwrap_or("-".into()),
+                    100.0 * st.feasible_share,
+                    rate
+                );
+                for f in st.failures.iter().take(3) {
+                    pb.suspend(|| eprintln!("warning: evaluation failed: {}", f.message));
+                }
+                if pb.is_hidden() {
+                    eprintln!("{msg}");
+                }
+                pb.set_message(msg);
+                pb.inc(1);
+                rows.push(row);
+                ck.current = Some(CurrentRun {
+                    method,
+                    run,
+                    state: ga.state().clone(),
+                    rows: rows.clone(),
+                    elapsed_s: elapsed,
+                });
+                ck.save(dir)?;
+                report::write_generations_csv(&dir.join("generations.csv"), &ck.all_runs())?;
+            }
+            let result = ga.result();
+            let (best_params, best) = match &result.best {
+                Some(ind) => (
+                    Some(
+                        PARAMETERS
+                            .iter()
+                            .map(|n| n.to_string())
+                            .zip(ind.x.iter().copied())
+                            .collect(),
+                    ),
+                    Some(gait_summary(ev, &ind.x).context("re-simulating the best gait")?),
+                ),
+                None => (None, None),
+            };
+            ck.current = None;
+            ck.finished.push(RunSummary {
+                run,
+                method: name.into(),
+                rows,
+                best_params,
+                best,
+            });
+            ck.save(dir)?;
+            write_results(dir, &ck, ev)?;
+        }
+    }
+    pb.finish_and_clear();
+    write_results(dir, &ck, ev)?;
+    Ok(true)
+}
