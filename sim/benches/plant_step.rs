@@ -52,31 +52,39 @@ fn run(p: &mut Plant, secs: f64, walk: bool) -> (f64, f64, f64) {
 }
 
 fn main() {
-    let default_iters = PlantConfig::default().solver_iterations;
+    let def = PlantConfig::default();
     let secs = 12.0;
-    println!("plant_step: {secs} s simulated per case, dt = 1 ms");
-    for iters in [1, 2, 4] {
+    println!("plant_step: {secs} s simulated per case, dt = 1 ms, best of 2 runs after a warm-up");
+    // (solver iterations, PGS iterations, rigid abductors)
+    let cases = [
+        (
+            def.solver_iterations,
+            def.pgs_iterations,
+            def.rigid_abductors,
+        ),
+        (1, 2, true),
+        (1, 1, false),
+        (2, 1, false),
+        (4, 1, false),
+    ];
+    for (i, (iters, pgs, rigid)) in cases.into_iter().enumerate() {
         let cfg = PlantConfig {
             solver_iterations: iters,
+            pgs_iterations: pgs,
+            rigid_abductors: rigid,
             ..Default::default()
         };
         let mut p = Plant::new(cfg).expect("plant builds");
         for (name, walk) in [("standing", false), ("crawl", true)] {
-            // Warm-up run, then the measured one (best of 2).
             let _ = run(&mut p, 1.0, walk);
             let a = run(&mut p, secs, walk);
             let b = run(&mut p, secs, walk);
             let best = if a.0 < b.0 { a } else { b };
-            let rtf = 1000.0 / best.0;
             println!(
-                "iters {iters}{} {name:9}: {:8.1} us/step  real-time factor {:6.1}  (final z {:.4} m, x {:+.4} m)",
-                if iters == default_iters {
-                    " (default)"
-                } else {
-                    ""
-                },
+                "solver {iters} pgs {pgs} rigid_abductors {rigid:5}{} {name:9}: {:7.1} us/step  real-time factor {:6.1}  (final z {:.4} m, x {:+.4} m)",
+                if i == 0 { " (default)" } else { "          " },
                 best.0,
-                rtf,
+                1000.0 / best.0,
                 best.1,
                 best.2
             );

@@ -271,3 +271,57 @@ fn deterministic_across_runs_and_resets() {
     let ta2 = trace(&mut a);
     assert!(ta == ta2, "reset plant differs from its first run");
 }
+
+#[test]
+fn rigid_abductors_keep_mass_and_centre_of_mass() {
+    let servoed = lifted();
+    let rigid = Plant::new(PlantConfig {
+        fixed_trunk: true,
+        rigid_abductors: true,
+        ..Default::default()
+    })
+    .unwrap();
+    assert!((rigid.total_mass() - 1.628).abs() < 1e-9);
+    let (a, b) = (servoed.sense(), rigid.sense());
+    for k in 0..3 {
+        assert!(
+            (a.com[k] - b.com[k]).abs() < 1e-6,
+            "com {:?} vs {:?}",
+            a.com,
+            b.com
+        );
+        for leg in 0..4 {
+            assert!((a.paw_position[leg][k] - b.paw_position[leg][k]).abs() < 1e-6);
+        }
+    }
+    assert_eq!(rigid.joint_angles().abductor, [0.0; 4]);
+}
+
+#[test]
+fn rigid_abductors_stand_and_crawl() {
+    let mut p = Plant::new(PlantConfig {
+        rigid_abductors: true,
+        ..Default::default()
+    })
+    .unwrap();
+    let s0 = p.sense();
+    for _ in 0..12_000 {
+        p.step().unwrap();
+    }
+    let s = p.sense();
+    let drift = (s.trunk_position[0] - s0.trunk_position[0])
+        .hypot(s.trunk_position[1] - s0.trunk_position[1]);
+    eprintln!(
+        "rigid abductors standing: z {:.5} pitch {:.3} deg drift {:.3} mm",
+        s.trunk_position[2],
+        s.orientation[1].to_degrees(),
+        drift * 1000.0
+    );
+    assert!((s.trunk_position[2] - 0.144).abs() < 0.005);
+    assert!((s.orientation[1].to_degrees() - 2.9).abs() < 1.0);
+    assert!(drift < 0.001);
+    let m = evaluate(&mut p, 12.0, &MetricsConfig::default(), crawl).unwrap();
+    eprintln!("rigid abductors crawl: {m:?}");
+    assert!(m.fall.is_none());
+    assert!(m.velocity > 0.005);
+}

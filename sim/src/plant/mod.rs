@@ -277,6 +277,11 @@ pub struct PlantConfig {
     /// How the servos are realised. Default [`ServoModel::ImplicitSpring`] (see its docs and
     /// models/README.md for why).
     pub servo_model: ServoModel,
+    /// If true, every abductor (J2) is rigid at 0 instead of servoed at 0: each upper leg is
+    /// merged into its shoulder link (exact combined mass properties), which removes 4 bodies
+    /// and 4 degrees of freedom and makes a step markedly cheaper. Abductor targets are then
+    /// ignored (reported as 0). Default false (a servo on every joint, as the issue asks).
+    pub rigid_abductors: bool,
     /// Servo gains for J1 (hip). Default kp 10 N m/rad, kd 0.1 N m s/rad (stiffer servos made
     /// the standing robot chatter and creep with 2 solver iterations; see models/README.md).
     pub hip_gains: ServoGains,
@@ -322,6 +327,7 @@ impl Default for PlantConfig {
             friction: 0.99,
             restitution: 0.0,
             servo_model: ServoModel::ImplicitSpring,
+            rigid_abductors: false,
             hip_gains: gains,
             abductor_gains: gains,
             knee_gains: gains,
@@ -416,6 +422,8 @@ impl PlantConfig {
 /// One driven joint inside the multibody.
 #[derive(Clone, Copy, Debug)]
 struct JointSlot {
+    /// False for an abductor made rigid by `rigid_abductors`.
+    active: bool,
     /// Link id inside the multibody.
     link: usize,
     lower: f64,
@@ -511,10 +519,15 @@ impl Plant {
             .parent()
             .map(|p| p.to_path_buf())
             .unwrap_or_default();
-        let urdf = UrdfRobot::from_robot(&spec.robot, options, &mesh_dir);
+        let robot = if cfg.rigid_abductors {
+            model::merge_abductors(&spec)?
+        } else {
+            spec.robot.clone()
+        };
+        let urdf = UrdfRobot::from_robot(&robot, options, &mesh_dir);
         // Which loader link / joint is which URDF element.
         let link_index_of = |name: &str| -> Option<usize> {
-            let urdf_idx = spec.robot.links.iter().position(|l| l.name == name)?;
+            let urdf_idx = robot.links.iter().position(|l| l.name == name)?;
             urdf.links
                 .iter()
                 .position(|l| l.urdf_link_index == urdf_idx)
@@ -524,13 +537,15 @@ impl Plant {
         let mut joint_link_i = [[0usize; 3]; 4];
         for (leg, specs) in spec.joints.iter().enumerate() {
             for (j, js) in specs.iter().enumerate() {
+                if j == 1 && cfg.rigid_abductors {
+                    continue;
+                }
                 joint_link_i[leg][j] = link_index_of(&js.child).ok_or_else(|| {
                     PlantError::InvalidConfig(format!("loader dropped link {}", js.child))
                 })?;
             }
         }
-        let link_masses: Vec<(usize, f64, [f64; 3])> = spec
-            .robot
+        let link_masses: Vec<(usize, f64, [f64; 3])> = robot
             .links
             .iter()
             .filter_map(|l| {
@@ -588,6 +603,7 @@ impl Plant {
             .ok_or_else(|| PlantError::InvalidConfig("the trunk is not in a multibody".into()))?
             .multibody;
         let mut joints = [[JointSlot {
+            active: false,
             link: 0,
             lower: 0.0,
             upper: 0.0,
@@ -597,6 +613,9 @@ impl Plant {
         }; 3]; 4];
         for leg in 0..4 {
             for j in 0..3 {
+                if j == 1 && cfg.rigid_abductors {
+                    continue;
+                }
                 let body = handles.links[joint_link_i[leg][j]].body;
                 let link = multibodies
                     .rigid_body_link(body)
@@ -609,6 +628,7 @@ impl Plant {
                     .id;
                 let js = &spec.joints[leg][j];
                 joints[leg][j] = JointSlot {
+                    active: true,
                     link,
                     lower: js.lower,
                     upper: js.upper,
@@ -692,6 +712,9 @@ impl Plant {
         for leg in 0..4 {
             for j in 0..3 {
                 let slot = self.joints[leg][j];
+                if !slot.active {
+                    continue;
+                }
                 let link = mb.link(slot.link).expect("link exists");
                 let dof = link.assembly_id();
                 let q = cfg.initial_pose.get(leg, j).clamp(slot.lower, slot.upper);
@@ -743,6 +766,9 @@ impl Plant {
         // Servo motors at the initial pose.
         for leg in 0..4 {
             for j in 0..3 {
+                if !self.joints[leg][j].active {
+                    continue;
+                }
                 if cfg.servo_model == ServoModel::ImplicitSpring {
                     let slot = self.joints[leg][j];
                     let link = mb.link_mut(slot.link).expect("link exists");
@@ -809,8 +835,12 @@ impl Plant {
         for leg in 0..4 {
             for j in 0..3 {
                 let s = self.joints[leg][j];
-                self.targets
-                    .set(leg, j, targets.get(leg, j).clamp(s.lower, s.upper));
+                let v = if s.active {
+                    targets.get(leg, j).clamp(s.lower, s.upper)
+                } else {
+                    0.0
+                };
+                self.targets.set(leg, j, v);
             }
         }
         Ok(())
@@ -833,6 +863,9 @@ impl Plant {
         for leg in 0..4 {
             for j in 0..3 {
                 let s = self.joints[leg][j];
+                if !s.active {
+                    continue;
+                }
                 let target = self.targets.get(leg, j);
                 let old = self.refs[leg][j];
                 let new = if self.cfg.limit_speed {
@@ -945,6 +978,9 @@ impl Plant {
         let mut out = JointTargets::default();
         for leg in 0..4 {
             for j in 0..3 {
+                if !self.joints[leg][j].active {
+                    continue;
+                }
                 let link = mb.link(self.joints[leg][j].link).expect("link exists");
                 out.set(leg, j, link.joint().coords()[3] as f64);
             }
@@ -962,6 +998,9 @@ impl Plant {
         let mut out = JointTargets::default();
         for leg in 0..4 {
             for j in 0..3 {
+                if !self.joints[leg][j].active {
+                    continue;
+                }
                 let link = mb.link(self.joints[leg][j].link).expect("link exists");
                 out.set(leg, j, mb.joint_velocity(link)[0] as f64);
             }

@@ -208,3 +208,145 @@ fn check(robot: Robot, path: PathBuf) -> Result<RobotSpec, PlantError> {
         total_mass,
     })
 }
+
+type M3 = [[f64; 3]; 3];
+
+fn rpy_matrix(rpy: [f64; 3]) -> M3 {
+    let (sr, cr) = rpy[0].sin_cos();
+    let (sp, cp) = rpy[1].sin_cos();
+    let (sy, cy) = rpy[2].sin_cos();
+    // URDF: R = Rz(yaw) Ry(pitch) Rx(roll).
+    [
+        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+        [-sp, cp * sr, cp * cr],
+    ]
+}
+
+/// Inertia of one link about a point `about`, in its link frame, as a full matrix.
+fn inertia_about(inertial: &urdf_rs::Inertial, offset: [f64; 3], about: [f64; 3]) -> M3 {
+    let i = &inertial.inertia;
+    let local = [
+        [i.ixx, i.ixy, i.ixz],
+        [i.ixy, i.iyy, i.iyz],
+        [i.ixz, i.iyz, i.izz],
+    ];
+    let r = rpy_matrix(inertial.origin.rpy.0);
+    let mut rot = [[0.0; 3]; 3];
+    for a in 0..3 {
+        for b in 0..3 {
+            for k in 0..3 {
+                for l in 0..3 {
+                    rot[a][b] += r[a][k] * local[k][l] * r[b][l];
+                }
+            }
+        }
+    }
+    let c = inertial.origin.xyz.0;
+    let d = [
+        c[0] + offset[0] - about[0],
+        c[1] + offset[1] - about[1],
+        c[2] + offset[2] - about[2],
+    ];
+    let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+    let m = inertial.mass.value;
+    for a in 0..3 {
+        for b in 0..3 {
+            let delta = if a == b { d2 } else { 0.0 };
+            rot[a][b] += m * (delta - d[a] * d[b]);
+        }
+    }
+    rot
+}
+
+/// Returns a copy of the URDF in which every abductor (J2) is rigid at 0: each J2 child (the
+/// upper leg) is merged into the J2 parent (the shoulder), masses, centres of mass and inertias
+/// combined exactly, its collisions and visuals moved over, and J3 re-attached to the shoulder.
+/// This removes 4 links and 4 degrees of freedom from the multibody (faster steps); it needs J2
+/// origins without rotation (true for `models/ers7.urdf`).
+pub fn merge_abductors(spec: &RobotSpec) -> Result<Robot, PlantError> {
+    let mut robot = spec.robot.clone();
+    for leg in 0..4 {
+        let j2_name = &spec.joints[leg][1].name;
+        let j3_name = &spec.joints[leg][2].name;
+        let j2i = robot
+            .joints
+            .iter()
+            .position(|j| &j.name == j2_name)
+            .expect("checked J2 exists");
+        let j2 = robot.joints[j2i].clone();
+        if j2.origin.rpy.0 != [0.0; 3] {
+            return Err(PlantError::InvalidConfig(format!(
+                "rigid_abductors needs joint {j2_name} to have an origin without rotation (rpy = 0); set rigid_abductors = false"
+            )));
+        }
+        let t = j2.origin.xyz.0;
+        let si = robot
+            .links
+            .iter()
+            .position(|l| l.name == j2.parent.link)
+            .expect("checked");
+        let ui = robot
+            .links
+            .iter()
+            .position(|l| l.name == j2.child.link)
+            .expect("checked");
+        if robot
+            .joints
+            .iter()
+            .any(|j| j.parent.link == robot.links[ui].name && &j.name != j3_name)
+        {
+            return Err(PlantError::InvalidConfig(format!(
+                "rigid_abductors: link {} carries joints other than {j3_name}; set rigid_abductors = false",
+                robot.links[ui].name
+            )));
+        }
+        let s_in = robot.links[si].inertial.clone();
+        let u_in = robot.links[ui].inertial.clone();
+        let (ms, mu) = (s_in.mass.value, u_in.mass.value);
+        let cs = s_in.origin.xyz.0;
+        let cu = u_in.origin.xyz.0;
+        let m = ms + mu;
+        let com: [f64; 3] = std::array::from_fn(|k| (ms * cs[k] + mu * (cu[k] + t[k])) / m);
+        let a = inertia_about(&s_in, [0.0; 3], com);
+        let b = inertia_about(&u_in, t, com);
+        let mut merged = s_in.clone();
+        merged.mass.value = m;
+        merged.origin.xyz.0 = com;
+        merged.origin.rpy.0 = [0.0; 3];
+        merged.inertia.ixx = a[0][0] + b[0][0];
+        merged.inertia.iyy = a[1][1] + b[1][1];
+        merged.inertia.izz = a[2][2] + b[2][2];
+        merged.inertia.ixy = a[0][1] + b[0][1];
+        merged.inertia.ixz = a[0][2] + b[0][2];
+        merged.inertia.iyz = a[1][2] + b[1][2];
+        let mut upper = robot.links[ui].clone();
+        for c in &mut upper.collision {
+            for k in 0..3 {
+                c.origin.xyz.0[k] += t[k];
+            }
+        }
+        for v in &mut upper.visual {
+            for k in 0..3 {
+                v.origin.xyz.0[k] += t[k];
+            }
+        }
+        let shoulder = &mut robot.links[si];
+        shoulder.inertial = merged;
+        shoulder.collision.extend(upper.collision);
+        shoulder.visual.extend(upper.visual);
+        let shoulder_name = shoulder.name.clone();
+        let j3 = robot
+            .joints
+            .iter_mut()
+            .find(|j| &j.name == j3_name)
+            .expect("checked J3 exists");
+        j3.parent.link = shoulder_name;
+        for k in 0..3 {
+            j3.origin.xyz.0[k] += t[k];
+        }
+        robot.links.remove(ui);
+        robot.joints.remove(j2i);
+    }
+    Ok(robot)
+}
