@@ -2,11 +2,13 @@
 //! for several solver iteration counts. Run with `cargo bench -p sim --bench plant_step`.
 //! Prints one line per case; the default configuration is marked.
 
+#![allow(clippy::needless_range_loop)]
+
 use std::time::Instant;
 
 use sim::plant::{JointTargets, Plant, PlantConfig};
 
-const KNEE: f64 = 0.5235987755982988;
+const KNEE: f64 = std::f64::consts::FRAC_PI_6; // 30 deg
 
 fn crawl(t: f64, out: &mut JointTargets) {
     let period = 2.0;

@@ -19,6 +19,9 @@
 //!
 //! The recorder keeps running sums only: recording a sample never allocates.
 
+// Index loops over legs and axes read better than zipped iterators here.
+#![allow(clippy::needless_range_loop)]
+
 use crate::plant::{JointTargets, Plant, PlantError, STANDARD_GRAVITY, Sensors};
 
 /// A 2-D point (m or any unit; the functions are unit-agnostic).
@@ -301,7 +304,7 @@ impl MetricsRecorder {
     /// interval, 2 interval, ... rounded to the nearest step).
     pub fn is_due(&self, step: u64, dt: f64) -> bool {
         let every = (self.cfg.sample_interval / dt).round().max(1.0) as u64;
-        step % every == 0
+        step.is_multiple_of(every)
     }
 
     /// Records one sample. Returns the fall if this sample shows one (or one was already

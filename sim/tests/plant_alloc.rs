@@ -30,7 +30,7 @@ static GLOBAL: Counting = Counting;
 fn step_sense_and_record_allocation_counts() {
     let mut p = Plant::new(PlantConfig::default()).unwrap();
     let mut rec = MetricsRecorder::new(MetricsConfig::default());
-    let mut t = JointTargets::standing(0.5236);
+    let mut t = JointTargets::standing(std::f64::consts::FRAC_PI_6);
     let mut run = |p: &mut Plant, rec: &mut MetricsRecorder, n: usize| {
         for k in 0..n {
             t.hip = [0.2 * (k as f64 * 0.003).sin(); 4];

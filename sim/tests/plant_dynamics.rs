@@ -1,9 +1,10 @@
 //! Standing, dropping, servo tracking, determinism and the joint sign convention.
+#![allow(clippy::needless_range_loop)]
 
 use sim::metrics::{MetricsConfig, evaluate};
 use sim::plant::{JointTargets, Plant, PlantConfig, Sensors};
 
-const KNEE: f64 = 0.5235987755982988; // 30 deg
+const KNEE: f64 = std::f64::consts::FRAC_PI_6; // 30 deg
 
 fn lifted() -> Plant {
     Plant::new(PlantConfig {

@@ -130,7 +130,7 @@ fn nan_targets_are_rejected_and_keep_old_targets() {
     let before = p.targets();
     let mut t = JointTargets::standing(0.5);
     t.knee[2] = f64::NAN;
-    let e = p.set_targets(&t).err().expect("NaN must fail");
+    let e = p.set_targets(&t).expect_err("NaN must fail");
     match &e {
         PlantError::NonFiniteTarget { joint, .. } => assert_eq!(joint, "HL_J3"),
         other => panic!("wrong error: {other}"),

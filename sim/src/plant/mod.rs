@@ -16,6 +16,9 @@
 //! (URDF `velocity`) is respected by ramping the servo's internal reference towards the commanded
 //! target at most at that speed, with the ramp's velocity as the servo's velocity reference.
 
+// Index loops over legs and joints read better than zipped iterators here.
+#![allow(clippy::needless_range_loop)]
+
 pub mod model;
 
 use std::path::PathBuf;
@@ -639,18 +642,20 @@ impl Plant {
             }
         }
 
-        let mut params = IntegrationParameters::default();
-        params.dt = cfg.dt as Real;
-        params.num_solver_iterations = cfg.solver_iterations;
-        params.num_internal_stabilization_iterations = cfg.stabilization_iterations;
-        params.num_internal_pgs_iterations = cfg.pgs_iterations;
-        // A standing robot creeps a few mm/s without friction in the bias pass (ers7.md).
-        params.friction_in_bias_pass = true;
-        // Nothing here is fast enough to tunnel: 1 ms steps, 17 mm paws.
-        params.max_ccd_substeps = 0;
-        // Contact recycling keeps contact points until a pair moved 5 cm: too coarse for paws
-        // that roll and lift every step, and ball-halfspace contacts are cheap to recompute.
-        params.contact_recycling = false;
+        let params = IntegrationParameters {
+            dt: cfg.dt as Real,
+            num_solver_iterations: cfg.solver_iterations,
+            num_internal_stabilization_iterations: cfg.stabilization_iterations,
+            num_internal_pgs_iterations: cfg.pgs_iterations,
+            // A standing robot creeps a few mm/s without friction in the bias pass (ers7.md).
+            friction_in_bias_pass: true,
+            // Nothing here is fast enough to tunnel: 1 ms steps, 17 mm paws.
+            max_ccd_substeps: 0,
+            // Contact recycling keeps contact points until a pair moved 5 cm: too coarse for
+            // paws that roll and lift every step; ball-halfspace contacts are cheap to redo.
+            contact_recycling: false,
+            ..Default::default()
+        };
 
         let world = World {
             bodies,
@@ -708,7 +713,7 @@ impl Plant {
             .expect("multibody exists");
         // Damping: none on the root, `joint_damping` on the leg joints.
         mb.damping_mut().fill(0.0);
-        let mut disp = vec![0.0 as Real; mb.ndofs()];
+        let mut disp: Vec<Real> = vec![0.0; mb.ndofs()];
         for leg in 0..4 {
             for j in 0..3 {
                 let slot = self.joints[leg][j];

@@ -4,6 +4,9 @@
 //! missing link would panic inside the loader. Everything the plant relies on is checked here
 //! first and reported as a [`PlantError`].
 
+// Index loops over legs and axes read better than zipped iterators here.
+#![allow(clippy::needless_range_loop)]
+
 use std::path::{Path, PathBuf};
 
 use rapier3d_urdf::urdf_rs::{self, Geometry, JointType, Robot};
@@ -184,7 +187,8 @@ fn check(robot: Robot, path: PathBuf) -> Result<RobotSpec, PlantError> {
                 _ => None,
             })
             .collect();
-        if spheres.len() != 1 || !(spheres[0].1 > 0.0) {
+        if spheres.len() != 1 || spheres[0].1.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
+        {
             return Err(PlantError::MissingPaw {
                 path,
                 link: j3_child,
