@@ -326,3 +326,111 @@ fn rigid_abductors_stand_and_crawl() {
     assert!(m.fall.is_none());
     assert!(m.velocity > 0.005);
 }
+
+#[test]
+fn servo_respects_the_speed_limit() {
+    // A 70 deg knee step and a 57 deg hip step on the lifted robot. The servo reference ramps
+    // at the URDF speed limit, so the joints cannot arrive sooner than distance / max speed.
+    let mut p = lifted();
+    let mut t = JointTargets::standing(KNEE);
+    let knee_goal = 100f64.to_radians();
+    t.knee = [knee_goal; 4];
+    t.hip = [1.0, 1.0, -1.0, -1.0];
+    p.set_targets(&t).unwrap();
+    let knee_dist = knee_goal - KNEE;
+    let knee_time = knee_dist / 2.84;
+    let hip_time = 1.0 / 2.81;
+    let mut max_knee = 0.0f64;
+    let mut max_hip = 0.0f64;
+    for k in 1..=1500 {
+        p.step().unwrap();
+        let v = p.joint_velocities();
+        let q = p.joint_angles();
+        for leg in 0..4 {
+            max_knee = max_knee.max(v.knee[leg].abs());
+            max_hip = max_hip.max(v.hip[leg].abs());
+        }
+        let time = k as f64 * 0.001;
+        if (time - 0.5 * knee_time).abs() < 0.0005 {
+            for leg in 0..4 {
+                let frac = (q.knee[leg] - KNEE) / knee_dist;
+                assert!(
+                    frac < 0.55,
+                    "knee {leg} covered {frac} at half the minimum time"
+                );
+            }
+        }
+        if (time - 0.5 * hip_time).abs() < 0.0005 {
+            for leg in 0..4 {
+                let frac = q.hip[leg].abs();
+                assert!(
+                    frac < 0.55,
+                    "hip {leg} covered {frac} at half the minimum time"
+                );
+            }
+        }
+    }
+    eprintln!(
+        "peak joint speeds in the step: hip {max_hip:.3} rad/s (limit 2.81), knee {max_knee:.3} rad/s (limit 2.84)"
+    );
+    let q = p.joint_angles();
+    for leg in 0..4 {
+        assert!(
+            (q.knee[leg] - knee_goal).abs() < 0.02,
+            "knee {leg} {}",
+            q.knee[leg]
+        );
+        assert!(
+            (q.hip[leg].abs() - 1.0).abs() < 0.02,
+            "hip {leg} {}",
+            q.hip[leg]
+        );
+    }
+}
+
+#[test]
+fn collapsing_robot_is_reported_as_a_fall() {
+    let mut p = Plant::new(PlantConfig::default()).unwrap();
+    let m = evaluate(&mut p, 12.0, &MetricsConfig::default(), |_, t| {
+        // Knees fully flexed: the trunk sinks onto the ground.
+        t.knee = [127f64.to_radians(); 4];
+    })
+    .unwrap();
+    eprintln!("collapse: {:?}", m.fall);
+    let fall = m.fall.expect("a fall");
+    assert!(
+        matches!(fall.reason, sim::metrics::FallReason::TrunkTooLow(_)),
+        "{fall:?}"
+    );
+    assert!(fall.time < 3.0, "{fall:?}");
+    assert!(m.duration < 3.0);
+}
+
+#[test]
+fn motor_constraint_servo_also_stands_and_tracks() {
+    let mut p = Plant::new(PlantConfig {
+        servo_model: sim::plant::ServoModel::MotorConstraint,
+        ..Default::default()
+    })
+    .unwrap();
+    for _ in 0..3000 {
+        p.step().unwrap();
+    }
+    let s = p.sense();
+    eprintln!(
+        "motor constraint standing 3 s: z {:.5} pitch {:.3}",
+        s.trunk_position[2],
+        s.orientation[1].to_degrees()
+    );
+    assert!((s.trunk_position[2] - 0.144).abs() < 0.005);
+    assert!((s.orientation[1].to_degrees() - 2.9).abs() < 1.0);
+    let mut lifted = Plant::new(PlantConfig {
+        servo_model: sim::plant::ServoModel::MotorConstraint,
+        fixed_trunk: true,
+        ..Default::default()
+    })
+    .unwrap();
+    let rms = sine_rms(&mut lifted);
+    eprintln!("motor constraint lifted RMS (deg): {rms:?}");
+    assert!(rms.iter().all(|&r| r < 2.0), "{rms:?}");
+}

@@ -10,11 +10,13 @@
 //! follow the URDF (= ERS-7) convention: fore J1 positive swings the paw forward, hind J1 positive
 //! swings it backward, J2 positive abducts outward, J3 positive flexes the knee.
 //!
-//! The servo on every joint is a PD controller solved implicitly by Rapier's constraint solver
-//! (`MotorModel::ForceBased`, so the gains are a true torque law, in N m/rad and N m s/rad),
-//! its torque capped at the joint's URDF `effort` (5.4542 N m on the ERS-7). The ERS-7 speed limit
-//! (URDF `velocity`) is respected by ramping the servo's internal reference towards the commanded
-//! target at most at that speed, with the ramp's velocity as the servo's velocity reference.
+//! The servo on every joint is a PD controller, kp (ref - q) + kd (vref - v), by default
+//! ([`ServoModel::ImplicitSpring`]) realised as a multibody joint spring plus joint damping that
+//! Rapier integrates implicitly, its spring torque capped at the joint's URDF `effort`
+//! (5.4542 N m on the ERS-7). The ERS-7 speed limit (URDF `velocity`) is respected by ramping
+//! the servo's internal reference towards the commanded target at most at that speed, with the
+//! ramp's velocity as the servo's velocity reference. Rapier's default multibody damping is
+//! removed. See `models/README.md` for the model, the choices and the known limitations.
 
 // Index loops over legs and joints read better than zipped iterators here.
 #![allow(clippy::needless_range_loop)]
