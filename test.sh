@@ -8,5 +8,6 @@ cargo xtask fmu
 if [ ! -x .venv/bin/pytest ]; then python3 -m venv .venv; fi
 .venv/bin/pip install -q --disable-pip-version-check -r tests/requirements.txt
 cargo clippy --workspace --all-targets -- -D warnings
-cargo test --workspace
+# --include-ignored: the fmpy cross-checks in sim's tests need the venv's python on PATH.
+PATH="$PWD/.venv/bin:$PATH" cargo test --workspace -- --include-ignored
 .venv/bin/pytest -q tests
