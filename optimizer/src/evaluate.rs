@@ -126,7 +126,10 @@ impl GaitEvaluator {
     fn new_worker(&self) -> Result<CoSimulation> {
         let plant = Plant::new(self.plant.clone()).context("building the ERS-7 plant")?;
         let n = self.simulations.load(Ordering::Relaxed);
-        let name = format!("cpg-worker-{}-{n}", rayon::current_thread_index().unwrap_or(0));
+        let name = format!(
+            "cpg-worker-{}-{n}",
+            rayon::current_thread_index().unwrap_or(0)
+        );
         Ok(CoSimulation::new(&self.fmu, plant, self.master, &name)?)
     }
 
@@ -178,9 +181,7 @@ pub fn fitness_inputs(m: &GaitMetrics, duration: f64) -> FitnessInputs {
         velocity: m.velocity,
         vibration: m.vibration,
         wsm: m.wsm_mean,
-        fell: m
-            .fall
-            .map(|f| (1.0 - f.time / duration).clamp(0.0, 1.0)),
+        fell: m.fall.map(|f| (1.0 - f.time / duration).clamp(0.0, 1.0)),
     }
 }
 

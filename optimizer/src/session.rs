@@ -170,7 +170,9 @@ pub struct RunControl {
 /// Metrics of a chromosome as the report shows them.
 pub fn gait_summary(ev: &GaitEvaluator, x: &[f64]) -> Result<GaitSummary> {
     let m = ev.simulate(x)?;
-    let fitness = ev.fitness().of(&fitness_inputs(&m, ev.master_config().duration));
+    let fitness = ev
+        .fitness()
+        .of(&fitness_inputs(&m, ev.master_config().duration));
     Ok(GaitSummary {
         velocity: m.velocity,
         vibration: m.vibration,
@@ -340,7 +342,9 @@ pub fn run(dir: &Path, mut ck: Checkpoint, ev: &GaitEvaluator, ctl: &RunControl)
                     run + 1,
                     s.runs,
                     st.generation,
-                    st.best_so_far.map(|b| format!("{b:.4}")).unwrap_or("-".into()),
+                    st.best_so_far
+                        .map(|b| format!("{b:.4}"))
+                        .unwrap_or("-".into()),
                     st.mean.map(|b| format!("{b:.4}")).unwrap_or("-".into()),
                     100.0 * st.feasible_share,
                     rate

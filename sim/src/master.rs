@@ -11,7 +11,7 @@
 
 use std::sync::Arc;
 
-use crate::fmi::{Causality, Fmu, FmiError, Instance, ModelDescription, VariableType};
+use crate::fmi::{Causality, FmiError, Fmu, Instance, ModelDescription, VariableType};
 use crate::metrics::{GaitMetrics, MetricsConfig, MetricsRecorder};
 use crate::plant::{JointTargets, LEGS, Plant, PlantError, Sensors};
 
@@ -108,9 +108,11 @@ impl CpgPorts {
         let mut vrs = [0; 8];
         let mut to_rad = [(1.0, 0.0); 8];
         for (i, name) in JOINT_OUTPUTS.iter().enumerate() {
-            let var = md.variable(name).ok_or_else(|| MasterError::MissingOutput {
-                name: name.to_string(),
-            })?;
+            let var = md
+                .variable(name)
+                .ok_or_else(|| MasterError::MissingOutput {
+                    name: name.to_string(),
+                })?;
             if var.var_type != VariableType::Real || var.causality != Causality::Output {
                 return Err(MasterError::NotARealOutput {
                     name: name.to_string(),
