@@ -159,7 +159,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
     instanceName: fmi2String,
     fmuType: fmi2Type,
     fmuGUID: fmi2String,
-    _fmuResourceLocation: fmi2String,
+    fmuResourceLocation: fmi2String,
     functions: *const fmi2CallbackFunctions,
     _visible: fmi2Boolean,
     loggingOn: fmi2Boolean,
@@ -207,7 +207,8 @@ pub unsafe extern "C" fn fmi2Instantiate(
             );
             return ptr::null_mut();
         };
-        match Cpg::new(&name, guid, logger, loggingOn != 0) {
+        let resources = unsafe { str_arg(fmuResourceLocation) };
+        match Cpg::new(&name, guid, logger, loggingOn != 0, resources) {
             Some(inst) => Box::into_raw(Box::new(inst)) as fmi2Component,
             None => ptr::null_mut(),
         }

@@ -4,10 +4,12 @@
 //! Calls in a state the standard does not allow, and bad arguments, return `Error` with a logged reason and
 //! leave the instance as it was (as the FMI Reference FMUs do), so a master can correct itself. A failure of
 //! the model itself (a non-finite state, a panic) moves the instance to the `Error` state, from which only
-//! `fmi2Reset`, `fmi2FreeInstance` and the getters are possible.
+//! `fmi2Reset`, `fmi2FreeInstance` and the getters are possible. `fmi2Reset` returns to the start values,
+//! which are those of the shipped `modelDescription.xml` when the FMU finds it (see [`crate::start_values`]).
 
 use crate::model::Model;
 use crate::model_description::LOG_CATEGORIES;
+use crate::start_values;
 
 /// Status codes, in the order of `fmi2Status`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
@@ -125,14 +127,24 @@ pub struct Instance<M: Model, L: Logger> {
     time: f64,
     stop_time: Option<f64>,
     model: M,
+    /// The model at its start values, restored by `fmi2Reset`.
+    start_model: M,
 }
 
 /// Relative tolerance when comparing the master's communication point with the FMU's time.
 const TIME_TOLERANCE: f64 = 1e-9;
 
 impl<M: Model, L: Logger> Instance<M, L> {
-    /// Checks the GUID and creates an instance; `None` (with the reason logged) if the GUID is wrong.
-    pub fn new(name: &str, guid: &str, logger: L, logging_on: bool) -> Option<Self> {
+    /// Checks the GUID and creates an instance; `None` (with the reason logged) if the GUID is wrong or the
+    /// shipped `modelDescription.xml` (found from `resource_location`, see [`crate::start_values`]) has a start
+    /// value the model rejects.
+    pub fn new(
+        name: &str,
+        guid: &str,
+        logger: L,
+        logging_on: bool,
+        resource_location: Option<&str>,
+    ) -> Option<Self> {
         let expected = M::guid();
         if guid != expected {
             logger.log(
@@ -146,6 +158,32 @@ impl<M: Model, L: Logger> Instance<M, L> {
             );
             return None;
         }
+        let mut start_model = M::new();
+        let shipped = resource_location
+            .and_then(start_values::fmu_root_from_resource_uri)
+            .map(|root| root.join("modelDescription.xml"))
+            .and_then(|path| std::fs::read_to_string(&path).ok().map(|xml| (path, xml)));
+        let mut source = "the compiled defaults".to_string();
+        if let Some((path, xml)) = shipped {
+            let applied = start_values::real_parameter_starts(&xml).and_then(|starts| {
+                starts
+                    .into_iter()
+                    .try_for_each(|(vr, v)| start_model.set_real(vr, v, true))
+            });
+            if let Err(e) = applied {
+                logger.log(
+                    name,
+                    Status::Error,
+                    "logStatusError",
+                    &format!(
+                        "fmi2Instantiate: a start value in {} is unusable: {e}",
+                        path.display()
+                    ),
+                );
+                return None;
+            }
+            source = path.display().to_string();
+        }
         let inst = Instance {
             name: name.to_string(),
             logger,
@@ -155,9 +193,12 @@ impl<M: Model, L: Logger> Instance<M, L> {
             start_time: 0.0,
             time: 0.0,
             stop_time: None,
-            model: M::new(),
+            model: start_model.clone(),
+            start_model,
         };
-        inst.trace(|| format!("fmi2Instantiate: instance {name} created"));
+        inst.trace(|| {
+            format!("fmi2Instantiate: instance {name} created, start values from {source}")
+        });
         Some(inst)
     }
 
@@ -327,7 +368,7 @@ impl<M: Model, L: Logger> Instance<M, L> {
         if let Err(s) = self.allow("fmi2Reset", allowed::RESET) {
             return s;
         }
-        self.model = M::new();
+        self.model = self.start_model.clone();
         self.state = State::Instantiated;
         self.start_time = 0.0;
         self.time = 0.0;

@@ -6,6 +6,7 @@
 //! - [`model_description`]: `modelDescription.xml` generated from that table;
 //! - [`model`]: the CPG behind value references (the only room that knows both);
 //! - [`instance`]: the FMI 2.0 state machine, time, logging, snapshots, generic over a model;
+//! - [`start_values`]: start values read from the shipped `modelDescription.xml`;
 //! - [`fmi2`]: the 34 `extern "C"` functions, thin and `unsafe`.
 #![warn(missing_docs)]
 
@@ -14,4 +15,5 @@ pub mod fmi2;
 pub mod instance;
 pub mod model;
 pub mod model_description;
+pub mod start_values;
 pub mod variables;

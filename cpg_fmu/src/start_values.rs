@@ -1,0 +1,145 @@
+//! Start values from the `modelDescription.xml` the FMU was shipped with.
+//!
+//! A tool that edits the start values in an FMU's `modelDescription.xml` (as the optimizer does when it writes
+//! `best.fmu`) expects the FMU to behave accordingly even when the importer does not set them. So at
+//! instantiation the FMI glue looks for the `modelDescription.xml` next to the `resources` folder named by
+//! `fmuResourceLocation` and applies the start values of its parameters, with the same range checks as
+//! `fmi2SetReal`. Without such a file (some hosts pass a location that does not exist) the compiled defaults hold.
+//! Generic FMI knowledge: nothing here knows the CPG.
+
+use quick_xml::Reader;
+use quick_xml::events::Event;
+use std::path::PathBuf;
+
+/// The folder of the extracted FMU (the parent of `resources/`) from an `fmuResourceLocation` URI.
+pub fn fmu_root_from_resource_uri(uri: &str) -> Option<PathBuf> {
+    let rest = uri.strip_prefix("file:")?;
+    // file:///path, file://localhost/path and file:/path are all seen in the wild.
+    let path = if let Some(r) = rest.strip_prefix("//") {
+        let slash = r.find('/')?;
+        let host = &r[..slash];
+        if !(host.is_empty() || host == "localhost") {
+            return None;
+        }
+        &r[slash..]
+    } else {
+        rest
+    };
+    let decoded = percent_decode(path)?;
+    let p = PathBuf::from(decoded.trim_end_matches('/'));
+    p.parent().map(|q| q.to_path_buf())
+}
+
+fn percent_decode(s: &str) -> Option<String> {
+    let bytes = s.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        if bytes[i] == b'%' {
+            let hex = s.get(i + 1..i + 3)?;
+            out.push(u8::from_str_radix(hex, 16).ok()?);
+            i += 3;
+        } else {
+            out.push(bytes[i]);
+            i += 1;
+        }
+    }
+    String::from_utf8(out).ok()
+}
+
+/// `(value reference, start)` of every Real parameter with a start value, in document order.
+pub fn real_parameter_starts(xml: &str) -> Result<Vec<(u32, f64)>, String> {
+    let mut reader = Reader::from_str(xml);
+    let mut out = vec![];
+    // The ScalarVariable being read: (name, value reference, is parameter).
+    let mut current: Option<(String, u32, bool)> = None;
+    loop {
+        let event = reader
+            .read_event()
+            .map_err(|e| format!("modelDescription.xml is not well-formed: {e}"))?;
+        match event {
+            Event::Start(e) | Event::Empty(e) => {
+                let attr = |key: &[u8]| -> Option<String> {
+                    e.attributes()
+                        .flatten()
+                        .find(|a| a.key.as_ref() == key)
+                        .and_then(|a| a.unescape_value().ok().map(|v| v.into_owned()))
+                };
+                match e.name().as_ref() {
+                    b"ScalarVariable" => {
+                        let name = attr(b"name").unwrap_or_default();
+                        let vr = attr(b"valueReference")
+                            .and_then(|v| v.parse().ok())
+                            .ok_or_else(|| {
+                                format!("ScalarVariable {name} has no valid valueReference")
+                            })?;
+                        let param = attr(b"causality").as_deref() == Some("parameter");
+                        current = Some((name, vr, param));
+                    }
+                    b"Real" => {
+                        if let (Some((name, vr, true)), Some(start)) = (&current, attr(b"start")) {
+                            let v: f64 = start.trim().parse().map_err(|_| {
+                                format!("{name}: start=\"{start}\" is not a number")
+                            })?;
+                            out.push((*vr, v));
+                        }
+                    }
+                    _ => {}
+                }
+            }
+            Event::End(e) if e.name().as_ref() == b"ScalarVariable" => current = None,
+            Event::Eof => break,
+            _ => {}
+        }
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn resource_uris() {
+        assert_eq!(
+            fmu_root_from_resource_uri("file:///tmp/a%20b/resources"),
+            Some(PathBuf::from("/tmp/a b"))
+        );
+        assert_eq!(
+            fmu_root_from_resource_uri("file:///tmp/x/resources/"),
+            Some(PathBuf::from("/tmp/x"))
+        );
+        assert_eq!(
+            fmu_root_from_resource_uri("file://localhost/tmp/x/resources"),
+            Some(PathBuf::from("/tmp/x"))
+        );
+        assert_eq!(
+            fmu_root_from_resource_uri("file:/tmp/x/resources"),
+            Some(PathBuf::from("/tmp/x"))
+        );
+        assert_eq!(fmu_root_from_resource_uri("http://x/resources"), None);
+        assert_eq!(
+            fmu_root_from_resource_uri("file://otherhost/x/resources"),
+            None
+        );
+    }
+
+    #[test]
+    fn starts_of_the_generated_description_are_the_table_start_values() {
+        let starts = real_parameter_starts(&crate::model_description::xml()).unwrap();
+        let table: Vec<(u32, f64)> = crate::variables::VARIABLES
+            .iter()
+            .filter(|v| v.kind != crate::variables::Kind::Output)
+            .map(|v| (v.vr, v.start.unwrap()))
+            .collect();
+        assert_eq!(starts, table);
+    }
+
+    #[test]
+    fn bad_start_is_an_error() {
+        let xml = r#"<fmiModelDescription><ModelVariables>
+            <ScalarVariable name="a" valueReference="3" causality="parameter"><Real start="abc"/></ScalarVariable>
+            </ModelVariables></fmiModelDescription>"#;
+        assert!(real_parameter_starts(xml).unwrap_err().contains("abc"));
+    }
+}

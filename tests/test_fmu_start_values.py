@@ -1,0 +1,70 @@
+"""An FMU whose modelDescription.xml start values were edited (as the optimizer's best.fmu) behaves by them in
+any tool, even one that does not set start values itself."""
+
+import math
+import re
+import zipfile
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description, simulate_fmu
+from fmpy.validation import validate_fmu
+
+from conftest import Log, new_slave
+
+
+def with_starts(src, dst, starts):
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == "modelDescription.xml":
+                xml = data.decode()
+                for name, value in starts.items():
+                    pattern = rf'(<ScalarVariable name="{name}".*?<Real[^>]*?start=")[^"]*(")'
+                    xml, n = re.subn(pattern, rf"\g<1>{value}\g<2>", xml, count=1, flags=re.S)
+                    assert n == 1, name
+                data = xml.encode()
+            zout.writestr(item, data)
+    return str(dst)
+
+
+def test_edited_start_values_drive_the_gait(fmu_path, tmp_path):
+    edited = with_starts(fmu_path, tmp_path / "edited.fmu", {"muFL": 900, "omega_sw": 8})
+    assert validate_fmu(edited) == []
+    period = 4 * math.pi / 8
+    r = simulate_fmu(edited, stop_time=3 * period, output_interval=0.001, output=["hip_FL"])
+    hip = r["hip_FL"][r["time"] > period]
+    assert (hip.max() - hip.min()) / 2 == pytest.approx(30.0, rel=0.02)
+    # The lift-off pattern repeats with the new period.
+    ac = np.correlate(hip - hip.mean(), hip - hip.mean(), "full")[len(hip) - 1:]
+    lag = np.argmax(ac[int(0.5 * period / 0.001):]) + int(0.5 * period / 0.001)
+    assert lag * 0.001 == pytest.approx(period, rel=0.02)
+
+
+def test_reset_returns_to_the_shipped_start_values(fmu_path, tmp_path):
+    edited = with_starts(fmu_path, tmp_path / "edited.fmu", {"muFL": 1600})
+    md = read_model_description(edited)
+    d = extract(edited, unzipdir=str(tmp_path / "x"))
+    s, log = new_slave(md, d)
+    s.instantiate(callbacks=log.callbacks)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    s.setupExperiment(startTime=0)
+    s.enterInitializationMode()
+    assert s.getReal([vr["muFL"]]) == [1600.0]
+    s.setReal([vr["muFL"]], [100.0])
+    s.exitInitializationMode()
+    s.reset()
+    s.setupExperiment(startTime=0)
+    s.enterInitializationMode()
+    assert s.getReal([vr["muFL"]]) == [1600.0]
+    s.freeInstance()
+
+
+def test_out_of_range_start_value_refuses_to_instantiate(fmu_path, tmp_path):
+    edited = with_starts(fmu_path, tmp_path / "bad.fmu", {"muFL": 5000})
+    md = read_model_description(edited, validate=False)
+    d = extract(edited, unzipdir=str(tmp_path / "y"))
+    s, log = new_slave(md, d)
+    with pytest.raises(Exception):
+        s.instantiate(callbacks=log.callbacks)
+    assert "muFL" in log.text() and "3600" in log.text() and "modelDescription.xml" in log.text()
