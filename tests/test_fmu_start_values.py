@@ -1,5 +1,5 @@
-"""An FMU whose modelDescription.xml start values were edited (as the optimizer's best.fmu) behaves by them in
-any tool, even one that does not set start values itself."""
+"""An FMU whose start values were edited (as the optimizer's best.fmu: in modelDescription.xml and in
+resources/start_values.txt) behaves by them in any tool, even one that does not set start values itself."""
 
 import math
 import re
@@ -13,8 +13,10 @@ from fmpy.validation import validate_fmu
 from conftest import Log, new_slave
 
 
-def with_starts(src, dst, starts):
+def with_starts(src, dst, starts, txt=None):
     with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as zout:
+        if txt is not None:
+            zout.writestr("resources/start_values.txt", txt)
         for item in zin.infolist():
             data = zin.read(item.filename)
             if item.filename == "modelDescription.xml":
@@ -29,16 +31,17 @@ def with_starts(src, dst, starts):
 
 
 def test_edited_start_values_drive_the_gait(fmu_path, tmp_path):
-    edited = with_starts(fmu_path, tmp_path / "edited.fmu", {"muFL": 900, "omega_sw": 8})
+    # simulate_fmu extracts only binaries/ and resources/: the resource file carries the values.
+    edited = with_starts(fmu_path, tmp_path / "edited.fmu", {"muFL": 900, "omega_sw": 8},
+                         txt="# best gait\nmuFL = 900\nomega_sw = 8\n")
     assert validate_fmu(edited) == []
     period = 4 * math.pi / 8
-    r = simulate_fmu(edited, stop_time=3 * period, output_interval=0.001, output=["hip_FL"])
+    r = simulate_fmu(edited, stop_time=3 * period, output_interval=0.001, output=["hip_FL", "stance_FL"])
     hip = r["hip_FL"][r["time"] > period]
     assert (hip.max() - hip.min()) / 2 == pytest.approx(30.0, rel=0.02)
-    # The lift-off pattern repeats with the new period.
-    ac = np.correlate(hip - hip.mean(), hip - hip.mean(), "full")[len(hip) - 1:]
-    lag = np.argmax(ac[int(0.5 * period / 0.001):]) + int(0.5 * period / 0.001)
-    assert lag * 0.001 == pytest.approx(period, rel=0.02)
+    s = r["stance_FL"].astype(bool)
+    lift_offs = r["time"][np.nonzero(s[:-1] & ~s[1:])[0] + 1]
+    assert np.diff(lift_offs).mean() == pytest.approx(period, rel=0.02)
 
 
 def test_reset_returns_to_the_shipped_start_values(fmu_path, tmp_path):
@@ -68,3 +71,13 @@ def test_out_of_range_start_value_refuses_to_instantiate(fmu_path, tmp_path):
     with pytest.raises(Exception):
         s.instantiate(callbacks=log.callbacks)
     assert "muFL" in log.text() and "3600" in log.text() and "modelDescription.xml" in log.text()
+
+
+def test_bad_start_values_file_refuses_to_instantiate(fmu_path, tmp_path):
+    edited = with_starts(fmu_path, tmp_path / "bad.fmu", {}, txt="muFL = 900\nnoSuchParameter = 1\n")
+    md = read_model_description(edited)
+    d = extract(edited, unzipdir=str(tmp_path / "z"))
+    s, log = new_slave(md, d)
+    with pytest.raises(Exception):
+        s.instantiate(callbacks=log.callbacks)
+    assert "noSuchParameter" in log.text() and "start_values.txt" in log.text()

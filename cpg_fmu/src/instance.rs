@@ -159,31 +159,54 @@ impl<M: Model, L: Logger> Instance<M, L> {
             return None;
         }
         let mut start_model = M::new();
-        let shipped = resource_location
-            .and_then(start_values::fmu_root_from_resource_uri)
-            .map(|root| root.join("modelDescription.xml"))
-            .and_then(|path| std::fs::read_to_string(&path).ok().map(|xml| (path, xml)));
-        let mut source = "the compiled defaults".to_string();
-        if let Some((path, xml)) = shipped {
-            let applied = start_values::real_parameter_starts(&xml).and_then(|starts| {
-                starts
-                    .into_iter()
-                    .try_for_each(|(vr, v)| start_model.set_real(vr, v, true))
-            });
+        let mut sources = vec![];
+        if let Some(root) = resource_location.and_then(start_values::fmu_root_from_resource_uri) {
+            let xml_path = root.join("modelDescription.xml");
+            let txt_path = root.join("resources").join("start_values.txt");
+            let mut applied: Result<(), String> = Ok(());
+            if let Ok(xml) = std::fs::read_to_string(&xml_path) {
+                applied = start_values::real_parameter_starts(&xml).and_then(|starts| {
+                    starts
+                        .into_iter()
+                        .try_for_each(|(vr, v)| start_model.set_real(vr, v, true))
+                });
+                sources.push(xml_path.clone());
+            }
+            if applied.is_ok()
+                && let Ok(txt) = std::fs::read_to_string(&txt_path)
+            {
+                applied = start_values::parse_start_values_txt(&txt).and_then(|pairs| {
+                    pairs.into_iter().try_for_each(|(n, v)| {
+                        let vr = M::parameter_vr(&n)
+                            .ok_or_else(|| format!("'{n}' is not a parameter of this FMU"))?;
+                        start_model.set_real(vr, v, true)
+                    })
+                });
+                sources.push(txt_path.clone());
+            }
             if let Err(e) = applied {
+                let file = sources
+                    .last()
+                    .map(|p| p.display().to_string())
+                    .unwrap_or_default();
                 logger.log(
                     name,
                     Status::Error,
                     "logStatusError",
-                    &format!(
-                        "fmi2Instantiate: a start value in {} is unusable: {e}",
-                        path.display()
-                    ),
+                    &format!("fmi2Instantiate: a start value in {file} is unusable: {e}"),
                 );
                 return None;
             }
-            source = path.display().to_string();
         }
+        let source = if sources.is_empty() {
+            "the compiled defaults".to_string()
+        } else {
+            sources
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(" and ")
+        };
         let inst = Instance {
             name: name.to_string(),
             logger,

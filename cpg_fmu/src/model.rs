@@ -16,6 +16,8 @@ pub trait Model: Clone + Send {
     fn guid() -> String;
     /// The model at its start values.
     fn new() -> Self;
+    /// The value reference of a Real parameter by name.
+    fn parameter_vr(name: &str) -> Option<u32>;
     /// Sets a Real. `initializing` is true before `fmi2ExitInitializationMode`, when fixed parameters may
     /// change too. Errors are messages naming the variable.
     fn set_real(&mut self, vr: u32, value: f64, initializing: bool) -> Result<(), String>;
@@ -74,6 +76,13 @@ fn check_finite(outputs: &CpgOutputs) -> Result<(), String> {
 impl Model for CpgModel {
     fn guid() -> String {
         model_description::guid()
+    }
+
+    fn parameter_vr(name: &str) -> Option<u32> {
+        variables::VARIABLES
+            .iter()
+            .find(|v| v.name == name && v.kind != Kind::Output && v.ty == VarType::Real)
+            .map(|v| v.vr)
     }
 
     fn new() -> Self {

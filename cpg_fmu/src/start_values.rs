@@ -2,10 +2,15 @@
 //!
 //! A tool that edits the start values in an FMU's `modelDescription.xml` (as the optimizer does when it writes
 //! `best.fmu`) expects the FMU to behave accordingly even when the importer does not set them. So at
-//! instantiation the FMI glue looks for the `modelDescription.xml` next to the `resources` folder named by
-//! `fmuResourceLocation` and applies the start values of its parameters, with the same range checks as
-//! `fmi2SetReal`. Without such a file (some hosts pass a location that does not exist) the compiled defaults hold.
-//! Generic FMI knowledge: nothing here knows the CPG.
+//! instantiation the FMI glue applies, with the same range checks as `fmi2SetReal`:
+//! 1. the parameter start values of the `modelDescription.xml` next to the `resources` folder named by
+//!    `fmuResourceLocation`, when the host extracted it (fmpy's `simulate_fmu`, for one, extracts only
+//!    `binaries/` and `resources/`);
+//! 2. then `resources/start_values.txt`, lines `name = value` (`#` starts a comment), which travels with the
+//!    binary in every tool; `best.fmu` carries one with the same values as its XML.
+//!
+//! Without either (some hosts pass a location that does not exist) the compiled defaults hold. Generic FMI
+//! knowledge: nothing here knows the CPG.
 
 use quick_xml::Reader;
 use quick_xml::events::Event;
@@ -95,6 +100,26 @@ pub fn real_parameter_starts(xml: &str) -> Result<Vec<(u32, f64)>, String> {
     Ok(out)
 }
 
+/// `(name, value)` pairs of a `start_values.txt`.
+pub fn parse_start_values_txt(text: &str) -> Result<Vec<(String, f64)>, String> {
+    let mut out = vec![];
+    for (i, line) in text.lines().enumerate() {
+        let line = line.split('#').next().unwrap_or("").trim();
+        if line.is_empty() {
+            continue;
+        }
+        let (name, value) = line
+            .split_once('=')
+            .ok_or_else(|| format!("line {}: expected `name = value`, got `{line}`", i + 1))?;
+        let v: f64 = value
+            .trim()
+            .parse()
+            .map_err(|_| format!("line {}: `{}` is not a number", i + 1, value.trim()))?;
+        out.push((name.trim().to_string(), v));
+    }
+    Ok(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -133,6 +158,25 @@ mod tests {
             .map(|v| (v.vr, v.start.unwrap()))
             .collect();
         assert_eq!(starts, table);
+    }
+
+    #[test]
+    fn start_values_txt() {
+        let v = parse_start_values_txt("# best gait\nmuFL = 900\n\n omega_sw=8 # fast\n").unwrap();
+        assert_eq!(
+            v,
+            vec![("muFL".to_string(), 900.0), ("omega_sw".to_string(), 8.0)]
+        );
+        assert!(
+            parse_start_values_txt("muFL 900")
+                .unwrap_err()
+                .contains("line 1")
+        );
+        assert!(
+            parse_start_values_txt("muFL = x")
+                .unwrap_err()
+                .contains("`x`")
+        );
     }
 
     #[test]
