@@ -4,6 +4,7 @@
 //! polynomial mutation, binary tournament with Deb's constraint rules or a repair operator, elitism,
 //! reproducible and checkpointable). The gait problem, the command line and the reports build on it.
 
+pub mod best_fmu;
 pub mod evaluate;
 pub mod ga;
 pub mod gait;

@@ -239,9 +239,11 @@ pub fn write_results(dir: &Path, ck: &Checkpoint, ev: &GaitEvaluator) -> Result<
         &dir.join("best.json"),
         serde_json::to_string_pretty(&best)?.as_bytes(),
     )?;
-    let starts: Vec<(&str, f64)> = params.iter().map(|(k, v)| (k.as_str(), *v)).collect();
-    sim::fmi::write_with_start_values(&ck.settings.fmu, &dir.join("best.fmu"), &starts)
-        .context("writing best.fmu")?;
+    let note = format!(
+        "best gait of {} run {} (fitness {:.6}, seed {})",
+        best.method, best.run, best.fitness, best.seed
+    );
+    crate::best_fmu::write_best_fmu(&ck.settings.fmu, &dir.join("best.fmu"), &params, &note)?;
     Ok(Some(best))
 }
 
