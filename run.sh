@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
-# The main job: build target/fmu/cpg.fmu and run the default crawl gait through it.
+# The main job: build target/fmu/cpg.fmu, then optimize its crawl gait on the ERS-7 plant with the paper's
+# settings (tournament method, population 50 x 50 generations, 12 s evaluations, seeded with the hand-tuned
+# gait). Results (summary.md, best.json, best.fmu, ...) go to results/<timestamp>/. Extra arguments are passed
+# to the optimizer, e.g. ./run.sh --method both --runs 30.
 set -euo pipefail
 cd "$(dirname "$0")"
 cargo xtask fmu
-if [ ! -x .venv/bin/fmpy ]; then python3 -m venv .venv; fi
-.venv/bin/pip install -q --disable-pip-version-check -r tests/requirements.txt
-mkdir -p results
-.venv/bin/fmpy simulate target/fmu/cpg.fmu --output-file results/default_gait.csv
-echo "default gait (12 s at 1 ms): results/default_gait.csv"
+cargo build --release -p optimizer
+exec ./target/release/optimizer --fmu target/fmu/cpg.fmu --seed-gait "$@"
