@@ -15,7 +15,10 @@ use sim::plant::{Plant, PlantConfig};
 
 /// Our packaged CPG FMU; the tests fail with instructions when it has not been built.
 fn cpg_fmu() -> Arc<Fmu> {
-    let path = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../target/fmu/cpg.fmu"));
+    let path = PathBuf::from(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../target/fmu/cpg.fmu"
+    ));
     assert!(
         path.is_file(),
         "{} is missing: run `cargo xtask fmu` first (./test.sh does)",
@@ -75,11 +78,249 @@ fn default_gait_walks_for_12_s() {
     eprintln!("default gait, 12 s in {:?}: {m:?}", t0.elapsed());
     assert!(m.fall.is_none(), "the default gait fell: {m:?}");
     assert!((m.duration - 12.0).abs() < 1e-9, "{m:?}");
-    assert_eq!(m.samples, 401, "one sample every 30 ms over 12 s, both ends");
+    assert_eq!(
+        m.samples, 401,
+        "one sample every 30 ms over 12 s, both ends"
+    );
     assert!(m.velocity >= 0.03, "velocity {} m/s < 0.03", m.velocity);
-    assert!(m.velocity < 0.2, "velocity {} m/s is not a crawl", m.velocity);
+    assert!(
+        m.velocity < 0.2,
+        "velocity {} m/s is not a crawl",
+        m.velocity
+    );
     assert!(m.wsm_mean > 0.0, "mean WSM {} mm", m.wsm_mean);
     for (leg, d) in m.duty_factor.iter().enumerate() {
         assert!(*d > 0.3 && *d <= 1.0, "duty factor of leg {leg}: {d}");
     }
+}
+
+/// Runs the C CPG-like fixture (outputs in `unit`) on the plant for 2 s, returning the metrics and the
+/// servo targets of every step. Amplitudes 8 deg (hips) and 4 deg (knees) are powers of two, so the deg
+/// FMU's `factor * (amp * sin)` and the rad FMU's `(factor * amp) * sin` round identically: any
+/// difference in the plant's motion comes from the master's unit handling.
+fn run_c_cpg(unit: AngleUnit) -> (GaitMetrics, Vec<[f64; 8]>) {
+    let dir = tempfile::tempdir().unwrap();
+    let path = build_c_fmu(&dir.path().join("build"), &CFmuOptions::cpg(unit));
+    let root = dir.path().join("extract");
+    std::fs::create_dir(&root).unwrap();
+    let fmu = Fmu::open_with(
+        &path,
+        &OpenOptions {
+            temp_root: Some(root),
+            ..OpenOptions::default()
+        },
+    )
+    .unwrap();
+    let p = params(&fmu, &[("amp_hip", 8.0), ("amp_knee", 4.0)]);
+    let mut co = cosim(&fmu, 2.0, "c-cpg");
+    let mut targets = Vec::new();
+    let m = co
+        .evaluate_observed(&p, &mut |f| {
+            let t = f.targets;
+            targets.push([
+                t.hip[0], t.hip[1], t.hip[2], t.hip[3], t.knee[0], t.knee[1], t.knee[2], t.knee[3],
+            ]);
+        })
+        .unwrap();
+    (m, targets)
+}
+
+#[test]
+fn rad_and_deg_fmus_drive_the_plant_identically() {
+    let (deg, deg_targets) = run_c_cpg(AngleUnit::Deg);
+    let (rad, rad_targets) = run_c_cpg(AngleUnit::Rad);
+    eprintln!("deg: {deg:?}\nrad: {rad:?}");
+    assert_eq!(deg_targets.len(), 2000);
+    assert_eq!(rad_targets.len(), 2000);
+    // The targets are the analytic motion in rad (the fixture: amp * sin / cos of 2 pi t + j pi / 2).
+    for (k, (a, b)) in deg_targets.iter().zip(&rad_targets).enumerate() {
+        let t = k as f64 * 1e-3;
+        for j in 0..8 {
+            let phase =
+                2.0 * std::f64::consts::PI * t + (j % 4) as f64 * std::f64::consts::FRAC_PI_2;
+            let want = if j < 4 {
+                8.0 * phase.sin()
+            } else {
+                4.0 * phase.cos()
+            }
+            .to_radians();
+            assert!(
+                (a[j] - want).abs() < 1e-12,
+                "deg FMU {} at {t}: {} vs {want}",
+                JOINT_OUTPUTS[j],
+                a[j]
+            );
+            assert_eq!(
+                a[j].to_bits(),
+                b[j].to_bits(),
+                "{} at {t}: deg {} rad {}",
+                JOINT_OUTPUTS[j],
+                a[j],
+                b[j]
+            );
+        }
+    }
+    assert_bit_identical(&deg, &rad, "deg vs rad FMU on the plant");
+    assert_eq!(deg.samples, 67, "2 s without a fall: {deg:?}");
+}
+
+/// Distinct, in-range parameter sets for the thread and reuse tests.
+fn parameter_sets() -> Vec<Vec<(&'static str, f64)>> {
+    (0..8)
+        .map(|i| {
+            let x = i as f64;
+            vec![
+                ("muFL", 150.0 + 20.0 * x),
+                ("muHL", 250.0 - 10.0 * x),
+                ("OFL", -8.0 + x),
+                ("OHL", 2.0 + 0.5 * x),
+                ("KFL", 25.0 + x),
+                ("omega_sw", 5.0 + 0.25 * x),
+            ]
+        })
+        .collect()
+}
+
+#[test]
+fn eight_threads_give_the_sequential_results() {
+    const DURATION: f64 = 2.0;
+    let fmu = cpg_fmu();
+    let sets: Vec<Vec<(u32, f64)>> = parameter_sets().iter().map(|s| params(&fmu, s)).collect();
+    let sequential: Vec<GaitMetrics> = sets
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            cosim(&fmu, DURATION, &format!("seq-{i}"))
+                .evaluate(p)
+                .unwrap()
+        })
+        .collect();
+    let concurrent: Vec<GaitMetrics> = std::thread::scope(|s| {
+        let handles: Vec<_> = sets
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let fmu = Arc::clone(&fmu);
+                s.spawn(move || {
+                    cosim(&fmu, DURATION, &format!("thread-{i}"))
+                        .evaluate(p)
+                        .unwrap()
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    for (i, (a, b)) in sequential.iter().zip(&concurrent).enumerate() {
+        assert_bit_identical(a, b, &format!("parameter set {i}, sequential vs thread"));
+    }
+    // The parameter sets really differ in their outcome (else this test could not see a mix-up).
+    for i in 1..sequential.len() {
+        assert_ne!(sequential[i].velocity, sequential[0].velocity, "set {i}");
+    }
+}
+
+#[test]
+fn reuse_resets_fmu_and_plant() {
+    let fmu = cpg_fmu();
+    let sets = parameter_sets();
+    let a = params(&fmu, &sets[1]);
+    let b = params(&fmu, &sets[6]);
+    let mut co = cosim(&fmu, 2.0, "reused");
+    let a1 = co.evaluate(&a).unwrap();
+    let b1 = co.evaluate(&b).unwrap();
+    let a2 = co.evaluate(&a).unwrap();
+    assert_ne!(
+        bits(&a1),
+        bits(&b1),
+        "A and B must differ for this test to mean anything"
+    );
+    assert_bit_identical(&a1, &a2, "A, then B, then A on one CoSimulation");
+    let fresh = cosim(&fmu, 2.0, "fresh").evaluate(&a).unwrap();
+    assert_bit_identical(&a1, &fresh, "A reused vs A on a fresh CoSimulation");
+    // The empty parameter list means the FMU's start values, also after other parameters were set.
+    let d1 = co.evaluate(&[]).unwrap();
+    let d2 = cosim(&fmu, 2.0, "fresh-default").evaluate(&[]).unwrap();
+    assert_bit_identical(&d1, &d2, "start values after a parameterised evaluation");
+}
+
+#[test]
+fn observer_sees_every_step_with_the_fmu_outputs_in_rad() {
+    let fmu = cpg_fmu();
+    let values = [
+        ("muFL", 300.0),
+        ("OFL", -10.0),
+        ("KHL", 40.0),
+        ("omega_sw", 7.0),
+    ];
+    let p = params(&fmu, &values);
+    let mut co = cosim(&fmu, 1.0, "observed");
+    let mut frames: Vec<(f64, [f64; 8], [f64; 4], f64, [f64; 8])> = Vec::new();
+    let observed = co
+        .evaluate_observed(&p, &mut |f| {
+            let t = f.targets;
+            let a = f.angles;
+            frames.push((
+                f.time,
+                [
+                    t.hip[0], t.hip[1], t.hip[2], t.hip[3], t.knee[0], t.knee[1], t.knee[2],
+                    t.knee[3],
+                ],
+                t.abductor,
+                f.sensors.time,
+                [
+                    a.hip[0], a.hip[1], a.hip[2], a.hip[3], a.knee[0], a.knee[1], a.knee[2],
+                    a.knee[3],
+                ],
+            ));
+        })
+        .unwrap();
+    assert_eq!(frames.len(), 1000);
+
+    // Reference: the same FMU stepped on its own, outputs (deg) read before each step.
+    let md = fmu.model_description();
+    let vrs: Vec<u32> = JOINT_OUTPUTS
+        .iter()
+        .map(|n| md.variable(n).unwrap().value_reference)
+        .collect();
+    let mut inst = fmu.instantiate("reference").unwrap();
+    inst.setup_experiment(None, 0.0, Some(1.0)).unwrap();
+    inst.enter_initialization_mode().unwrap();
+    for (vr, v) in &p {
+        inst.set_real(&[*vr], &[*v]).unwrap();
+    }
+    inst.exit_initialization_mode().unwrap();
+    let mut deg = [0.0; 8];
+    let mut max_hip = 0.0f64;
+    for (k, (time, targets, abductor, sensor_time, _)) in frames.iter().enumerate() {
+        let t = k as f64 * 1e-3;
+        assert_eq!(*time, t, "frame {k}");
+        assert!(
+            (sensor_time - t).abs() < 1e-9,
+            "frame {k}: plant time {sensor_time}"
+        );
+        assert_eq!(*abductor, [0.0; 4], "frame {k}");
+        inst.get_real(&vrs, &mut deg).unwrap();
+        for j in 0..8 {
+            let want = deg[j].to_radians();
+            assert!(
+                (targets[j] - want).abs() <= 1e-15,
+                "frame {k} {}: target {} rad, FMU {} deg",
+                JOINT_OUTPUTS[j],
+                targets[j],
+                deg[j]
+            );
+        }
+        max_hip = max_hip.max(targets[0].abs());
+        inst.do_step(t, 1e-3).unwrap();
+    }
+    assert!(
+        max_hip > 5f64.to_radians(),
+        "the CPG barely moved: {max_hip} rad"
+    );
+    // The first frame sees the plant in its initial pose (knees 30 deg).
+    let first = frames[0].4;
+    assert!((first[4] - 30f64.to_radians()).abs() < 1e-6, "{first:?}");
+    // Observing does not change the evaluation.
+    let plain = cosim(&fmu, 1.0, "plain").evaluate(&p).unwrap();
+    assert_bit_identical(&observed, &plain, "observed vs plain evaluation");
 }
