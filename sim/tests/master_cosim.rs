@@ -254,7 +254,9 @@ fn observer_sees_every_step_with_the_fmu_outputs_in_rad() {
     ];
     let p = params(&fmu, &values);
     let mut co = cosim(&fmu, 1.0, "observed");
-    let mut frames: Vec<(f64, [f64; 8], [f64; 4], f64, [f64; 8])> = Vec::new();
+    /// What the observer saw: time, targets (hips, knees), abductor targets, plant time, angles.
+    type Seen = (f64, [f64; 8], [f64; 4], f64, [f64; 8]);
+    let mut frames: Vec<Seen> = Vec::new();
     let observed = co
         .evaluate_observed(&p, &mut |f| {
             let t = f.targets;
