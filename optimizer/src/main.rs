@@ -201,7 +201,12 @@ fn parse_assignments(items: &[String]) -> Result<Vec<(String, f64)>> {
         .collect()
 }
 
-fn evaluator(fmu: &Path, duration: f64, threads: usize, fixed: &[(String, f64)]) -> Result<GaitEvaluator> {
+fn evaluator(
+    fmu: &Path,
+    duration: f64,
+    threads: usize,
+    fixed: &[(String, f64)],
+) -> Result<GaitEvaluator> {
     if !fmu.exists() {
         bail!(
             "{} does not exist: build the CPG FMU with `cargo xtask fmu` (it writes target/fmu/cpg.fmu)",
@@ -212,7 +217,13 @@ fn evaluator(fmu: &Path, duration: f64, threads: usize, fixed: &[(String, f64)])
         duration,
         ..MasterConfig::default()
     };
-    let ev = GaitEvaluator::new(fmu, PlantConfig::default(), master, Fitness::default(), threads)?;
+    let ev = GaitEvaluator::new(
+        fmu,
+        PlantConfig::default(),
+        master,
+        Fitness::default(),
+        threads,
+    )?;
     let fixed = resolve_parameters(ev.fmu().model_description(), fixed)?;
     Ok(ev.with_fixed(fixed))
 }
@@ -232,7 +243,10 @@ fn optimize(a: OptimizeArgs) -> Result<()> {
             bail!("--runs must be at least 1");
         }
         if !(a.duration > 0.0) {
-            bail!("--duration must be a positive number of seconds, got {}", a.duration);
+            bail!(
+                "--duration must be a positive number of seconds, got {}",
+                a.duration
+            );
         }
         let ga = GaConfig {
             population: a.population,
@@ -251,7 +265,8 @@ fn optimize(a: OptimizeArgs) -> Result<()> {
         };
         ga.validate()?;
         let dir = a.out.clone().unwrap_or_else(|| {
-            PathBuf::from("results").join(chrono::Local::now().format("%Y-%m-%dT%H-%M-%S").to_string())
+            PathBuf::from("results")
+                .join(chrono::Local::now().format("%Y-%m-%dT%H-%M-%S").to_string())
         });
         if dir.join("checkpoint.json").exists() {
             bail!(
@@ -275,9 +290,18 @@ fn optimize(a: OptimizeArgs) -> Result<()> {
         )
     };
     let mut ck = ck;
-    let ev = evaluator(&ck.settings.fmu, ck.settings.duration, a.threads, &ck.settings.fixed)?;
+    let ev = evaluator(
+        &ck.settings.fmu,
+        ck.settings.duration,
+        a.threads,
+        &ck.settings.fixed,
+    )?;
     if ck.settings.bounds.is_empty() {
-        let mut bounds: Vec<(f64, f64)> = ev.parameter_specs().iter().map(|p| (p.min, p.max)).collect();
+        let mut bounds: Vec<(f64, f64)> = ev
+            .parameter_specs()
+            .iter()
+            .map(|p| (p.min, p.max))
+            .collect();
         for (name, range) in a.bound.iter().map(|b| b.split_once('=').unwrap_or((b, ""))) {
             let i = PARAMETERS
                 .iter()
@@ -307,7 +331,11 @@ fn optimize(a: OptimizeArgs) -> Result<()> {
     eprintln!(
         "optimizing {} with {} on {} thread(s): {} run(s) x {} x {} generations, {} s evaluations -> {}",
         s.fmu.display(),
-        s.methods.iter().map(|m| method_name(*m)).collect::<Vec<_>>().join(" and "),
+        s.methods
+            .iter()
+            .map(|m| method_name(*m))
+            .collect::<Vec<_>>()
+            .join(" and "),
         ev.threads(),
         s.runs,
         s.ga.population,
@@ -341,13 +369,19 @@ fn optimize(a: OptimizeArgs) -> Result<()> {
 fn simulate(a: SimulateArgs) -> Result<()> {
     let mut values: Vec<(String, f64)> = vec![];
     if let Some(p) = &a.params {
-        let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+        let text =
+            std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
         let best: serde_json::Value =
             serde_json::from_str(&text).with_context(|| format!("{} is not JSON", p.display()))?;
         let params = best
             .get("parameters")
             .and_then(|v| v.as_object())
-            .with_context(|| format!("{} has no \"parameters\" object (is it a best.json?)", p.display()))?;
+            .with_context(|| {
+                format!(
+                    "{} has no \"parameters\" object (is it a best.json?)",
+                    p.display()
+                )
+            })?;
         for (k, v) in params {
             let v = v
                 .as_f64()
@@ -357,7 +391,10 @@ fn simulate(a: SimulateArgs) -> Result<()> {
     }
     values.extend(parse_assignments(&a.set)?);
     if !(a.duration > 0.0) {
-        bail!("--duration must be a positive number of seconds, got {}", a.duration);
+        bail!(
+            "--duration must be a positive number of seconds, got {}",
+            a.duration
+        );
     }
     let ev = evaluator(&a.fmu, a.duration, 1, &values)?;
     // The chromosome is the FMU's start values; the --set/--params values are applied before it, so put them
@@ -379,7 +416,8 @@ fn simulate(a: SimulateArgs) -> Result<()> {
     let metrics = match &a.csv {
         None => ev.simulate(&x)?,
         Some(path) => {
-            let mut w = csv::Writer::from_path(path).with_context(|| format!("creating {}", path.display()))?;
+            let mut w = csv::Writer::from_path(path)
+                .with_context(|| format!("creating {}", path.display()))?;
             let mut header = vec!["time".to_string()];
             for kind in ["target", "angle"] {
                 for j in ["hip", "knee"] {
@@ -388,7 +426,9 @@ fn simulate(a: SimulateArgs) -> Result<()> {
                     }
                 }
             }
-            for h in ["trunk_x", "trunk_y", "trunk_z", "roll", "pitch", "yaw", "com_x", "com_y"] {
+            for h in [
+                "trunk_x", "trunk_y", "trunk_z", "roll", "pitch", "yaw", "com_x", "com_y",
+            ] {
                 header.push(h.into());
             }
             for leg in sim::plant::LEGS {
@@ -406,7 +446,12 @@ fn simulate(a: SimulateArgs) -> Result<()> {
                     }
                 }
                 let s = f.sensors;
-                for v in s.trunk_position.iter().chain(s.orientation.iter()).chain(s.com[..2].iter()) {
+                for v in s
+                    .trunk_position
+                    .iter()
+                    .chain(s.orientation.iter())
+                    .chain(s.com[..2].iter())
+                {
                     row.push(format!("{:.6}", v));
                 }
                 for c in s.paw_contact {
@@ -429,23 +474,36 @@ fn simulate(a: SimulateArgs) -> Result<()> {
     for (p, v) in ev.parameter_specs().iter().zip(&x) {
         println!("  {:<9} {v}", p.name);
     }
-    println!("metrics over {:.2} s (sampled every 30 ms):", metrics.duration);
+    println!(
+        "metrics over {:.2} s (sampled every 30 ms):",
+        metrics.duration
+    );
     println!("  velocity           {:.4} m/s", metrics.velocity);
     println!("  vibration          {:.4} g", metrics.vibration);
-    println!("  WSM mean / min     {:.2} / {:.2} mm", metrics.wsm_mean, metrics.wsm_min);
+    println!(
+        "  WSM mean / min     {:.2} / {:.2} mm",
+        metrics.wsm_mean, metrics.wsm_min
+    );
     println!(
         "  static margin mean / min  {:.2} / {:.2} mm",
         metrics.static_margin_mean, metrics.static_margin_min
     );
     println!(
         "  duty factor (paw contact) FL {:.3}  FR {:.3}  HL {:.3}  HR {:.3}",
-        metrics.duty_factor[0], metrics.duty_factor[1], metrics.duty_factor[2], metrics.duty_factor[3]
+        metrics.duty_factor[0],
+        metrics.duty_factor[1],
+        metrics.duty_factor[2],
+        metrics.duty_factor[3]
     );
     match metrics.fall {
         None => println!("  fall               no"),
-        Some(f) => println!("  fall               yes, at {:.2} s: {:?}", f.time, f.reason),
+        Some(f) => println!(
+            "  fall               yes, at {:.2} s: {:?}",
+            f.time, f.reason
+        ),
     }
-    println!("  fitness            {fitness:.4}");
+    // The exact value too, so a best.json can be checked against a re-simulation.
+    println!("  fitness            {fitness:.4}  (exactly {fitness:?})");
     eprintln!(
         "simulated {:.1} s in {:.2} s wall ({:.1}x real time)",
         a.duration,
@@ -481,7 +539,11 @@ fn bench(a: BenchArgs) -> Result<()> {
             },
             duration: a.duration,
             seed_gait: false,
-            bounds: ev.parameter_specs().iter().map(|p| (p.min, p.max)).collect(),
+            bounds: ev
+                .parameter_specs()
+                .iter()
+                .map(|p| (p.min, p.max))
+                .collect(),
             fixed: vec![],
         });
         let sims0 = ev.simulations();

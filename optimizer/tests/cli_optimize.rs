@@ -1,0 +1,597 @@
+//! Integration tests of the `optimizer` binary on the packaged CPG FMU (`cargo xtask fmu` builds
+//! `target/fmu/cpg.fmu`): the result files of a session, `best.fmu` (checked with `fmpy validate`, so `fmpy` must
+//! be on PATH as `./test.sh` provides), reproducibility across thread counts, interruption (the hidden
+//! `--halt-after` and a real SIGKILL) and resumption, and the evaluation counters of the tournament method.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+use optimizer::ga::{ConstraintHandling, Objective};
+use optimizer::gait::PARAMETERS;
+use optimizer::session::Checkpoint;
+use sim::fmi::{Fmu, StartValue};
+
+const GENERATIONS_HEADER: [&str; 9] = [
+    "run",
+    "method",
+    "generation",
+    "best",
+    "mean",
+    "worst",
+    "feasible_share",
+    "simulations",
+    "wall_time_s",
+];
+
+fn cpg_fmu() -> PathBuf {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/fmu/cpg.fmu");
+    assert!(
+        p.is_file(),
+        "{} is missing: run cargo xtask fmu",
+        p.display()
+    );
+    p
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join("cli_optimize")
+        .join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(d.parent().unwrap()).unwrap();
+    d
+}
+
+fn optimizer(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_optimizer"))
+        .args(args)
+        .output()
+        .expect("running the optimizer binary")
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+/// Runs the optimizer and asserts success.
+fn optimizer_ok(args: &[&str]) -> Output {
+    let out = optimizer(args);
+    assert!(
+        out.status.success(),
+        "optimizer {args:?} failed ({}):\n{}",
+        out.status,
+        text(&out.stderr)
+    );
+    out
+}
+
+/// `generations.csv` as (header, rows).
+fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let mut r = csv::Reader::from_path(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let header = r.headers().unwrap().iter().map(String::from).collect();
+    let rows = r
+        .records()
+        .map(|rec| rec.unwrap().iter().map(String::from).collect())
+        .collect();
+    (header, rows)
+}
+
+/// `generations.csv` without the wall_time_s column.
+fn csv_without_wall_time(dir: &Path) -> Vec<Vec<String>> {
+    let (header, rows) = read_csv(&dir.join("generations.csv"));
+    assert_eq!(header, GENERATIONS_HEADER, "generations.csv header");
+    rows.into_iter()
+        .map(|mut r| {
+            assert_eq!(r.len(), 9, "row {r:?}");
+            r.remove(8);
+            r
+        })
+        .collect()
+}
+
+fn read_json(path: &Path) -> serde_json::Value {
+    let s = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_str(&s).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+fn f(s: &str) -> f64 {
+    s.parse()
+        .unwrap_or_else(|e| panic!("'{s}' is not a number: {e}"))
+}
+
+/// The number in `key value` on a line of `simulate`'s output.
+fn simulate_value(stdout: &str, key: &str) -> String {
+    stdout
+        .lines()
+        .map(str::trim)
+        .find_map(|l| l.strip_prefix(key))
+        .unwrap_or_else(|| panic!("no '{key}' line in:\n{stdout}"))
+        .trim()
+        .to_string()
+}
+
+/// The cells of the markdown table row starting with `| first |` after the heading `heading`.
+fn table_row(md: &str, heading: &str, first: &str) -> Vec<String> {
+    let start = md
+        .find(heading)
+        .unwrap_or_else(|| panic!("summary.md has no '{heading}':\n{md}"));
+    let section = &md[start..];
+    let section = &section[..section[3..]
+        .find("\n## ")
+        .map(|i| i + 3)
+        .unwrap_or(section.len())];
+    let prefix = format!("| {first} |");
+    let line = section
+        .lines()
+        .find(|l| l.starts_with(&prefix))
+        .unwrap_or_else(|| panic!("no row '{first}' under '{heading}' in:\n{section}"));
+    line.trim_matches('|')
+        .split('|')
+        .map(|c| c.trim().to_string())
+        .collect()
+}
+
+#[test]
+fn end_to_end_result_files_best_fmu_and_simulate() {
+    let fmu = cpg_fmu();
+    let dir = scratch("end_to_end");
+    let d = dir.to_str().unwrap();
+    let out = optimizer_ok(&[
+        "--fmu",
+        fmu.to_str().unwrap(),
+        "--population",
+        "8",
+        "--generations",
+        "3",
+        "--duration",
+        "2",
+        "--method",
+        "both",
+        "--seed-gait",
+        "--out",
+        d,
+    ]);
+    let stderr = text(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    for file in [
+        "generations.csv",
+        "best.json",
+        "summary.md",
+        "fitness.svg",
+        "best.fmu",
+        "checkpoint.json",
+    ] {
+        assert!(dir.join(file).is_file(), "{file} missing in {d}");
+    }
+
+    // generations.csv: 2 methods x 3 generations, in order, with consistent columns.
+    let (header, rows) = read_csv(&dir.join("generations.csv"));
+    assert_eq!(header, GENERATIONS_HEADER);
+    assert_eq!(rows.len(), 6, "{rows:?}");
+    let mut final_best: BTreeMap<String, f64> = BTreeMap::new();
+    for (i, r) in rows.iter().enumerate() {
+        let method = if i < 3 { "tournament" } else { "repair" };
+        assert_eq!(r[0], "0", "run of row {i}");
+        assert_eq!(r[1], method, "method of row {i}");
+        assert_eq!(r[2], (i % 3).to_string(), "generation of row {i}");
+        let (best, mean, worst, share) = (f(&r[3]), f(&r[4]), f(&r[5]), f(&r[6]));
+        assert!(best.is_finite() && best > 0.0, "row {i}: best {best}");
+        assert!(
+            best <= mean && mean <= worst,
+            "row {i}: {best} {mean} {worst}"
+        );
+        assert!(
+            (0.0..=1.0).contains(&share) && share > 0.0,
+            "row {i}: share {share}"
+        );
+        assert!(f(&r[8]) > 0.0, "row {i}: wall time");
+        if i % 3 > 0 {
+            let prev = &rows[i - 1];
+            // Elitism: the best never gets worse; simulations only accumulate.
+            assert!(
+                best <= f(&prev[3]),
+                "row {i}: best rose from {} to {best}",
+                prev[3]
+            );
+            assert!(f(&r[7]) >= f(&prev[7]));
+            assert!(f(&r[8]) >= f(&prev[8]));
+        }
+        final_best.insert(method.into(), best);
+    }
+    // The repair method simulates every chromosome: 8 initial, then 7 offspring per generation (1 elite).
+    let repair_sims: Vec<&str> = rows[3..].iter().map(|r| r[7].as_str()).collect();
+    assert_eq!(repair_sims, ["8", "15", "22"]);
+
+    // best.json: the best of both methods, with its parameters inside the FMU's ranges.
+    let best = read_json(&dir.join("best.json"));
+    let fitness = best["fitness"].as_f64().unwrap();
+    let overall = final_best.values().cloned().fold(f64::INFINITY, f64::min);
+    assert!(
+        (fitness - overall).abs() <= 1e-12,
+        "best.json fitness {fitness} vs generations.csv {overall}"
+    );
+    assert_eq!(best["metrics"]["fitness"].as_f64(), Some(fitness));
+    let method = best["method"].as_str().unwrap();
+    assert_eq!(
+        final_best[method], overall,
+        "best.json names method {method}"
+    );
+    assert_eq!(best["seed"], 0);
+    assert_eq!(best["run"], 0);
+    let params = best["parameters"].as_object().unwrap();
+    let mut names: Vec<&str> = params.keys().map(String::as_str).collect();
+    names.sort();
+    let mut expected: Vec<&str> = PARAMETERS.to_vec();
+    expected.sort();
+    assert_eq!(names, expected);
+    let src = Fmu::open(&fmu).unwrap();
+    let src_md = src.model_description();
+    for (name, v) in params {
+        let v = v.as_f64().unwrap();
+        let var = src_md.variable(name).unwrap();
+        assert!(
+            var.min.unwrap() <= v && v <= var.max.unwrap(),
+            "{name} = {v} outside the FMU's range"
+        );
+    }
+
+    // summary.md: Table 2 and Table 3 rows for both methods, and the comparison with the hand-tuned gait.
+    let md = std::fs::read_to_string(dir.join("summary.md")).unwrap();
+    for (method, best) in &final_best {
+        let t2 = table_row(&md, "## Table 2", method);
+        assert_eq!(t2[1], "1", "runs of {method}: {t2:?}");
+        assert_eq!(t2[2], format!("{best:.4}"), "Table 2 {method}: {t2:?}");
+        let t3 = table_row(&md, "## Table 3", method);
+        assert_eq!(t3.len(), 6, "{t3:?}");
+        assert_eq!(t3[5], format!("{best:.4}"), "Table 3 {method}: {t3:?}");
+        assert!(f(&t3[2]) > 0.0, "Table 3 {method}: velocity {t3:?}");
+    }
+    let hand = table_row(&md, "## Against the hand-tuned gait", "hand-tuned");
+    // The hand-tuned gait is in the first population, so the best can only be better.
+    assert!(
+        overall <= f(&hand[4]) + 5e-5,
+        "best {overall} vs hand-tuned {hand:?}"
+    );
+    assert!(table_row(&md, "## Against the hand-tuned gait", "best tournament").len() == 8);
+
+    let svg = std::fs::read_to_string(dir.join("fitness.svg")).unwrap();
+    assert!(svg.contains("<svg") && svg.trim_end().ends_with("</svg>"));
+    assert!(
+        svg.contains("tournament") && svg.contains("repair"),
+        "fitness.svg lacks the legend"
+    );
+
+    // best.fmu: valid for fmpy, start values = best.json, everything else as in cpg.fmu.
+    let v = Command::new("fmpy")
+        .arg("validate")
+        .arg(dir.join("best.fmu"))
+        .output()
+        .unwrap_or_else(|e| {
+            panic!("cannot run `fmpy` ({e}): put a Python venv with fmpy on PATH (./test.sh does)")
+        });
+    assert!(
+        v.status.success() && text(&v.stdout).contains("No problems found"),
+        "fmpy validate best.fmu:\n{}{}",
+        text(&v.stdout),
+        text(&v.stderr)
+    );
+    let tuned = Fmu::open(dir.join("best.fmu")).unwrap();
+    let md_best = tuned.model_description();
+    assert_eq!(md_best.model_variables.len(), src_md.model_variables.len());
+    for (a, b) in src_md.model_variables.iter().zip(&md_best.model_variables) {
+        assert_eq!(a.name, b.name);
+        match params.get(&a.name) {
+            Some(p) => assert_eq!(
+                b.start,
+                Some(StartValue::Real(p.as_f64().unwrap())),
+                "start of {} in best.fmu",
+                a.name
+            ),
+            None => assert_eq!(a.start, b.start, "start of {} changed", a.name),
+        }
+    }
+    let changed = src_md
+        .model_variables
+        .iter()
+        .zip(&md_best.model_variables)
+        .filter(|(a, b)| a.start != b.start)
+        .count();
+    assert!(changed > 0, "best.fmu has the hand-tuned start values");
+
+    // simulate --params best.json reproduces the fitness of best.json.
+    let sim = optimizer_ok(&[
+        "simulate",
+        "--fmu",
+        fmu.to_str().unwrap(),
+        "--params",
+        dir.join("best.json").to_str().unwrap(),
+        "--duration",
+        "2",
+    ]);
+    let stdout = text(&sim.stdout);
+    let exact = simulate_value(&stdout, "fitness");
+    let exact = exact
+        .split("(exactly ")
+        .nth(1)
+        .and_then(|s| s.strip_suffix(')'))
+        .unwrap_or_else(|| panic!("no exact fitness in '{exact}'"));
+    let refit = f(exact);
+    assert!(
+        (refit - fitness).abs() <= 1e-9,
+        "simulate gives fitness {refit}, best.json {fitness}"
+    );
+    let velocity = simulate_value(&stdout, "velocity");
+    let velocity = f(velocity.trim_end_matches("m/s").trim());
+    let expected_velocity = best["metrics"]["velocity"].as_f64().unwrap();
+    assert!(
+        (velocity - expected_velocity).abs() <= 1e-4,
+        "{velocity} vs {expected_velocity}"
+    );
+    for name in PARAMETERS {
+        let printed = f(&simulate_value(&stdout, name));
+        assert_eq!(
+            printed,
+            params[name].as_f64().unwrap(),
+            "simulate used {name} = {printed}"
+        );
+    }
+}
+
+/// The settings of the reproducibility and interruption tests: both methods, so a resumed session crosses
+/// from a finished run to the next.
+const REPRO: [&str; 11] = [
+    "--method",
+    "both",
+    "--population",
+    "6",
+    "--generations",
+    "3",
+    "--duration",
+    "1",
+    "--seed",
+    "7",
+    "--seed-gait",
+];
+
+fn repro_args<'a>(fmu: &'a str, out: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
+    let mut v = vec!["--fmu", fmu, "--out", out];
+    v.extend(REPRO);
+    v.extend(extra);
+    v
+}
+
+/// The uninterrupted 2-thread run of [`REPRO`], shared by the tests below.
+fn reference() -> &'static Path {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let fmu = cpg_fmu();
+        let dir = scratch("reference");
+        optimizer_ok(&repro_args(
+            fmu.to_str().unwrap(),
+            dir.to_str().unwrap(),
+            &["--threads", "2"],
+        ));
+        dir
+    })
+}
+
+fn assert_same_result(dir: &Path, what: &str) {
+    let r = reference();
+    let (a, b) = (csv_without_wall_time(r), csv_without_wall_time(dir));
+    assert_eq!(a.len(), 6, "reference rows");
+    assert_eq!(
+        a, b,
+        "{what}: generations.csv differs from the uninterrupted 2-thread run"
+    );
+    let (ja, jb) = (
+        read_json(&r.join("best.json")),
+        read_json(&dir.join("best.json")),
+    );
+    assert_eq!(
+        ja, jb,
+        "{what}: best.json differs from the uninterrupted 2-thread run"
+    );
+}
+
+#[test]
+fn one_thread_and_two_threads_give_the_same_session() {
+    let fmu = cpg_fmu();
+    let dir = scratch("one_thread");
+    optimizer_ok(&repro_args(
+        fmu.to_str().unwrap(),
+        dir.to_str().unwrap(),
+        &["--threads", "1"],
+    ));
+    assert_same_result(&dir, "--threads 1");
+}
+
+#[test]
+fn halt_and_resume_twice_gives_the_uninterrupted_result() {
+    let fmu = cpg_fmu();
+    let dir = scratch("halted");
+    let d = dir.to_str().unwrap();
+    let out = optimizer_ok(&repro_args(
+        fmu.to_str().unwrap(),
+        d,
+        &["--halt-after", "2"],
+    ));
+    assert!(
+        text(&out.stderr).contains(&format!("continue with: optimizer --resume {d}")),
+        "{}",
+        text(&out.stderr)
+    );
+    let ck = Checkpoint::load(&dir).unwrap();
+    assert!(ck.finished.is_empty());
+    let cur = ck.current.as_ref().expect("a run in progress");
+    assert_eq!(cur.method, ConstraintHandling::Tournament);
+    assert_eq!(cur.state.completed_generations, 2);
+    assert!(ck.hand_tuned.is_some());
+    assert!(
+        !dir.join("best.json").exists(),
+        "best.json before any run finished"
+    );
+
+    // Resume, halting again inside the second method.
+    optimizer_ok(&["--resume", d, "--halt-after", "2"]);
+    let ck = Checkpoint::load(&dir).unwrap();
+    assert_eq!(ck.finished.len(), 1);
+    assert_eq!(ck.finished[0].method, "tournament");
+    let cur = ck.current.as_ref().expect("a run in progress");
+    assert_eq!(cur.method, ConstraintHandling::Repair);
+    assert_eq!(cur.state.completed_generations, 1);
+
+    let out = optimizer_ok(&["--resume", d]);
+    assert!(text(&out.stdout).contains("## Table 3"));
+    assert_same_result(&dir, "halted twice and resumed");
+}
+
+#[test]
+fn killed_run_resumes_to_the_uninterrupted_result() {
+    let fmu = cpg_fmu();
+    let dir = scratch("killed");
+    let d = dir.to_str().unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_optimizer"))
+        .args(repro_args(fmu.to_str().unwrap(), d, &[]))
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    loop {
+        if let Ok(ck) = Checkpoint::load(&dir)
+            && (ck
+                .current
+                .as_ref()
+                .is_some_and(|c| c.state.completed_generations >= 1)
+                || !ck.finished.is_empty())
+        {
+            break;
+        }
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the run ended before a generation was checkpointed"
+        );
+        assert!(
+            t0.elapsed() < Duration::from_secs(120),
+            "no checkpoint after 120 s"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "the run ended before it could be killed"
+    );
+    child.kill().unwrap();
+    let status = child.wait().unwrap();
+    assert!(!status.success(), "killed run exited with {status}");
+    let ck = Checkpoint::load(&dir).unwrap();
+    assert!(
+        ck.finished.len() < 2,
+        "the kill came too late: both runs had finished"
+    );
+    let out = optimizer_ok(&["--resume", d]);
+    assert!(!text(&out.stderr).contains("panicked"));
+    assert_same_result(&dir, "killed and resumed");
+}
+
+/// The tournament method simulates exactly the feasible new chromosomes: checked on the checkpoint's GA state
+/// and against the evaluator's own count of simulations that the binary reports.
+#[test]
+fn tournament_simulates_only_feasible_chromosomes() {
+    let fmu = cpg_fmu();
+    let dir = scratch("counters");
+    let d = dir.to_str().unwrap();
+    let population = 8;
+    let args = [
+        "--fmu",
+        fmu.to_str().unwrap(),
+        "--out",
+        d,
+        "--method",
+        "tournament",
+        "--population",
+        "8",
+        "--generations",
+        "3",
+        "--duration",
+        "1",
+        "--seed",
+        "3",
+        "--halt-after",
+        "2",
+    ];
+    optimizer_ok(&args);
+    let ck = Checkpoint::load(&dir).unwrap();
+    let cur = ck.current.as_ref().expect("a run in progress");
+    let st = &cur.state;
+    assert_eq!(st.completed_generations, 2);
+    assert_eq!(st.history.len(), 2);
+    let mut skipped = 0;
+    let mut total = 0u64;
+    for (g, h) in st.history.iter().enumerate() {
+        let new = if g == 0 { population } else { population - 1 };
+        assert_eq!(
+            h.evaluations + h.skipped_infeasible,
+            new,
+            "generation {g}: {} evaluated + {} skipped",
+            h.evaluations,
+            h.skipped_infeasible
+        );
+        assert!(h.failures.is_empty(), "generation {g}: {:?}", h.failures);
+        skipped += h.skipped_infeasible;
+        total += h.evaluations as u64;
+        assert_eq!(h.evaluations_so_far, total);
+        assert_eq!(
+            cur.rows[g].simulations, total,
+            "generations.csv simulations, generation {g}"
+        );
+    }
+    assert!(
+        skipped > 0,
+        "no infeasible chromosome was bred: the test proves nothing"
+    );
+    // In the current population (1 elite + 7 evaluated-or-skipped offspring), exactly the feasible members
+    // have an objective value.
+    let feasible = st.population.iter().filter(|i| i.is_feasible()).count();
+    for ind in &st.population {
+        match ind.objective {
+            Objective::Value(_) => {
+                assert!(ind.is_feasible(), "an infeasible chromosome was evaluated")
+            }
+            Objective::NotEvaluated => {
+                assert!(!ind.is_feasible(), "a feasible chromosome was skipped")
+            }
+            Objective::Failed => panic!("an evaluation failed"),
+        }
+    }
+    let elite_feasible = usize::from(st.history[0].feasible_share > 0.0);
+    assert_eq!(feasible, st.history[1].evaluations + elite_feasible);
+    assert_eq!(
+        (st.history[1].feasible_share * population as f64).round() as usize,
+        feasible
+    );
+
+    // Finish the run: the binary's count of simulator calls is the generation's evaluations plus the
+    // re-simulation of the best gait.
+    let out = optimizer_ok(&["--resume", d]);
+    let stderr = text(&out.stderr);
+    // "done in 1.2 s (N simulations); results in DIR"
+    let sims: u64 = (|| {
+        let i = stderr.find(" simulations)")?;
+        let start = stderr[..i].rfind('(')? + 1;
+        stderr[start..i].parse().ok()
+    })()
+    .unwrap_or_else(|| panic!("no simulation count in:\n{stderr}"));
+    let rows = csv_without_wall_time(&dir);
+    assert_eq!(rows.len(), 3);
+    let last: u64 = rows[2][7].parse().unwrap();
+    assert!(last > total, "generation 2 simulated nothing");
+    assert_eq!(
+        sims,
+        last - total + 1,
+        "simulator calls vs generations.csv:\n{stderr}"
+    );
+}
