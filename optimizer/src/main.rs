@@ -242,7 +242,7 @@ fn optimize(a: OptimizeArgs) -> Result<()> {
         if a.runs == 0 {
             bail!("--runs must be at least 1");
         }
-        if !(a.duration > 0.0) {
+        if a.duration.is_nan() || a.duration <= 0.0 {
             bail!(
                 "--duration must be a positive number of seconds, got {}",
                 a.duration
@@ -311,7 +311,7 @@ fn optimize(a: OptimizeArgs) -> Result<()> {
                 .split_once(':')
                 .and_then(|(l, h)| Some((l.parse::<f64>().ok()?, h.parse::<f64>().ok()?)))
                 .with_context(|| format!("--bound {name}={range}: expected LO:HI"))?;
-            if !(lo <= hi) {
+            if lo.is_nan() || hi.is_nan() || lo > hi {
                 bail!("--bound {name}={range}: LO must not exceed HI");
             }
             bounds[i] = (lo, hi);
@@ -390,7 +390,7 @@ fn simulate(a: SimulateArgs) -> Result<()> {
         }
     }
     values.extend(parse_assignments(&a.set)?);
-    if !(a.duration > 0.0) {
+    if a.duration.is_nan() || a.duration <= 0.0 {
         bail!(
             "--duration must be a positive number of seconds, got {}",
             a.duration

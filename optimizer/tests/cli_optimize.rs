@@ -396,6 +396,40 @@ fn assert_same_result(dir: &Path, what: &str) {
     );
 }
 
+/// The simulator calls a `--resume` from checkpoint `ck` must make (read from the binary's last line):
+/// the generations not yet checkpointed, one re-simulation of the best gait per run not yet finished, and
+/// the hand-tuned gait if it was not simulated yet. A resume that restarted from scratch would make more.
+fn expected_resume_simulations(ck: &Checkpoint, final_rows: &[Vec<String>]) -> u64 {
+    let mut n = u64::from(ck.hand_tuned.is_none());
+    for method in ["tournament", "repair"] {
+        if ck.finished.iter().any(|r| r.method == method) {
+            continue;
+        }
+        let last: u64 = final_rows.iter().rfind(|r| r[1] == method).unwrap()[7]
+            .parse()
+            .unwrap();
+        let done = ck
+            .current
+            .as_ref()
+            .filter(|c| optimizer::session::method_name(c.method) == method)
+            .and_then(|c| c.rows.last())
+            .map(|r| r.simulations)
+            .unwrap_or(0);
+        n += last - done + 1;
+    }
+    n
+}
+
+/// The count in the binary's "done in 1.2 s (N simulations); results in DIR".
+fn reported_simulations(stderr: &str) -> u64 {
+    (|| {
+        let i = stderr.find(" simulations)")?;
+        let start = stderr[..i].rfind('(')? + 1;
+        stderr[start..i].parse().ok()
+    })()
+    .unwrap_or_else(|| panic!("no simulation count in:\n{stderr}"))
+}
+
 #[test]
 fn one_thread_and_two_threads_give_the_same_session() {
     let fmu = cpg_fmu();
@@ -446,6 +480,12 @@ fn halt_and_resume_twice_gives_the_uninterrupted_result() {
     let out = optimizer_ok(&["--resume", d]);
     assert!(text(&out.stdout).contains("## Table 3"));
     assert_same_result(&dir, "halted twice and resumed");
+    let expected = expected_resume_simulations(&ck, &csv_without_wall_time(&dir));
+    assert_eq!(
+        reported_simulations(&text(&out.stderr)),
+        expected,
+        "simulations of the last resume"
+    );
 }
 
 #[test]
@@ -495,6 +535,12 @@ fn killed_run_resumes_to_the_uninterrupted_result() {
     let out = optimizer_ok(&["--resume", d]);
     assert!(!text(&out.stderr).contains("panicked"));
     assert_same_result(&dir, "killed and resumed");
+    let expected = expected_resume_simulations(&ck, &csv_without_wall_time(&dir));
+    assert_eq!(
+        reported_simulations(&text(&out.stderr)),
+        expected,
+        "simulations of the resume"
+    );
 }
 
 /// The tournament method simulates exactly the feasible new chromosomes: checked on the checkpoint's GA state
@@ -578,13 +624,7 @@ fn tournament_simulates_only_feasible_chromosomes() {
     // re-simulation of the best gait.
     let out = optimizer_ok(&["--resume", d]);
     let stderr = text(&out.stderr);
-    // "done in 1.2 s (N simulations); results in DIR"
-    let sims: u64 = (|| {
-        let i = stderr.find(" simulations)")?;
-        let start = stderr[..i].rfind('(')? + 1;
-        stderr[start..i].parse().ok()
-    })()
-    .unwrap_or_else(|| panic!("no simulation count in:\n{stderr}"));
+    let sims = reported_simulations(&stderr);
     let rows = csv_without_wall_time(&dir);
     assert_eq!(rows.len(), 3);
     let last: u64 = rows[2][7].parse().unwrap();
