@@ -369,11 +369,16 @@ fn reference() -> &'static Path {
     DIR.get_or_init(|| {
         let fmu = cpg_fmu();
         let dir = scratch("reference");
-        optimizer_ok(&repro_args(
+        let out = optimizer_ok(&repro_args(
             fmu.to_str().unwrap(),
             dir.to_str().unwrap(),
             &["--threads", "2"],
         ));
+        assert!(
+            text(&out.stderr).contains(" on 2 thread(s)"),
+            "{}",
+            text(&out.stderr)
+        );
         dir
     })
 }
@@ -434,11 +439,16 @@ fn reported_simulations(stderr: &str) -> u64 {
 fn one_thread_and_two_threads_give_the_same_session() {
     let fmu = cpg_fmu();
     let dir = scratch("one_thread");
-    optimizer_ok(&repro_args(
+    let out = optimizer_ok(&repro_args(
         fmu.to_str().unwrap(),
         dir.to_str().unwrap(),
         &["--threads", "1"],
     ));
+    assert!(
+        text(&out.stderr).contains(" on 1 thread(s)"),
+        "{}",
+        text(&out.stderr)
+    );
     assert_same_result(&dir, "--threads 1");
 }
 
