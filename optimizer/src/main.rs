@@ -502,7 +502,8 @@ fn simulate(a: SimulateArgs) -> Result<()> {
             f.time, f.reason
         ),
     }
-    println!("  fitness            {fitness:.4}");
+    // The exact value too, so a best.json can be checked against a re-simulation.
+    println!("  fitness            {fitness:.4}  (exactly {fitness:?})");
     eprintln!(
         "simulated {:.1} s in {:.2} s wall ({:.1}x real time)",
         a.duration,
