@@ -503,8 +503,13 @@ fn killed_run_resumes_to_the_uninterrupted_result() {
     let fmu = cpg_fmu();
     let dir = scratch("killed");
     let d = dir.to_str().unwrap();
+    // A killed process cannot remove its extracted FMU: keep it inside the scratch folder, not in /tmp.
+    let tmp = dir.with_extension("tmp");
+    let _ = std::fs::remove_dir_all(&tmp);
+    std::fs::create_dir_all(&tmp).unwrap();
     let mut child = Command::new(env!("CARGO_BIN_EXE_optimizer"))
         .args(repro_args(fmu.to_str().unwrap(), d, &[]))
+        .env("TMPDIR", &tmp)
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
