@@ -331,11 +331,7 @@ fn optimize(a: OptimizeArgs) -> Result<()> {
     eprintln!(
         "optimizing {} with {} on {} thread(s): {} run(s) x {} x {} generations, {} s evaluations -> {}",
         s.fmu.display(),
-        s.methods
-            .iter()
-            .map(|m| method_name(*m))
-            .collect::<Vec<_>>()
-            .join(" and "),
+        s.methods_label(),
         ev.threads(),
         s.runs,
         s.ga.population,

@@ -40,6 +40,17 @@ pub struct Settings {
     pub fixed: Vec<(String, f64)>,
 }
 
+impl Settings {
+    /// The methods as people read them: "tournament and repair".
+    pub fn methods_label(&self) -> String {
+        self.methods
+            .iter()
+            .map(|m| method_name(*m))
+            .collect::<Vec<_>>()
+            .join(" and ")
+    }
+}
+
 /// The run in progress.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CurrentRun {
@@ -188,11 +199,7 @@ fn header(s: &Settings, threads: usize) -> String {
         "FMU `{}`; methods {}; {} run(s) of population {} x {} generations; {} s evaluations; seed {}; \
          seed gait {}; {} thread(s).",
         s.fmu.display(),
-        s.methods
-            .iter()
-            .map(|m| method_name(*m))
-            .collect::<Vec<_>>()
-            .join(" and "),
+        s.methods_label(),
         s.runs,
         s.ga.population,
         s.ga.generations,

@@ -4,7 +4,6 @@
 
 mod common;
 
-use std::path::PathBuf;
 use std::sync::Arc;
 
 use common::{AngleUnit, CFmuOptions, build_c_fmu};
@@ -13,18 +12,9 @@ use sim::master::{CoSimulation, JOINT_OUTPUTS, MasterConfig, resolve_parameters}
 use sim::metrics::GaitMetrics;
 use sim::plant::{Plant, PlantConfig};
 
-/// Our packaged CPG FMU; the tests fail with instructions when it has not been built.
+/// Our packaged CPG FMU, opened.
 fn cpg_fmu() -> Arc<Fmu> {
-    let path = PathBuf::from(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../target/fmu/cpg.fmu"
-    ));
-    assert!(
-        path.is_file(),
-        "{} is missing: run `cargo xtask fmu` first (./test.sh does)",
-        path.display()
-    );
-    Fmu::open(&path).unwrap()
+    Fmu::open(common::cpg_fmu_path()).unwrap()
 }
 
 fn cosim(fmu: &Arc<Fmu>, duration: f64, name: &str) -> CoSimulation {

@@ -290,16 +290,7 @@ fn nan_outputs_stop_the_evaluation_with_name_and_time() {
 }
 
 fn cpg_fmu() -> Arc<Fmu> {
-    let path = PathBuf::from(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../target/fmu/cpg.fmu"
-    ));
-    assert!(
-        path.is_file(),
-        "{} is missing: run `cargo xtask fmu` first (./test.sh does)",
-        path.display()
-    );
-    Fmu::open(&path).unwrap()
+    Fmu::open(common::cpg_fmu_path()).unwrap()
 }
 
 fn named(values: &[(&str, f64)]) -> Vec<(String, f64)> {

@@ -8,21 +8,10 @@ use std::process::Command;
 use sim::fmi::Fmu;
 use sim::master::JOINT_OUTPUTS;
 
+mod common;
+
 const STOP: f64 = 3.0;
 const H: f64 = 0.001;
-
-fn cpg_fmu_path() -> PathBuf {
-    let path = PathBuf::from(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../target/fmu/cpg.fmu"
-    ));
-    assert!(
-        path.is_file(),
-        "{} is missing: run `cargo xtask fmu` first (./test.sh does)",
-        path.display()
-    );
-    path
-}
 
 fn require_fmpy() {
     let out = Command::new("python3")
@@ -126,7 +115,7 @@ fn our_rows(fmu: &PathBuf, start_values: &[(&str, f64)]) -> Vec<[f64; 9]> {
 
 /// `hip_peak`: the expected largest |hip_FL| (deg), sqrt(muFL) + |OFL|, showing the parameters were applied.
 fn compare(start_values: &[(&str, f64)], hip_peak: f64) {
-    let path = cpg_fmu_path();
+    let path = common::cpg_fmu_path();
     let theirs = fmpy_rows(&path, start_values);
     let ours = our_rows(&path, start_values);
     assert_eq!(theirs.len(), 3001, "fmpy rows");

@@ -799,3 +799,17 @@ pub fn list_tree(dir: &Path) -> Vec<PathBuf> {
     out.sort();
     out
 }
+
+/// The project's packaged CPG FMU (`target/fmu/cpg.fmu`); fails with instructions when it has not been built.
+pub fn cpg_fmu_path() -> PathBuf {
+    let path = PathBuf::from(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../target/fmu/cpg.fmu"
+    ));
+    assert!(
+        path.is_file(),
+        "{} is missing: run `cargo xtask fmu` first (./test.sh does)",
+        path.display()
+    );
+    path
+}
