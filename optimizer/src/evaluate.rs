@@ -191,9 +191,20 @@ impl Evaluator for GaitEvaluator {
             batch
                 .par_iter()
                 .map(|x| {
-                    self.simulate(x)
-                        .map(|m| self.fitness_of(&m))
-                        .map_err(|e| EvalError::new(format!("{e:#}")))
+                    // A panic in one simulation (a bug in the plant, say) fails that chromosome, not the run.
+                    let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.simulate(x)));
+                    match run {
+                        Ok(r) => r
+                            .map(|m| self.fitness_of(&m))
+                            .map_err(|e| EvalError::new(format!("{e:#}"))),
+                        Err(p) => Err(EvalError::new(format!(
+                            "internal error: the simulation of {x:?} panicked ({}); please report this bug",
+                            p.downcast_ref::<&str>()
+                                .map(|s| s.to_string())
+                                .or_else(|| p.downcast_ref::<String>().cloned())
+                                .unwrap_or_default()
+                        ))),
+                    }
                 })
                 .collect()
         })
