@@ -136,6 +136,9 @@ struct OptimizeArgs {
     /// Survival scheme.
     #[arg(long, value_enum, default_value = "generational")]
     survival: SurvivalArg,
+    /// Faster plant: abductors (J2) rigid at 0 instead of servoed (they are held at 0 in this gait anyway).
+    #[arg(long)]
+    rigid_abductors: bool,
     /// For tests: stop as if interrupted after this many generations.
     #[arg(long, hide = true)]
     halt_after: Option<usize>,
@@ -158,6 +161,9 @@ struct SimulateArgs {
     /// Write the trajectory (every 1 ms step) to this CSV file.
     #[arg(long, value_name = "FILE")]
     csv: Option<PathBuf>,
+    /// Faster plant: abductors (J2) rigid at 0 instead of servoed (they are held at 0 in this gait anyway).
+    #[arg(long)]
+    rigid_abductors: bool,
 }
 
 #[derive(Args, Debug)]
@@ -183,6 +189,9 @@ struct BenchArgs {
     /// Random seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Faster plant: abductors (J2) rigid at 0 instead of servoed (they are held at 0 in this gait anyway).
+    #[arg(long)]
+    rigid_abductors: bool,
 }
 
 fn parse_assignments(items: &[String]) -> Result<Vec<(String, f64)>> {
@@ -206,6 +215,7 @@ fn evaluator(
     duration: f64,
     threads: usize,
     fixed: &[(String, f64)],
+    rigid_abductors: bool,
 ) -> Result<GaitEvaluator> {
     if !fmu.exists() {
         bail!(
@@ -217,13 +227,11 @@ fn evaluator(
         duration,
         ..MasterConfig::default()
     };
-    let ev = GaitEvaluator::new(
-        fmu,
-        PlantConfig::default(),
-        master,
-        Fitness::default(),
-        threads,
-    )?;
+    let plant = PlantConfig {
+        rigid_abductors,
+        ..PlantConfig::default()
+    };
+    let ev = GaitEvaluator::new(fmu, plant, master, Fitness::default(), threads)?;
     let fixed = resolve_parameters(ev.fmu().model_description(), fixed)?;
     Ok(ev.with_fixed(fixed))
 }
@@ -286,6 +294,7 @@ fn optimize(a: OptimizeArgs) -> Result<()> {
                 seed_gait: a.seed_gait,
                 bounds: vec![],
                 fixed: parse_assignments(&a.set)?,
+                rigid_abductors: a.rigid_abductors,
             }),
         )
     };
@@ -295,6 +304,7 @@ fn optimize(a: OptimizeArgs) -> Result<()> {
         ck.settings.duration,
         a.threads,
         &ck.settings.fixed,
+        ck.settings.rigid_abductors,
     )?;
     if ck.settings.bounds.is_empty() {
         let mut bounds: Vec<(f64, f64)> = ev
@@ -392,7 +402,7 @@ fn simulate(a: SimulateArgs) -> Result<()> {
             a.duration
         );
     }
-    let ev = evaluator(&a.fmu, a.duration, 1, &values)?;
+    let ev = evaluator(&a.fmu, a.duration, 1, &values, a.rigid_abductors)?;
     // The chromosome is the FMU's start values; the --set/--params values are applied before it, so put them
     // into the chromosome too.
     let x: Vec<f64> = ev
@@ -513,7 +523,7 @@ fn simulate(a: SimulateArgs) -> Result<()> {
 }
 
 fn bench(a: BenchArgs) -> Result<()> {
-    let ev = evaluator(&a.fmu, a.duration, a.threads, &[])?;
+    let ev = evaluator(&a.fmu, a.duration, a.threads, &[], a.rigid_abductors)?;
     println!(
         "GA bench: population {} x {} generations, {} s evaluations, {} thread(s)",
         a.population,
@@ -535,6 +545,7 @@ fn bench(a: BenchArgs) -> Result<()> {
             },
             duration: a.duration,
             seed_gait: false,
+            rigid_abductors: a.rigid_abductors,
             bounds: ev
                 .parameter_specs()
                 .iter()

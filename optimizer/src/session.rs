@@ -38,6 +38,9 @@ pub struct Settings {
     pub bounds: Vec<(f64, f64)>,
     /// Extra FMU parameters set before every evaluation.
     pub fixed: Vec<(String, f64)>,
+    /// Plant with rigid abductors (J2 fixed at 0 instead of servoed): about 0.6-0.75x the cost per step.
+    #[serde(default)]
+    pub rigid_abductors: bool,
 }
 
 impl Settings {
