@@ -247,11 +247,12 @@ pub fn fitness_svg(path: &Path, runs: &[RunSummary]) -> Result<()> {
         }
         series.push((m.to_string(), per_gen));
     }
-    if !lo.is_finite() {
-        lo = 0.0;
+    if !(lo.is_finite() && lo > 0.0) {
+        lo = 0.1;
         hi = 1.0;
     }
-    let pad = 0.05 * (hi - lo).max(1e-6);
+    // Fitness is positive; fallen gaits score ~20x the good ones, so a log axis keeps both readable.
+    let (lo, hi) = (lo / 1.1, (hi * 1.1).max(lo * 1.5));
     let root = SVGBackend::new(path, (900, 560)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| anyhow::anyhow!("{e}"))?;
     let mut chart = ChartBuilder::on(&root)
@@ -264,13 +265,13 @@ pub fn fitness_svg(path: &Path, runs: &[RunSummary]) -> Result<()> {
         .y_label_area_size(60)
         .build_cartesian_2d(
             0f64..(generations.max(2) - 1) as f64,
-            (lo - pad)..(hi + pad),
+            (lo..hi).log_scale(),
         )
         .map_err(|e| anyhow::anyhow!("{e}"))?;
     chart
         .configure_mesh()
         .x_desc("generation")
-        .y_desc("fitness (lower is better)")
+        .y_desc("fitness (lower is better, log scale)")
         .draw()
         .map_err(|e| anyhow::anyhow!("{e}"))?;
     let colors = [
