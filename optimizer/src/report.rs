@@ -263,10 +263,7 @@ pub fn fitness_svg(path: &Path, runs: &[RunSummary]) -> Result<()> {
         .margin(15)
         .x_label_area_size(40)
         .y_label_area_size(60)
-        .build_cartesian_2d(
-            0f64..(generations.max(2) - 1) as f64,
-            (lo..hi).log_scale(),
-        )
+        .build_cartesian_2d(0f64..(generations.max(2) - 1) as f64, (lo..hi).log_scale())
         .map_err(|e| anyhow::anyhow!("{e}"))?;
     chart
         .configure_mesh()
