@@ -294,6 +294,7 @@ pub fn run(dir: &Path, mut ck: Checkpoint, ev: &GaitEvaluator, ctl: &RunControl)
     );
     pb.set_position(done_before);
     let mut generations_this_call = 0usize;
+    let mut wrote_results = false;
     for &method in &s.methods {
         for run in 0..s.runs {
             let name = method_name(method);
@@ -404,9 +405,13 @@ pub fn run(dir: &Path, mut ck: Checkpoint, ev: &GaitEvaluator, ctl: &RunControl)
             });
             ck.save(dir)?;
             write_results(dir, &ck, ev)?;
+            wrote_results = true;
         }
     }
     pb.finish_and_clear();
-    write_results(dir, &ck, ev)?;
+    if !wrote_results {
+        // Resuming a finished session: nothing ran, so (re)write the files from the checkpoint.
+        write_results(dir, &ck, ev)?;
+    }
     Ok(true)
 }
