@@ -1,9 +1,6 @@
 //! The master's 1 ms loop allocates nothing of its own: a co-simulation allocates exactly as much per step as the
 //! plant stepped alone with the same targets (what remains is inside Rapier's pipeline, see plant_alloc.rs).
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use sim::fmi::Fmu;
 use sim::master::{CoSimulation, MasterConfig};
 use sim::metrics::{MetricsConfig, MetricsRecorder};
@@ -11,31 +8,10 @@ use sim::plant::{JointTargets, Plant, PlantConfig};
 
 mod common;
 
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: common::counting::Counting = common::counting::Counting;
 
-fn counted<T>(f: impl FnOnce() -> T) -> (T, usize) {
-    let before = ALLOCS.load(Ordering::Relaxed);
-    let r = f();
-    (r, ALLOCS.load(Ordering::Relaxed) - before)
-}
+use common::counting::count as counted;
 
 /// Steps a plant alone through `targets`, sampling like the master does.
 fn plant_alone(plant: &mut Plant, targets: &[JointTargets]) {

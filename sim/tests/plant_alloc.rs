@@ -1,31 +1,15 @@
 //! Counts heap allocations made by `Plant::step` (and by `sense` and the metrics recorder) after
 //! a warm-up, with a counting global allocator.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
 use sim::metrics::{MetricsConfig, MetricsRecorder};
 use sim::plant::{JointTargets, Plant, PlantConfig};
 
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
+mod common;
 
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: common::counting::Counting = common::counting::Counting;
+
+use common::counting::count;
 
 fn step_sense_and_record_allocation_counts() {
     let mut p = Plant::new(PlantConfig::default()).unwrap();
@@ -42,9 +26,8 @@ fn step_sense_and_record_allocation_counts() {
         }
     };
     run(&mut p, &mut rec, 2000); // warm-up: Rapier sizes its work buffers
-    let before = ALLOCS.load(Ordering::Relaxed);
-    run(&mut p, &mut rec, 3000);
-    let per_step = (ALLOCS.load(Ordering::Relaxed) - before) as f64 / 3000.0;
+    let ((), n) = count(|| run(&mut p, &mut rec, 3000));
+    let per_step = n as f64 / 3000.0;
     eprintln!("heap allocations per step after warm-up: {per_step:.2}");
     // Our own code allocates nothing per step; what remains is inside Rapier's pipeline.
     // The bound documents the measured value so a regression (e.g. per-step Vecs in the plant)
@@ -68,12 +51,13 @@ fn sense_and_record_do_not_allocate() {
     for _ in 0..100 {
         p.step().unwrap();
     }
-    let before = ALLOCS.load(Ordering::Relaxed);
-    for _ in 0..100 {
-        let s = p.sense();
-        rec.record(&s);
-        let _ = p.joint_angles();
-    }
-    let _ = rec.finish();
-    assert_eq!(ALLOCS.load(Ordering::Relaxed) - before, 0);
+    let ((), n) = count(|| {
+        for _ in 0..100 {
+            let s = p.sense();
+            rec.record(&s);
+            let _ = p.joint_angles();
+        }
+        let _ = rec.finish();
+    });
+    assert_eq!(n, 0);
 }

@@ -11,6 +11,8 @@
 //! Options make broken variants (wrong GUID in the XML, a missing symbol, doStep failing, NaN outputs...).
 #![allow(dead_code)]
 
+pub mod counting;
+
 use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
