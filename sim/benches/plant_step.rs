@@ -8,28 +8,9 @@ use std::time::Instant;
 
 use sim::plant::{JointTargets, Plant, PlantConfig};
 
-const KNEE: f64 = std::f64::consts::FRAC_PI_6; // 30 deg
-
-fn crawl(t: f64, out: &mut JointTargets) {
-    let period = 2.0;
-    let amp = 12f64.to_radians();
-    let lift = 25f64.to_radians();
-    let delay = [0.0, 0.5, 0.75, 0.25];
-    for leg in 0..4 {
-        let s = (t / period - delay[leg]).rem_euclid(1.0);
-        let (fwd, knee) = if s < 0.75 {
-            (amp * (1.0 - 2.0 * s / 0.75), KNEE)
-        } else {
-            let u = (s - 0.75) / 0.25;
-            (
-                amp * (-1.0 + 2.0 * u),
-                KNEE + lift * (std::f64::consts::PI * u).sin(),
-            )
-        };
-        out.hip[leg] = if leg < 2 { fwd } else { -fwd };
-        out.knee[leg] = knee;
-    }
-}
+#[path = "../tests/support/crawl.rs"]
+mod crawl;
+use crawl::{KNEE, crawl};
 
 /// Simulates `secs` seconds and returns (us per step, final trunk height, final x).
 fn run(p: &mut Plant, secs: f64, walk: bool) -> (f64, f64, f64) {

@@ -4,7 +4,9 @@
 use sim::metrics::{MetricsConfig, evaluate};
 use sim::plant::{JointTargets, Plant, PlantConfig, Sensors};
 
-const KNEE: f64 = std::f64::consts::FRAC_PI_6; // 30 deg
+#[path = "support/crawl.rs"]
+mod crawl;
+use crawl::{KNEE, crawl};
 
 fn lifted() -> Plant {
     Plant::new(PlantConfig {
@@ -205,31 +207,6 @@ fn hip_servo_tracks_a_sine_on_the_ground() {
         assert!(r < 3.0, "{rms:?}");
     }
     assert!(p.sense().trunk_position[2] > 0.1, "robot fell");
-}
-
-/// A crude crawl: FL 0, HR 0.25, FR 0.5, HL 0.75 of the period; stance 75 % sweeping the paw
-/// backwards, swing 25 % forwards with the knee lifted.
-fn crawl(t: f64, out: &mut JointTargets) {
-    let period = 2.0;
-    let amp = 12f64.to_radians();
-    let lift = 25f64.to_radians();
-    let delay = [0.0, 0.5, 0.75, 0.25];
-    for leg in 0..4 {
-        let s = (t / period - delay[leg]).rem_euclid(1.0);
-        let (fwd, knee) = if s < 0.75 {
-            (amp * (1.0 - 2.0 * s / 0.75), KNEE)
-        } else {
-            let u = (s - 0.75) / 0.25;
-            (
-                amp * (-1.0 + 2.0 * u),
-                KNEE + lift * (std::f64::consts::PI * u).sin(),
-            )
-        };
-        // Fore J1 + is forward, hind J1 + is backward.
-        out.hip[leg] = if leg < 2 { fwd } else { -fwd };
-        out.knee[leg] = knee;
-        out.abductor[leg] = 0.0;
-    }
 }
 
 #[test]

@@ -975,8 +975,8 @@ impl Plant {
         self.total_mass
     }
 
-    /// Measured joint angles (rad).
-    pub fn joint_angles(&self) -> JointTargets {
+    /// One value per active joint read from its multibody link (0 for rigid joints).
+    fn per_joint(&self, read: impl Fn(&Multibody, &MultibodyLink) -> f64) -> JointTargets {
         let mb = self
             .world
             .multibodies
@@ -989,30 +989,20 @@ impl Plant {
                     continue;
                 }
                 let link = mb.link(self.joints[leg][j].link).expect("link exists");
-                out.set(leg, j, link.joint().coords()[3] as f64);
+                out.set(leg, j, read(mb, link));
             }
         }
         out
     }
 
+    /// Measured joint angles (rad).
+    pub fn joint_angles(&self) -> JointTargets {
+        self.per_joint(|_, link| link.joint().coords()[3] as f64)
+    }
+
     /// Measured joint speeds (rad/s).
     pub fn joint_velocities(&self) -> JointTargets {
-        let mb = self
-            .world
-            .multibodies
-            .get_multibody(self.multibody)
-            .expect("multibody exists");
-        let mut out = JointTargets::default();
-        for leg in 0..4 {
-            for j in 0..3 {
-                if !self.joints[leg][j].active {
-                    continue;
-                }
-                let link = mb.link(self.joints[leg][j].link).expect("link exists");
-                out.set(leg, j, mb.joint_velocity(link)[0] as f64);
-            }
-        }
-        out
+        self.per_joint(|mb, link| mb.joint_velocity(link)[0] as f64)
     }
 
     /// Reads all sensors.
