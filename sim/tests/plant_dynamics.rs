@@ -130,6 +130,61 @@ fn stands_for_12_s_at_the_webots_height_and_pitch() {
     assert!(s.orientation[0].abs() < 0.2f64.to_radians());
 }
 
+/// Standing still for 30 s: after settling (2 s), no paw moves more than 0.05 mm and no joint
+/// more than 0.05 deg. Catches slow creep modes that a 12 s drift check misses: with Rapier's
+/// `friction_in_bias_pass` on, the paws crept apart exponentially (4 mm and 1.5 deg of hip by
+/// 24 s, doubling every ~4 s).
+#[test]
+fn standing_does_not_creep() {
+    for cfg in [
+        PlantConfig::default(),
+        PlantConfig {
+            rigid_abductors: true,
+            ..Default::default()
+        },
+    ] {
+        let mut p = Plant::new(cfg.clone()).unwrap();
+        p.set_targets(&JointTargets::standing(30f64.to_radians()))
+            .unwrap();
+        for _ in 0..2000 {
+            p.step().unwrap();
+        }
+        let paws0 = p.sense().paw_position;
+        let q0 = p.joint_angles();
+        let mut worst_paw: f64 = 0.0;
+        let mut worst_joint: f64 = 0.0;
+        for k in 0..28_000 {
+            p.step().unwrap();
+            if k % 1000 == 999 {
+                let s = p.sense();
+                let q = p.joint_angles();
+                for leg in 0..4 {
+                    let d = (0..3)
+                        .map(|i| (s.paw_position[leg][i] - paws0[leg][i]).powi(2))
+                        .sum::<f64>()
+                        .sqrt();
+                    worst_paw = worst_paw.max(d);
+                    for j in 0..3 {
+                        worst_joint = worst_joint.max((q.get(leg, j) - q0.get(leg, j)).abs());
+                    }
+                }
+            }
+        }
+        eprintln!(
+            "creep over 28 s (rigid_abductors {}): paw {:.4} mm, joint {:.4} deg",
+            cfg.rigid_abductors,
+            worst_paw * 1000.0,
+            worst_joint.to_degrees()
+        );
+        assert!(worst_paw < 5e-5, "paw moved {} mm", worst_paw * 1000.0);
+        assert!(
+            worst_joint.to_degrees() < 0.05,
+            "joint moved {} deg",
+            worst_joint.to_degrees()
+        );
+    }
+}
+
 #[test]
 fn dropped_from_2_cm_it_settles() {
     let mut p = Plant::new(PlantConfig {

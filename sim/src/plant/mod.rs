@@ -272,6 +272,13 @@ pub struct PlantConfig {
     pub pgs_iterations: usize,
     /// Internal stabilization iterations per solver iteration. Default 1 (Rapier's default).
     pub stabilization_iterations: usize,
+    /// Whether Rapier also solves friction in the biased (position-correcting) pass
+    /// (`IntegrationParameters::friction_in_bias_pass`). Default false, Rapier's default: with
+    /// it on, the standing robot's paws crept apart exponentially (hip 0.2 deg after 12 s,
+    /// 1.5 deg and 4 mm of paw travel after 24 s, doubling about every 4 s): friction reacting
+    /// to bias velocities pumps a slow lean mode, as Rapier's documentation warns. With it off
+    /// the paws hold to 0.01 mm over 24 s (test `standing_does_not_creep`).
+    pub friction_in_bias_pass: bool,
     /// Coulomb friction coefficient between paw and ground (both colliders get it, averaged).
     /// Default 0.99, as in the Webots ERS-7 model.
     pub friction: f64,
@@ -329,6 +336,7 @@ impl Default for PlantConfig {
             solver_iterations: 1,
             pgs_iterations: 2,
             stabilization_iterations: 1,
+            friction_in_bias_pass: false,
             friction: 0.99,
             restitution: 0.0,
             servo_model: ServoModel::ImplicitSpring,
@@ -649,8 +657,7 @@ impl Plant {
             num_solver_iterations: cfg.solver_iterations,
             num_internal_stabilization_iterations: cfg.stabilization_iterations,
             num_internal_pgs_iterations: cfg.pgs_iterations,
-            // A standing robot creeps a few mm/s without friction in the bias pass (ers7.md).
-            friction_in_bias_pass: true,
+            friction_in_bias_pass: cfg.friction_in_bias_pass,
             // Nothing here is fast enough to tunnel: 1 ms steps, 17 mm paws.
             max_ccd_substeps: 0,
             // Contact recycling keeps contact points until a pair moved 5 cm: too coarse for
