@@ -38,23 +38,33 @@ fn main() {
     let def = PlantConfig::default();
     let secs = 12.0;
     println!("plant_step: {secs} s simulated per case, dt = 1 ms, best of 2 runs after a warm-up");
-    // (solver iterations, PGS iterations, rigid abductors)
+    // (solver iterations, PGS iterations, rigid abductors, per-leg multibodies)
     let cases = [
         (
             def.solver_iterations,
             def.pgs_iterations,
             def.rigid_abductors,
+            def.per_leg_multibodies,
         ),
-        (1, 2, true),
-        (1, 1, false),
-        (2, 1, false),
-        (4, 1, false),
+        (1, 2, false, true),
+        (1, 4, false, true),
+        (1, 2, true, true),
+        (1, 2, false, false),
+        (1, 2, true, false),
     ];
-    for (i, (iters, pgs, rigid)) in cases.into_iter().enumerate() {
+    // PLANT_STEP_CASE=i runs only case i (for profiling).
+    let only: Option<usize> = std::env::var("PLANT_STEP_CASE")
+        .ok()
+        .and_then(|v| v.parse().ok());
+    for (i, (iters, pgs, rigid, per_leg)) in cases.into_iter().enumerate() {
+        if only.is_some_and(|o| o != i) {
+            continue;
+        }
         let cfg = PlantConfig {
             solver_iterations: iters,
             pgs_iterations: pgs,
             rigid_abductors: rigid,
+            per_leg_multibodies: per_leg,
             ..Default::default()
         };
         let mut p = Plant::new(cfg).expect("plant builds");
@@ -64,7 +74,7 @@ fn main() {
             let b = run(&mut p, secs, walk);
             let best = if a.0 < b.0 { a } else { b };
             println!(
-                "solver {iters} pgs {pgs} rigid_abductors {rigid:5}{} {name:9}: {:7.1} us/step  real-time factor {:6.1}  (final z {:.4} m, x {:+.4} m)",
+                "solver {iters} pgs {pgs} rigid_abductors {rigid:5} per_leg {per_leg:5}{} {name:9}: {:7.1} us/step  real-time factor {:6.1}  (final z {:.4} m, x {:+.4} m)",
                 if i == 0 { " (default)" } else { "          " },
                 best.0,
                 1000.0 / best.0,

@@ -26,7 +26,7 @@ pub mod model;
 use std::path::PathBuf;
 
 use rapier3d::prelude::*;
-use rapier3d_urdf::{UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
+use rapier3d_urdf::{UrdfLinkHandle, UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
 
 use model::RobotSpec;
 
@@ -294,6 +294,13 @@ pub struct PlantConfig {
     /// and 4 degrees of freedom and makes a step markedly cheaper. Abductor targets are then
     /// ignored (reported as 0). Default false (a servo on every joint, as the issue asks).
     pub rigid_abductors: bool,
+    /// If true, the trunk is split into four coincident quarters (a quarter of its mass and
+    /// inertia each, welded together by fixed impulse joints) and every leg with its quarter is
+    /// its own multibody: four multibodies of 4 links and 9 degrees of freedom instead of one of
+    /// 13 links and 18. The legs and servos are the same; only the trunk's rigidity comes from
+    /// the constraint solver instead of reduced coordinates. A step is markedly cheaper
+    /// (Rapier's multibody update grows with links x dofs^2). Default: see [`PlantConfig::default`].
+    pub per_leg_multibodies: bool,
     /// Servo gains for J1 (hip). Default kp 10 N m/rad, kd 0.1 N m s/rad (stiffer servos made
     /// the standing robot chatter and creep with 2 solver iterations; see models/README.md).
     pub hip_gains: ServoGains,
@@ -341,6 +348,7 @@ impl Default for PlantConfig {
             restitution: 0.0,
             servo_model: ServoModel::ImplicitSpring,
             rigid_abductors: false,
+            per_leg_multibodies: false,
             hip_gains: gains,
             abductor_gains: gains,
             knee_gains: gains,
@@ -437,7 +445,9 @@ impl PlantConfig {
 struct JointSlot {
     /// False for an abductor made rigid by `rigid_abductors`.
     active: bool,
-    /// Link id inside the multibody.
+    /// The multibody the joint is in.
+    multibody: MultibodyIndex,
+    /// Link id inside that multibody.
     link: usize,
     lower: f64,
     upper: f64,
@@ -469,8 +479,12 @@ pub struct Plant {
     pipeline: PhysicsPipeline,
     params: IntegrationParameters,
     gravity: Vector,
-    multibody: MultibodyIndex,
+    /// The multibodies of the robot (one, or one per leg with `per_leg_multibodies`).
+    multibodies: Vec<MultibodyIndex>,
+    /// The trunk body (with `per_leg_multibodies`: the FL quarter, whose frame is the trunk's).
     trunk: RigidBodyHandle,
+    /// Every body making up the trunk (one, or the four quarters).
+    trunk_parts: Vec<RigidBodyHandle>,
     /// `[leg][joint]`.
     joints: [[JointSlot; 3]; 4],
     paw_body: [RigidBodyHandle; 4],
@@ -520,10 +534,18 @@ impl Plant {
             enable_joint_collisions: false,
             make_roots_fixed: cfg.fixed_trunk,
             squeeze_empty_fixed_links: false,
+            // Robot colliders touch only the ground (group 2), never each other: with
+            // `per_leg_multibodies` a paw and the trunk are in different multibodies, whose
+            // mutual contacts the self-contact switch would not cover.
             collider_blueprint: ColliderBuilder::default()
                 .density(0.0)
                 .friction(friction)
-                .restitution(restitution),
+                .restitution(restitution)
+                .collision_groups(InteractionGroups::new(
+                    Group::GROUP_1,
+                    Group::GROUP_2,
+                    InteractionTestMode::And,
+                )),
             rigid_body_blueprint: RigidBodyBuilder::dynamic().can_sleep(false),
             ..Default::default()
         };
@@ -537,7 +559,12 @@ impl Plant {
         } else {
             spec.robot.clone()
         };
-        let urdf = UrdfRobot::from_robot(&robot, options, &mesh_dir);
+        let robot = if cfg.per_leg_multibodies {
+            model::split_trunk(&robot, &spec)?
+        } else {
+            robot
+        };
+        let mut urdf = UrdfRobot::from_robot(&robot, options, &mesh_dir);
         // Which loader link / joint is which URDF element.
         let link_index_of = |name: &str| -> Option<usize> {
             let urdf_idx = robot.links.iter().position(|l| l.name == name)?;
@@ -565,31 +592,70 @@ impl Plant {
                 link_index_of(&l.name).map(|i| (i, l.inertial.mass.value, l.inertial.origin.xyz.0))
             })
             .collect();
+        let part_i: Vec<usize> = if cfg.per_leg_multibodies {
+            (0..4)
+                .map(|leg| {
+                    let name = model::trunk_part_name(leg);
+                    link_index_of(&name).ok_or_else(|| {
+                        PlantError::InvalidConfig(format!("loader dropped link {name}"))
+                    })
+                })
+                .collect::<Result<_, _>>()?
+        } else {
+            vec![trunk_i]
+        };
+        if cfg.per_leg_multibodies && cfg.fixed_trunk {
+            // The loader fixes only the URDF root; fix every trunk part.
+            for &i in &part_i {
+                urdf.links[i]
+                    .body
+                    .set_body_type(RigidBodyType::Fixed, false);
+            }
+        }
 
         let mut bodies = RigidBodySet::new();
         let mut colliders = ColliderSet::new();
         let mut multibodies = MultibodyJointSet::new();
-        let handles = urdf.insert_using_multibody_joints(
-            &mut bodies,
-            &mut colliders,
-            &mut multibodies,
-            UrdfMultibodyOptions::DISABLE_SELF_CONTACTS,
-        );
-        let trunk = handles.links[trunk_i].body;
+        let mut impulse_joints = ImpulseJointSet::new();
+        let handles = if cfg.per_leg_multibodies {
+            insert_per_leg(
+                urdf,
+                &robot,
+                &mut bodies,
+                &mut colliders,
+                &mut impulse_joints,
+                &mut multibodies,
+            )
+        } else {
+            urdf.insert_using_multibody_joints(
+                &mut bodies,
+                &mut colliders,
+                &mut multibodies,
+                UrdfMultibodyOptions::DISABLE_SELF_CONTACTS,
+            )
+            .links
+        };
+        let trunk = handles[trunk_i].body;
+        let trunk_parts: Vec<RigidBodyHandle> = part_i.iter().map(|&i| handles[i].body).collect();
         let ground_body = bodies.insert(RigidBodyBuilder::fixed());
         colliders.insert_with_parent(
             ColliderBuilder::new(SharedShape::halfspace(Vector::Z))
                 .friction(friction)
-                .restitution(restitution),
+                .restitution(restitution)
+                .collision_groups(InteractionGroups::new(
+                    Group::GROUP_2,
+                    Group::ALL,
+                    InteractionTestMode::And,
+                )),
             ground_body,
             &mut bodies,
         );
 
-        let lower_body = |leg: usize| handles.links[joint_link_i[leg][2]].body;
+        let lower_body = |leg: usize| handles[joint_link_i[leg][2]].body;
         let paw_body: [RigidBodyHandle; 4] = std::array::from_fn(lower_body);
         let mut paw_center = [Vector::ZERO; 4];
         for leg in 0..4 {
-            let l = &handles.links[joint_link_i[leg][2]];
+            let l = &handles[joint_link_i[leg][2]];
             // The J3 child has exactly one collider: the paw sphere (checked in `model`).
             if l.colliders.is_empty() {
                 return Err(PlantError::InvalidConfig(format!(
@@ -604,19 +670,26 @@ impl Plant {
             .iter()
             .map(|&(i, m, c)| {
                 (
-                    handles.links[i].body,
+                    handles[i].body,
                     m,
                     Vector::new(c[0] as Real, c[1] as Real, c[2] as Real),
                 )
             })
             .collect();
 
-        let multibody = multibodies
-            .rigid_body_link(trunk)
-            .ok_or_else(|| PlantError::InvalidConfig("the trunk is not in a multibody".into()))?
-            .multibody;
+        let mut robot_multibodies = Vec::new();
+        for &part in &trunk_parts {
+            let mb = multibodies
+                .rigid_body_link(part)
+                .ok_or_else(|| PlantError::InvalidConfig("the trunk is not in a multibody".into()))?
+                .multibody;
+            if !robot_multibodies.contains(&mb) {
+                robot_multibodies.push(mb);
+            }
+        }
         let mut joints = [[JointSlot {
             active: false,
+            multibody: robot_multibodies[0],
             link: 0,
             lower: 0.0,
             upper: 0.0,
@@ -629,20 +702,24 @@ impl Plant {
                 if j == 1 && cfg.rigid_abductors {
                     continue;
                 }
-                let body = handles.links[joint_link_i[leg][j]].body;
-                let link = multibodies
-                    .rigid_body_link(body)
-                    .ok_or_else(|| {
-                        PlantError::InvalidConfig(format!(
-                            "joint {} is not part of the multibody",
-                            spec.joints[leg][j].name
-                        ))
-                    })?
-                    .id;
+                let body = handles[joint_link_i[leg][j]].body;
+                let mb_link = multibodies.rigid_body_link(body).ok_or_else(|| {
+                    PlantError::InvalidConfig(format!(
+                        "joint {} is not part of a multibody",
+                        spec.joints[leg][j].name
+                    ))
+                })?;
+                if !robot_multibodies.contains(&mb_link.multibody) {
+                    return Err(PlantError::InvalidConfig(format!(
+                        "joint {} is in a multibody without a trunk part",
+                        spec.joints[leg][j].name
+                    )));
+                }
                 let js = &spec.joints[leg][j];
                 joints[leg][j] = JointSlot {
                     active: true,
-                    link,
+                    multibody: mb_link.multibody,
+                    link: mb_link.id,
                     lower: js.lower,
                     upper: js.upper,
                     max_speed: js.velocity,
@@ -665,11 +742,10 @@ impl Plant {
             contact_recycling: false,
             ..Default::default()
         };
-
         let world = World {
             bodies,
             colliders,
-            impulse_joints: ImpulseJointSet::new(),
+            impulse_joints,
             multibodies,
             islands: IslandManager::new(),
             broad_phase: BroadPhaseBvh::default(),
@@ -685,8 +761,9 @@ impl Plant {
             pipeline: PhysicsPipeline::new(),
             params,
             gravity: Vector::new(0.0, 0.0, -STANDARD_GRAVITY as Real),
-            multibody,
+            multibodies: robot_multibodies,
             trunk,
+            trunk_parts,
             joints,
             paw_body,
             paw_center,
@@ -716,23 +793,37 @@ impl Plant {
     fn pose_initial(&mut self) {
         let cfg = self.cfg.clone();
         let w = &mut self.world;
-        let mb = w
+        // Damping: none on the roots, `joint_damping` on the leg joints.
+        for &mbi in &self.multibodies {
+            let mb = w
+                .multibodies
+                .get_multibody_mut(mbi)
+                .expect("multibody exists");
+            mb.damping_mut().fill(0.0);
+        }
+        let mut disp: Vec<Vec<Real>> = self
             .multibodies
-            .get_multibody_mut(self.multibody)
-            .expect("multibody exists");
-        // Damping: none on the root, `joint_damping` on the leg joints.
-        mb.damping_mut().fill(0.0);
-        let mut disp: Vec<Real> = vec![0.0; mb.ndofs()];
+            .iter()
+            .map(|&mbi| vec![0.0; w.multibodies.get_multibody(mbi).expect("exists").ndofs()])
+            .collect();
         for leg in 0..4 {
             for j in 0..3 {
                 let slot = self.joints[leg][j];
                 if !slot.active {
                     continue;
                 }
-                let link = mb.link(slot.link).expect("link exists");
-                let dof = link.assembly_id();
+                let k = self
+                    .multibodies
+                    .iter()
+                    .position(|&m| m == slot.multibody)
+                    .expect("slot multibody is listed");
+                let mb = w
+                    .multibodies
+                    .get_multibody_mut(slot.multibody)
+                    .expect("multibody exists");
+                let dof = mb.link(slot.link).expect("link exists").assembly_id();
                 let q = cfg.initial_pose.get(leg, j).clamp(slot.lower, slot.upper);
-                disp[dof] = q as Real;
+                disp[k][dof] = q as Real;
                 let servo_kd = match cfg.servo_model {
                     ServoModel::MotorConstraint => 0.0,
                     ServoModel::ImplicitSpring => slot.gains.kd,
@@ -741,18 +832,36 @@ impl Plant {
                 self.refs[leg][j] = q;
             }
         }
-        mb.apply_displacements(&disp);
+        for (k, &mbi) in self.multibodies.iter().enumerate() {
+            let mb = w
+                .multibodies
+                .get_multibody_mut(mbi)
+                .expect("multibody exists");
+            mb.apply_displacements(&disp[k]);
+        }
+        // Puts every trunk part at `pose` and updates the legs.
+        let place = |w: &mut World, pose: Pose| {
+            for &part in &self.trunk_parts {
+                w.bodies[part].set_position(pose, true);
+            }
+            for &mbi in &self.multibodies {
+                let mb = w
+                    .multibodies
+                    .get_multibody_mut(mbi)
+                    .expect("multibody exists");
+                mb.forward_kinematics(&w.bodies, true);
+                mb.update_rigid_bodies(&mut w.bodies, true);
+            }
+        };
         // First with the trunk at the origin, to find where the paws are.
         if !cfg.fixed_trunk {
-            w.bodies[self.trunk].set_position(Pose::IDENTITY, true);
+            place(w, Pose::IDENTITY);
         } else {
-            w.bodies[self.trunk].set_position(
+            place(
+                w,
                 Pose::from_translation(Vector::new(0.0, 0.0, cfg.lifted_height as Real)),
-                true,
             );
         }
-        mb.forward_kinematics(&w.bodies, true);
-        mb.update_rigid_bodies(&mut w.bodies, true);
         if !cfg.fixed_trunk {
             // Level the paws: pitch the trunk about y so fore and hind paw centres are at the
             // same height, then lower it so the lowest paw touches (plus drop_height).
@@ -773,25 +882,25 @@ impl Plant {
             }
             let lift = -min_z + cfg.drop_height as Real;
             let pose = Pose::from_translation(Vector::new(0.0, 0.0, lift)) * rot;
-            w.bodies[self.trunk].set_position(pose, true);
-            mb.forward_kinematics(&w.bodies, true);
-            mb.update_rigid_bodies(&mut w.bodies, true);
+            place(w, pose);
         }
         // Servo motors at the initial pose.
         for leg in 0..4 {
             for j in 0..3 {
-                if !self.joints[leg][j].active {
+                let slot = self.joints[leg][j];
+                if !slot.active {
                     continue;
                 }
+                let mb = w
+                    .multibodies
+                    .get_multibody_mut(slot.multibody)
+                    .expect("multibody exists");
+                let link = mb.link_mut(slot.link).expect("link exists");
                 if cfg.servo_model == ServoModel::ImplicitSpring {
-                    let slot = self.joints[leg][j];
-                    let link = mb.link_mut(slot.link).expect("link exists");
                     link.joint
                         .set_spring(3, slot.gains.kp as Real, self.refs[leg][j] as Real);
                     continue;
                 }
-                let slot = self.joints[leg][j];
-                let link = mb.link_mut(slot.link).expect("link exists");
                 let data = &mut link.joint.data;
                 data.set_motor_model(JointAxis::AngX, MotorModel::ForceBased);
                 data.set_motor(
@@ -869,11 +978,6 @@ impl Plant {
     /// longer finite (then call [`Plant::reset`]).
     pub fn step(&mut self) -> Result<(), PlantError> {
         let dt = self.cfg.dt;
-        let mb = self
-            .world
-            .multibodies
-            .get_multibody_mut(self.multibody)
-            .expect("multibody exists");
         for leg in 0..4 {
             for j in 0..3 {
                 let s = self.joints[leg][j];
@@ -894,6 +998,11 @@ impl Plant {
                 } else {
                     0.0
                 };
+                let mb = self
+                    .world
+                    .multibodies
+                    .get_multibody_mut(s.multibody)
+                    .expect("multibody exists");
                 let link = mb.link_mut(s.link).expect("link exists");
                 match self.cfg.servo_model {
                     ServoModel::MotorConstraint => {
@@ -984,18 +1093,19 @@ impl Plant {
 
     /// One value per active joint read from its multibody link (0 for rigid joints).
     fn per_joint(&self, read: impl Fn(&Multibody, &MultibodyLink) -> f64) -> JointTargets {
-        let mb = self
-            .world
-            .multibodies
-            .get_multibody(self.multibody)
-            .expect("multibody exists");
         let mut out = JointTargets::default();
         for leg in 0..4 {
             for j in 0..3 {
-                if !self.joints[leg][j].active {
+                let s = self.joints[leg][j];
+                if !s.active {
                     continue;
                 }
-                let link = mb.link(self.joints[leg][j].link).expect("link exists");
+                let mb = self
+                    .world
+                    .multibodies
+                    .get_multibody(s.multibody)
+                    .expect("multibody exists");
+                let link = mb.link(s.link).expect("link exists");
                 out.set(leg, j, read(mb, link));
             }
         }
@@ -1083,4 +1193,48 @@ impl Plant {
     pub fn spec(&self) -> &RobotSpec {
         &self.spec
     }
+}
+
+/// Inserts a robot whose trunk was split by [`model::split_trunk`]: the weld joints become fixed
+/// impulse joints, every other joint a multibody joint (so each leg with its trunk part is one
+/// multibody, self-contacts off). Returns the link handles in loader order.
+fn insert_per_leg(
+    urdf: UrdfRobot,
+    robot: &rapier3d_urdf::urdf_rs::Robot,
+    bodies: &mut RigidBodySet,
+    colliders: &mut ColliderSet,
+    impulse_joints: &mut ImpulseJointSet,
+    multibodies: &mut MultibodyJointSet,
+) -> Vec<UrdfLinkHandle> {
+    let links: Vec<UrdfLinkHandle> = urdf
+        .links
+        .into_iter()
+        .map(|link| {
+            let body = bodies.insert(link.body);
+            let colliders = link
+                .colliders
+                .into_iter()
+                .map(|co| rapier3d_urdf::UrdfColliderHandle {
+                    handle: colliders.insert_with_parent(co.collider, body, bodies),
+                    visual: co.visual,
+                })
+                .collect();
+            UrdfLinkHandle { body, colliders }
+        })
+        .collect();
+    for joint in urdf.joints {
+        let b1 = links[joint.link1].body;
+        let b2 = links[joint.link2].body;
+        let is_weld = robot.joints[joint.source_urdf_joint_index()]
+            .name
+            .starts_with(model::WELD_PREFIX);
+        if is_weld {
+            impulse_joints.insert(b1, b2, joint.joint, true);
+        } else if let Some(h) = multibodies.insert(b1, b2, joint.joint, true) {
+            if let Some((mb, _)) = multibodies.get_mut(h) {
+                mb.set_self_contacts_enabled(false);
+            }
+        }
+    }
+    links
 }

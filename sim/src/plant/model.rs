@@ -354,3 +354,78 @@ pub fn merge_abductors(spec: &RobotSpec) -> Result<Robot, PlantError> {
     }
     Ok(robot)
 }
+
+/// Name of the trunk part that carries leg `leg` when the trunk is split (see [`split_trunk`]).
+/// The FL part keeps the name [`TRUNK_LINK`] (and the trunk's collision box).
+pub fn trunk_part_name(leg: usize) -> String {
+    if leg == 0 {
+        TRUNK_LINK.to_string()
+    } else {
+        format!("{TRUNK_LINK}_{}", LEGS[leg])
+    }
+}
+
+/// Prefix of the fixed joints that weld the trunk parts together.
+pub const WELD_PREFIX: &str = "trunk_weld_";
+
+/// Splits the trunk into four coincident parts, one per leg, each with a quarter of the trunk's
+/// mass and inertia about the same centre of mass (so together they are exactly the trunk),
+/// and welds parts FR, HL and HR to the FL part (which keeps the name `trunk` and the collision
+/// box) with fixed joints named [`WELD_PREFIX`]`<leg>`. Leg `leg`'s J1 then hangs from part
+/// `leg`. The plant makes every leg (its part, shoulder, upper and lower leg) one multibody and
+/// the welds impulse joints: four small multibodies instead of one big one.
+pub fn split_trunk(robot: &Robot, spec: &RobotSpec) -> Result<Robot, PlantError> {
+    let mut robot = robot.clone();
+    let ti = robot
+        .links
+        .iter()
+        .position(|l| l.name == TRUNK_LINK)
+        .ok_or_else(|| PlantError::InvalidConfig("split_trunk: no trunk link".into()))?;
+    let mut quarter = robot.links[ti].clone();
+    {
+        let i = &mut quarter.inertial;
+        i.mass.value *= 0.25;
+        i.inertia.ixx *= 0.25;
+        i.inertia.iyy *= 0.25;
+        i.inertia.izz *= 0.25;
+        i.inertia.ixy *= 0.25;
+        i.inertia.ixz *= 0.25;
+        i.inertia.iyz *= 0.25;
+    }
+    robot.links[ti].inertial = quarter.inertial.clone();
+    quarter.collision.clear();
+    quarter.visual.clear();
+    let j1_name = &spec.joints[0][0].name;
+    let template = robot
+        .joints
+        .iter()
+        .find(|j| &j.name == j1_name)
+        .cloned()
+        .ok_or_else(|| PlantError::InvalidConfig(format!("split_trunk: no joint {j1_name}")))?;
+    for leg in 1..4 {
+        let name = trunk_part_name(leg);
+        let mut part = quarter.clone();
+        part.name = name.clone();
+        robot.links.push(part);
+        let mut weld = template.clone();
+        weld.name = format!("{WELD_PREFIX}{}", LEGS[leg]);
+        weld.joint_type = JointType::Fixed;
+        weld.origin = Default::default();
+        weld.parent.link = TRUNK_LINK.to_string();
+        weld.child.link = name.clone();
+        robot.joints.push(weld);
+        let j1 = &spec.joints[leg][0].name;
+        let j = robot
+            .joints
+            .iter_mut()
+            .find(|j| &j.name == j1)
+            .ok_or_else(|| PlantError::InvalidConfig(format!("split_trunk: no joint {j1}")))?;
+        if j.parent.link != TRUNK_LINK {
+            return Err(PlantError::InvalidConfig(format!(
+                "split_trunk needs joint {j1} to hang from the trunk; set per_leg_multibodies = false"
+            )));
+        }
+        j.parent.link = name;
+    }
+    Ok(robot)
+}
