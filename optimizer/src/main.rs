@@ -136,9 +136,8 @@ struct OptimizeArgs {
     /// Survival scheme.
     #[arg(long, value_enum, default_value = "generational")]
     survival: SurvivalArg,
-    /// Faster plant: abductors (J2) rigid at 0 instead of servoed (they are held at 0 in this gait anyway).
-    #[arg(long)]
-    rigid_abductors: bool,
+    #[command(flatten)]
+    plant: PlantFlags,
     /// For tests: stop as if interrupted after this many generations.
     #[arg(long, hide = true)]
     halt_after: Option<usize>,
@@ -161,9 +160,8 @@ struct SimulateArgs {
     /// Write the trajectory (every 1 ms step) to this CSV file.
     #[arg(long, value_name = "FILE")]
     csv: Option<PathBuf>,
-    /// Faster plant: abductors (J2) rigid at 0 instead of servoed (they are held at 0 in this gait anyway).
-    #[arg(long)]
-    rigid_abductors: bool,
+    #[command(flatten)]
+    plant: PlantFlags,
 }
 
 #[derive(Args, Debug)]
@@ -189,9 +187,20 @@ struct BenchArgs {
     /// Random seed.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    #[command(flatten)]
+    plant: PlantFlags,
+}
+
+/// Plant options shared by optimize, simulate and bench (both make a step cheaper; see
+/// sim/benches/README.md).
+#[derive(Args, Debug, Clone, Copy)]
+struct PlantFlags {
     /// Faster plant: abductors (J2) rigid at 0 instead of servoed (they are held at 0 in this gait anyway).
     #[arg(long)]
     rigid_abductors: bool,
+    /// Faster plant (about 0.7x the cost per step): one multibody per leg, the trunk made of four welded quarters (it flexes up to 0.1 deg).
+    #[arg(long)]
+    per_leg_multibodies: bool,
 }
 
 fn parse_assignments(items: &[String]) -> Result<Vec<(String, f64)>> {
@@ -215,7 +224,7 @@ fn evaluator(
     duration: f64,
     threads: usize,
     fixed: &[(String, f64)],
-    rigid_abductors: bool,
+    flags: PlantFlags,
 ) -> Result<GaitEvaluator> {
     if !fmu.exists() {
         bail!(
@@ -228,7 +237,8 @@ fn evaluator(
         ..MasterConfig::default()
     };
     let plant = PlantConfig {
-        rigid_abductors,
+        rigid_abductors: flags.rigid_abductors,
+        per_leg_multibodies: flags.per_leg_multibodies,
         ..PlantConfig::default()
     };
     let ev = GaitEvaluator::new(fmu, plant, master, Fitness::default(), threads)?;
@@ -294,7 +304,8 @@ fn optimize(a: OptimizeArgs) -> Result<()> {
                 seed_gait: a.seed_gait,
                 bounds: vec![],
                 fixed: parse_assignments(&a.set)?,
-                rigid_abductors: a.rigid_abductors,
+                rigid_abductors: a.plant.rigid_abductors,
+                per_leg_multibodies: a.plant.per_leg_multibodies,
             }),
         )
     };
@@ -304,7 +315,10 @@ fn optimize(a: OptimizeArgs) -> Result<()> {
         ck.settings.duration,
         a.threads,
         &ck.settings.fixed,
-        ck.settings.rigid_abductors,
+        PlantFlags {
+            rigid_abductors: ck.settings.rigid_abductors,
+            per_leg_multibodies: ck.settings.per_leg_multibodies,
+        },
     )?;
     if ck.settings.bounds.is_empty() {
         let mut bounds: Vec<(f64, f64)> = ev
@@ -402,7 +416,7 @@ fn simulate(a: SimulateArgs) -> Result<()> {
             a.duration
         );
     }
-    let ev = evaluator(&a.fmu, a.duration, 1, &values, a.rigid_abductors)?;
+    let ev = evaluator(&a.fmu, a.duration, 1, &values, a.plant)?;
     // The chromosome is the FMU's start values; the --set/--params values are applied before it, so put them
     // into the chromosome too.
     let x: Vec<f64> = ev
@@ -523,7 +537,7 @@ fn simulate(a: SimulateArgs) -> Result<()> {
 }
 
 fn bench(a: BenchArgs) -> Result<()> {
-    let ev = evaluator(&a.fmu, a.duration, a.threads, &[], a.rigid_abductors)?;
+    let ev = evaluator(&a.fmu, a.duration, a.threads, &[], a.plant)?;
     println!(
         "GA bench: population {} x {} generations, {} s evaluations, {} thread(s)",
         a.population,
@@ -545,7 +559,8 @@ fn bench(a: BenchArgs) -> Result<()> {
             },
             duration: a.duration,
             seed_gait: false,
-            rigid_abductors: a.rigid_abductors,
+            rigid_abductors: a.plant.rigid_abductors,
+            per_leg_multibodies: a.plant.per_leg_multibodies,
             bounds: ev
                 .parameter_specs()
                 .iter()

@@ -41,6 +41,9 @@ pub struct Settings {
     /// Plant with rigid abductors (J2 fixed at 0 instead of servoed): about 0.6-0.75x the cost per step.
     #[serde(default)]
     pub rigid_abductors: bool,
+    /// Plant with one multibody per leg (trunk quarters welded): about 0.7x the cost per step.
+    #[serde(default)]
+    pub per_leg_multibodies: bool,
 }
 
 impl Settings {

@@ -130,18 +130,30 @@ fn stands_for_12_s_at_the_webots_height_and_pitch() {
     assert!(s.orientation[0].abs() < 0.2f64.to_radians());
 }
 
-/// Standing still for 30 s: after settling (2 s), no paw moves more than 0.05 mm and no joint
-/// more than 0.05 deg. Catches slow creep modes that a 12 s drift check misses: with Rapier's
+/// Standing still for 30 s: after settling (2 s), no paw moves more than 0.05 mm (0.15 mm with
+/// per-leg multibodies) and no joint more than 0.05 deg. Catches slow creep modes that a 12 s drift check misses: with Rapier's
 /// `friction_in_bias_pass` on, the paws crept apart exponentially (4 mm and 1.5 deg of hip by
 /// 24 s, doubling every ~4 s).
 #[test]
 fn standing_does_not_creep() {
-    for cfg in [
-        PlantConfig::default(),
-        PlantConfig {
-            rigid_abductors: true,
-            ..Default::default()
-        },
+    // (configuration, bound on paw travel in m). The welded trunk quarters of
+    // `per_leg_multibodies` give a little: 0.075 mm measured.
+    for (cfg, paw_bound) in [
+        (PlantConfig::default(), 5e-5),
+        (
+            PlantConfig {
+                rigid_abductors: true,
+                ..Default::default()
+            },
+            5e-5,
+        ),
+        (
+            PlantConfig {
+                per_leg_multibodies: true,
+                ..Default::default()
+            },
+            1.5e-4,
+        ),
     ] {
         let mut p = Plant::new(cfg.clone()).unwrap();
         p.set_targets(&JointTargets::standing(30f64.to_radians()))
@@ -171,12 +183,13 @@ fn standing_does_not_creep() {
             }
         }
         eprintln!(
-            "creep over 28 s (rigid_abductors {}): paw {:.4} mm, joint {:.4} deg",
+            "creep over 28 s (rigid_abductors {}, per_leg_multibodies {}): paw {:.4} mm, joint {:.4} deg",
             cfg.rigid_abductors,
+            cfg.per_leg_multibodies,
             worst_paw * 1000.0,
             worst_joint.to_degrees()
         );
-        assert!(worst_paw < 5e-5, "paw moved {} mm", worst_paw * 1000.0);
+        assert!(worst_paw < paw_bound, "paw moved {} mm", worst_paw * 1000.0);
         assert!(
             worst_joint.to_degrees() < 0.05,
             "joint moved {} deg",
@@ -357,6 +370,92 @@ fn rigid_abductors_stand_and_crawl() {
     eprintln!("rigid abductors crawl: {m:?}");
     assert!(m.fall.is_none());
     assert!(m.velocity > 0.005);
+}
+
+/// The trunk split into four welded quarters (one multibody per leg) behaves like the single
+/// multibody: same standing pose, same crawl within a few percent, a rigid trunk (the quarters
+/// stay together), bit-identical repeat runs.
+#[test]
+fn per_leg_multibodies_behave_like_one_multibody() {
+    let single = PlantConfig::default();
+    let split = PlantConfig {
+        per_leg_multibodies: true,
+        ..Default::default()
+    };
+    let stand = |cfg: &PlantConfig| {
+        let mut p = Plant::new(cfg.clone()).unwrap();
+        for _ in 0..12_000 {
+            p.step().unwrap();
+        }
+        p.sense()
+    };
+    let (a, b) = (stand(&single), stand(&split));
+    eprintln!(
+        "standing z {:.5} / {:.5} m, pitch {:.3} / {:.3} deg (single / per leg)",
+        a.trunk_position[2],
+        b.trunk_position[2],
+        a.orientation[1].to_degrees(),
+        b.orientation[1].to_degrees()
+    );
+    assert!((a.trunk_position[2] - b.trunk_position[2]).abs() < 5e-4);
+    assert!((a.orientation[1] - b.orientation[1]).abs().to_degrees() < 0.1);
+    assert_eq!(b.paw_contact, [true; 4]);
+
+    let crawl_metrics = |cfg: &PlantConfig| {
+        let mut p = Plant::new(cfg.clone()).unwrap();
+        evaluate(&mut p, 12.0, &MetricsConfig::default(), crawl).unwrap()
+    };
+    let (ma, mb) = (crawl_metrics(&single), crawl_metrics(&split));
+    eprintln!("crawl single: {ma:?}\ncrawl per leg: {mb:?}");
+    assert!(mb.fall.is_none());
+    assert!(
+        (mb.velocity / ma.velocity - 1.0).abs() < 0.05,
+        "velocity {} vs {}",
+        mb.velocity,
+        ma.velocity
+    );
+    assert!(
+        (mb.vibration / ma.vibration - 1.0).abs() < 0.15,
+        "vibration {} vs {}",
+        mb.vibration,
+        ma.vibration
+    );
+    assert!(
+        (mb.wsm_mean - ma.wsm_mean).abs() < 2.0,
+        "WSM {} vs {}",
+        mb.wsm_mean,
+        ma.wsm_mean
+    );
+
+    // The welds hold while the legs push and lift.
+    let mut p = Plant::new(split.clone()).unwrap();
+    let mut t = JointTargets::default();
+    let (mut dist, mut angle): (f64, f64) = (0.0, 0.0);
+    for _ in 0..6000 {
+        crawl(p.time(), &mut t);
+        p.set_targets(&t).unwrap();
+        p.step().unwrap();
+        let (d, a) = p.trunk_part_spread();
+        dist = dist.max(d);
+        angle = angle.max(a);
+    }
+    eprintln!(
+        "trunk part spread while crawling: {:.4} mm, {:.4} deg",
+        dist * 1000.0,
+        angle.to_degrees()
+    );
+    assert!(dist < 1e-4, "trunk parts {} mm apart", dist * 1000.0);
+    // Measured 0.047 mm and 0.089 deg.
+    assert!(
+        angle.to_degrees() < 0.15,
+        "trunk parts {} deg apart",
+        angle.to_degrees()
+    );
+    assert_eq!(Plant::new(single).unwrap().trunk_part_spread(), (0.0, 0.0));
+
+    let mut q = Plant::new(split).unwrap();
+    let (t1, t2) = (trace(&mut p), trace(&mut q));
+    assert!(t1 == t2, "two per-leg plants differ");
 }
 
 #[test]

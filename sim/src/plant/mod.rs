@@ -299,7 +299,9 @@ pub struct PlantConfig {
     /// its own multibody: four multibodies of 4 links and 9 degrees of freedom instead of one of
     /// 13 links and 18. The legs and servos are the same; only the trunk's rigidity comes from
     /// the constraint solver instead of reduced coordinates. A step is markedly cheaper
-    /// (Rapier's multibody update grows with links x dofs^2). Default: see [`PlantConfig::default`].
+    /// (Rapier's multibody update grows with links x dofs^2): about 0.7x in the benchmark. The
+    /// trunk then flexes a little (up to 0.09 deg between quarters while crawling; see
+    /// [`Plant::trunk_part_spread`] and models/README.md). Default false.
     pub per_leg_multibodies: bool,
     /// Servo gains for J1 (hip). Default kp 10 N m/rad, kd 0.1 N m s/rad (stiffer servos made
     /// the standing robot chatter and creep with 2 solver iterations; see models/README.md).
@@ -740,6 +742,9 @@ impl Plant {
             // Contact recycling keeps contact points until a pair moved 5 cm: too coarse for
             // paws that roll and lift every step; ball-halfspace contacts are cheap to redo.
             contact_recycling: false,
+            // Only impulse joints are the trunk welds (`per_leg_multibodies`); warm-starting
+            // them keeps the welded quarters together (see `trunk_part_spread`).
+            warmstart_joints: true,
             ..Default::default()
         };
         let world = World {
@@ -1176,6 +1181,22 @@ impl Plant {
             paw_position,
             paw_contact,
         }
+    }
+
+    /// How far the trunk parts are from each other: the largest distance (m) and angle (rad)
+    /// between any part and the FL part. Always (0, 0) for a single multibody; with
+    /// [`PlantConfig::per_leg_multibodies`] it measures how rigid the welded trunk is.
+    pub fn trunk_part_spread(&self) -> (f64, f64) {
+        let b = &self.world.bodies;
+        let p0 = b[self.trunk].position();
+        let mut dist: f64 = 0.0;
+        let mut angle: f64 = 0.0;
+        for &part in &self.trunk_parts[1..] {
+            let p = b[part].position();
+            dist = dist.max((p.translation - p0.translation).length() as f64);
+            angle = angle.max(p0.rotation.angle_between(p.rotation) as f64);
+        }
+        (dist, angle)
     }
 
     /// Servo torque limit actually used for leg `leg`, joint `joint` (N m).
