@@ -1251,10 +1251,10 @@ fn insert_per_leg(
             .starts_with(model::WELD_PREFIX);
         if is_weld {
             impulse_joints.insert(b1, b2, joint.joint, true);
-        } else if let Some(h) = multibodies.insert(b1, b2, joint.joint, true) {
-            if let Some((mb, _)) = multibodies.get_mut(h) {
-                mb.set_self_contacts_enabled(false);
-            }
+        } else if let Some(h) = multibodies.insert(b1, b2, joint.joint, true)
+            && let Some((mb, _)) = multibodies.get_mut(h)
+        {
+            mb.set_self_contacts_enabled(false);
         }
     }
     links
