@@ -91,9 +91,10 @@ struct OptimizeArgs {
     /// Generations per run (including the initial population).
     #[arg(long, default_value_t = 50)]
     generations: usize,
-    /// Independent runs per method.
-    #[arg(long, default_value_t = 1)]
-    runs: usize,
+    /// Independent runs per method [default: 1]. With --resume: raise the session's runs per
+    /// method (adds runs to a finished session).
+    #[arg(long)]
+    runs: Option<usize>,
     /// Random seed: the same seed gives the same result for any thread count.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -252,12 +253,16 @@ fn optimize(a: OptimizeArgs) -> Result<()> {
         if let Some(f) = &a.fmu {
             ck.settings.fmu = f.clone();
         }
+        if let Some(runs) = a.runs {
+            ck.set_runs(runs)?;
+        }
         (dir.clone(), ck)
     } else {
         let Some(fmu) = a.fmu.clone() else {
             bail!("give the FMU to optimize with --fmu FILE (build ours with `cargo xtask fmu`)");
         };
-        if a.runs == 0 {
+        let runs = a.runs.unwrap_or(1);
+        if runs == 0 {
             bail!("--runs must be at least 1");
         }
         if a.duration.is_nan() || a.duration <= 0.0 {
@@ -298,7 +303,7 @@ fn optimize(a: OptimizeArgs) -> Result<()> {
             Checkpoint::new(Settings {
                 fmu,
                 methods: a.method.methods(),
-                runs: a.runs,
+                runs,
                 ga,
                 duration: a.duration,
                 seed_gait: a.seed_gait,

@@ -106,6 +106,43 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 }
 
 impl Checkpoint {
+    /// Changes the number of runs per method of a session, e.g. to add runs to a finished one
+    /// (`optimizer --resume DIR --runs 30`). Runs go method by method, so a session whose run in
+    /// progress is not the next one under the new count must be finished first; and runs cannot
+    /// be taken away.
+    pub fn set_runs(&mut self, runs: usize) -> Result<()> {
+        let old = self.settings.runs;
+        if runs < old {
+            bail!(
+                "this session has {old} run(s) per method; --runs can raise that but not lower it (results of finished runs are kept)"
+            );
+        }
+        if runs == old {
+            return Ok(());
+        }
+        if let Some(c) = &self.current {
+            let next = self.settings.methods.iter().find_map(|&m| {
+                (0..runs)
+                    .find(|&r| {
+                        !self
+                            .finished
+                            .iter()
+                            .any(|f| f.method == method_name(m) && f.run == r)
+                    })
+                    .map(|r| (m, r))
+            });
+            if next != Some((c.method, c.run)) {
+                bail!(
+                    "this session is in the middle of {} run {}, and runs go method by method: finish it first with `optimizer --resume DIR`, then add runs with `optimizer --resume DIR --runs {runs}`",
+                    method_name(c.method),
+                    c.run + 1
+                );
+            }
+        }
+        self.settings.runs = runs;
+        Ok(())
+    }
+
     /// A new experiment.
     pub fn new(settings: Settings) -> Checkpoint {
         Checkpoint {

@@ -650,3 +650,77 @@ fn tournament_simulates_only_feasible_chromosomes() {
         "simulator calls vs generations.csv:\n{stderr}"
     );
 }
+
+/// `--resume DIR --runs N` adds runs to a finished session, and the result is the session that
+/// asked for N runs from the start; it refuses to lower the count or to reorder a session that is
+/// in the middle of a later method's run.
+#[test]
+fn resume_with_more_runs_extends_a_finished_session() {
+    let fmu = cpg_fmu();
+    let fmu = fmu.to_str().unwrap();
+    let fresh = scratch("two_runs");
+    optimizer_ok(&repro_args(fmu, fresh.to_str().unwrap(), &["--runs", "2"]));
+    let grown = scratch("one_then_two_runs");
+    let g = grown.to_str().unwrap();
+    optimizer_ok(&repro_args(fmu, g, &[]));
+    assert_eq!(Checkpoint::load(&grown).unwrap().finished.len(), 2);
+    let out = optimizer_ok(&["--resume", g, "--runs", "2"]);
+    let ck = Checkpoint::load(&grown).unwrap();
+    assert_eq!(ck.settings.runs, 2);
+    assert_eq!(ck.finished.len(), 4);
+    // The same rows; the grown session lists them in the order the runs finished.
+    let sorted = |dir: &Path| {
+        let mut rows = csv_without_wall_time(dir);
+        rows.sort();
+        rows
+    };
+    assert_eq!(
+        sorted(&fresh),
+        sorted(&grown),
+        "1 run grown to 2 differs from 2 runs from the start"
+    );
+    assert_eq!(
+        read_json(&fresh.join("best.json")),
+        read_json(&grown.join("best.json"))
+    );
+    // Only the two new runs were simulated (plus one re-simulation of each run's best).
+    let rows = csv_without_wall_time(&grown);
+    let sims = |method: &str, run: &str| -> u64 {
+        rows.iter()
+            .rfind(|r| r[1] == method && r[0] == run)
+            .unwrap()[7]
+            .parse()
+            .unwrap()
+    };
+    assert_eq!(
+        reported_simulations(&text(&out.stderr)),
+        sims("tournament", "1") + sims("repair", "1") + 2
+    );
+
+    let out = optimizer(&["--resume", g, "--runs", "1"]);
+    assert!(!out.status.success());
+    assert!(
+        text(&out.stderr).contains("not lower"),
+        "{}",
+        text(&out.stderr)
+    );
+
+    // In the middle of repair run 1 of 1: tournament run 2 would have to come first.
+    let mid = scratch("mid_repair");
+    let m = mid.to_str().unwrap();
+    optimizer_ok(&repro_args(fmu, m, &["--halt-after", "4"]));
+    let ck = Checkpoint::load(&mid).unwrap();
+    assert_eq!(
+        ck.current.as_ref().unwrap().method,
+        ConstraintHandling::Repair
+    );
+    let out = optimizer(&["--resume", m, "--runs", "2"]);
+    assert!(!out.status.success());
+    let err = text(&out.stderr);
+    assert!(err.contains("finish it first"), "{err}");
+    assert_eq!(
+        Checkpoint::load(&mid).unwrap().settings.runs,
+        1,
+        "checkpoint untouched"
+    );
+}
