@@ -201,9 +201,14 @@ fn end_to_end_result_files_best_fmu_and_simulate() {
         }
         final_best.insert(method.into(), best);
     }
-    // The repair method simulates every chromosome: 8 initial, then 7 offspring per generation (1 elite).
-    let repair_sims: Vec<&str> = rows[3..].iter().map(|r| r[7].as_str()).collect();
-    assert_eq!(repair_sims, ["8", "15", "22"]);
+    // The repair method simulates every chromosome: 8 initial, then 7 offspring per generation (1 elite),
+    // except offspring identical to a chromosome simulated before (GaConfig::reuse_evaluations).
+    let repair_sims: Vec<u64> = rows[3..].iter().map(|r| r[7].parse().unwrap()).collect();
+    assert_eq!(repair_sims[0], 8);
+    for k in 1..3 {
+        let new = repair_sims[k] - repair_sims[k - 1];
+        assert!((5..=7).contains(&new), "{repair_sims:?}");
+    }
 
     // best.json: the best of both methods, with its parameters inside the FMU's ranges.
     let best = read_json(&dir.join("best.json"));

@@ -284,3 +284,60 @@ fn generation_streams_are_reproducible_and_distinct() {
         }
     }
 }
+
+/// Counts the chromosomes it is asked to evaluate (same objective as [`Sequential`]).
+struct Counting(Mutex<Vec<Vec<f64>>>);
+impl Evaluator for Counting {
+    fn evaluate(&self, batch: &[Vec<f64>]) -> Vec<Result<f64, EvalError>> {
+        self.0.lock().unwrap().extend(batch.iter().cloned());
+        Sequential.evaluate(batch)
+    }
+}
+
+/// Reusing the objective of copies (`reuse_evaluations`, the default) gives the same run as evaluating
+/// them again, with fewer evaluations: each saved one is counted as reused, and no chromosome that was
+/// evaluated successfully is ever passed to the evaluator again.
+#[test]
+fn reused_evaluations_give_the_same_run_with_fewer_evaluations() {
+    for c in all_configs() {
+        let with = Counting(Mutex::new(Vec::new()));
+        let a = Ga::new(c.clone(), &Annulus, &with).unwrap().run().unwrap();
+        let off = GaConfig {
+            reuse_evaluations: false,
+            ..c.clone()
+        };
+        let without = Counting(Mutex::new(Vec::new()));
+        let b = Ga::new(off, &Annulus, &without).unwrap().run().unwrap();
+        assert_eq!(a.best, b.best, "{c:?}");
+        assert_eq!(a.population, b.population, "{c:?}");
+        let reused: usize = a.history.iter().map(|s| s.reused).sum();
+        assert!(b.history.iter().all(|s| s.reused == 0));
+        for (x, y) in a.history.iter().zip(&b.history) {
+            assert_eq!(
+                (x.best, x.mean, x.worst),
+                (y.best, y.mean, y.worst),
+                "{c:?}"
+            );
+            assert_eq!(x.evaluations + x.reused, y.evaluations, "{c:?}");
+        }
+        let calls = with.0.lock().unwrap();
+        assert_eq!(calls.len() as u64, a.evaluations);
+        assert_eq!(a.evaluations + reused as u64, b.evaluations);
+        // Copies occur (parents passed on without crossover or mutation) unless duplicates are eliminated.
+        if !c.eliminate_duplicates {
+            assert!(
+                reused > 0,
+                "{c:?}: no copies in {} evaluations",
+                b.evaluations
+            );
+        }
+        // Only failed chromosomes may be evaluated twice.
+        let mut seen = HashSet::new();
+        for x in calls.iter() {
+            let key: Vec<u64> = x.iter().map(|v| v.to_bits()).collect();
+            if !seen.insert(key) {
+                assert!(x[3] > 0.95, "{x:?} evaluated twice");
+            }
+        }
+    }
+}

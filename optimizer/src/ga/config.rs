@@ -62,6 +62,12 @@ pub struct GaConfig {
     /// the population keeps its diversity. After [`MAX_MATING_ROUNDS`] rounds without enough unique children
     /// the remaining places are filled with duplicates. Default `false` (the paper's GA has no such step).
     pub eliminate_duplicates: bool,
+    /// An offspring that is bit for bit a chromosome evaluated successfully in an earlier generation of this
+    /// run (mostly a parent copied without crossover or mutation) gets that objective instead of a new
+    /// evaluation: about 5 % of the offspring with the paper's settings. The run's result is the same either
+    /// way as long as the evaluator is deterministic (ours is: same parameters, same simulation, bit for
+    /// bit); only the number of evaluations drops. Failed evaluations are evaluated again. Default `true`.
+    pub reuse_evaluations: bool,
     /// Seed of the random number generator. Default 0.
     pub seed: u64,
     /// Index of the independent run: runs with the same seed and different `run` use independent random
@@ -83,6 +89,7 @@ impl Default for GaConfig {
             survival: Survival::Generational,
             method: ConstraintHandling::Tournament,
             eliminate_duplicates: false,
+            reuse_evaluations: true,
             seed: 0,
             run: 0,
         }

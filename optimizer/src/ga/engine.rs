@@ -1,6 +1,6 @@
 //! The generational loop, its statistics and its checkpointable state.
 
-use std::collections::HashSet;
+use std::collections::{HashMap, HashSet};
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -62,6 +62,10 @@ pub struct GenerationStats {
     pub best_so_far: Option<f64>,
     /// Objective evaluations made in this generation (failed ones included).
     pub evaluations: usize,
+    /// Offspring of this generation that got the objective of an identical chromosome evaluated before
+    /// ([`GaConfig::reuse_evaluations`]) instead of an evaluation.
+    #[serde(default)]
+    pub reused: usize,
     /// New chromosomes of this generation that were repaired (Repair method).
     pub repaired: usize,
     /// New chromosomes of this generation that were infeasible and therefore not evaluated (Tournament method).
@@ -95,6 +99,10 @@ pub struct GaState {
     pub best: Option<Individual>,
     /// Statistics of every completed generation.
     pub history: Vec<GenerationStats>,
+    /// Every chromosome evaluated successfully in this run with its objective, in evaluation order (for
+    /// [`GaConfig::reuse_evaluations`]).
+    #[serde(default)]
+    pub evaluated: Vec<(Vec<f64>, f64)>,
 }
 
 /// The outcome of a run.
@@ -121,6 +129,8 @@ pub struct Ga<'a, P: Problem + ?Sized, E: Evaluator + ?Sized> {
     problem: &'a P,
     evaluator: &'a E,
     state: GaState,
+    /// `state.evaluated` by the bits of the chromosome.
+    known: HashMap<Vec<u64>, f64>,
 }
 
 fn check_bounds(bounds: &[(f64, f64)]) -> Result<(), GaError> {
@@ -155,12 +165,14 @@ impl<'a, P: Problem + ?Sized, E: Evaluator + ?Sized> Ga<'a, P, E> {
             failed_evaluations: 0,
             best: None,
             history: Vec::new(),
+            evaluated: Vec::new(),
         };
         Ok(Self {
             config,
             problem,
             evaluator,
             state,
+            known: HashMap::new(),
         })
     }
 
@@ -275,11 +287,17 @@ impl<'a, P: Problem + ?Sized, E: Evaluator + ?Sized> Ga<'a, P, E> {
         }
         let mut state = state;
         state.config.generations = config.generations;
+        let known = state
+            .evaluated
+            .iter()
+            .map(|(x, f)| (bit_key(x), *f))
+            .collect();
         Ok(Self {
             config,
             problem,
             evaluator,
             state,
+            known,
         })
     }
 
@@ -422,7 +440,7 @@ impl<'a, P: Problem + ?Sized, E: Evaluator + ?Sized> Ga<'a, P, E> {
     }
 
     fn assess_and_evaluate(
-        &self,
+        &mut self,
         candidates: Vec<Vec<f64>>,
     ) -> Result<(Vec<Individual>, Counts), GaError> {
         let bounds = self.problem.bounds();
@@ -449,9 +467,22 @@ impl<'a, P: Problem + ?Sized, E: Evaluator + ?Sized> Ga<'a, P, E> {
                 objective: Objective::NotEvaluated,
             });
         }
-        let to_evaluate: Vec<usize> = (0..individuals.len())
-            .filter(|&i| individuals[i].is_feasible())
-            .collect();
+        let reuse = self.config.reuse_evaluations;
+        // Feasible chromosomes to evaluate: all but copies of a chromosome evaluated successfully in an earlier
+        // generation (mostly parents copied without crossover or mutation), which get its objective.
+        let mut to_evaluate: Vec<usize> = Vec::new();
+        for (i, ind) in individuals.iter_mut().enumerate() {
+            if !ind.is_feasible() {
+                continue;
+            }
+            match self.known.get(&bit_key(&ind.x)) {
+                Some(&f) if reuse => {
+                    ind.objective = Objective::Value(f);
+                    counts.reused += 1;
+                }
+                _ => to_evaluate.push(i),
+            }
+        }
         if !to_evaluate.is_empty() {
             let batch: Vec<Vec<f64>> = to_evaluate
                 .iter()
@@ -484,6 +515,9 @@ impl<'a, P: Problem + ?Sized, E: Evaluator + ?Sized> Ga<'a, P, E> {
                         Objective::Failed
                     }
                 };
+                if let (true, Objective::Value(f)) = (reuse, ind.objective) {
+                    counts.evaluated.push((ind.x.clone(), f));
+                }
             }
         }
         Ok((individuals, counts))
@@ -524,7 +558,11 @@ impl<'a, P: Problem + ?Sized, E: Evaluator + ?Sized> Ga<'a, P, E> {
         population: Vec<Individual>,
         counts: Counts,
     ) {
+        for (x, f) in &counts.evaluated {
+            self.known.insert(bit_key(x), *f);
+        }
         let state = &mut self.state;
+        state.evaluated.extend(counts.evaluated);
         state.evaluations += counts.evaluations as u64;
         state.failed_evaluations += counts.failures.len() as u64;
 
@@ -563,6 +601,7 @@ impl<'a, P: Problem + ?Sized, E: Evaluator + ?Sized> Ga<'a, P, E> {
             best_x: best_member.map(|ind| ind.x.clone()),
             best_so_far: state.best.as_ref().and_then(Individual::value),
             evaluations: counts.evaluations,
+            reused: counts.reused,
             repaired: counts.repaired,
             skipped_infeasible: counts.skipped,
             evaluations_so_far: state.evaluations,
@@ -592,6 +631,8 @@ fn mean(values: &[f64]) -> Option<f64> {
 #[derive(Default)]
 struct Counts {
     evaluations: usize,
+    reused: usize,
+    evaluated: Vec<(Vec<f64>, f64)>,
     repaired: usize,
     skipped: usize,
     failures: Vec<EvalFailure>,
