@@ -238,9 +238,15 @@ pub fn gait_summary(ev: &GaitEvaluator, x: &[f64]) -> Result<GaitSummary> {
 }
 
 fn header(s: &Settings, threads: usize) -> String {
+    let plant = match (s.rigid_abductors, s.per_leg_multibodies) {
+        (false, false) => "",
+        (true, false) => "; plant with rigid abductors",
+        (false, true) => "; plant with per-leg multibodies",
+        (true, true) => "; plant with rigid abductors and per-leg multibodies",
+    };
     format!(
         "FMU `{}`; methods {}; {} run(s) of population {} x {} generations; {} s evaluations; seed {}; \
-         seed gait {}; {} thread(s).",
+         seed gait {}{plant}; {} thread(s).",
         s.fmu.display(),
         s.methods_label(),
         s.runs,
