@@ -219,10 +219,12 @@ fn tournament_method_never_evaluates_infeasible_chromosomes() {
     );
     assert_eq!(seen.len() as u64, result.evaluations);
     let total_new = 40 + 29 * 39;
+    // Copies of chromosomes evaluated in earlier generations take their objective (reuse_evaluations).
+    let reused: usize = result.history.iter().map(|s| s.reused).sum();
     assert_eq!(
-        seen.len() + skipped,
+        seen.len() + skipped + reused,
         total_new,
-        "every new chromosome is either evaluated or skipped"
+        "every new chromosome is either evaluated, skipped or a reused copy"
     );
     // The optimum is -sqrt(2) at (-1/sqrt 2, -1/sqrt 2).
     let best = result.best.unwrap();
@@ -254,8 +256,10 @@ fn repair_method_evaluates_only_feasible_chromosomes_inside_bounds() {
     }
     let repaired: usize = result.history.iter().map(|s| s.repaired).sum();
     assert!(repaired > 0);
-    // Every new chromosome is evaluated with the Repair method.
-    assert_eq!(seen.len(), 40 + 29 * 39);
+    // Every new chromosome is evaluated with the Repair method, except copies of chromosomes evaluated in
+    // earlier generations, which take their objective (reuse_evaluations).
+    let reused: usize = result.history.iter().map(|s| s.reused).sum();
+    assert_eq!(seen.len() + reused, 40 + 29 * 39);
     assert!(
         result
             .history
@@ -559,6 +563,8 @@ fn evaluated_with(eliminate_duplicates: bool) -> Vec<Vec<f64>> {
         seed: 3,
         survival: Survival::MuPlusLambda,
         eliminate_duplicates,
+        // Count every evaluation the breeding asks for (no reuse of earlier results).
+        reuse_evaluations: false,
         ..GaConfig::default()
     };
     Ga::new(config, &Box2, &evaluator).unwrap().run().unwrap();
