@@ -742,9 +742,6 @@ impl Plant {
             // Contact recycling keeps contact points until a pair moved 5 cm: too coarse for
             // paws that roll and lift every step; ball-halfspace contacts are cheap to redo.
             contact_recycling: false,
-            // Only impulse joints are the trunk welds (`per_leg_multibodies`); warm-starting
-            // them keeps the welded quarters together (see `trunk_part_spread`).
-            warmstart_joints: true,
             ..Default::default()
         };
         let world = World {
