@@ -123,12 +123,7 @@ impl Checkpoint {
         if let Some(c) = &self.current {
             let next = self.settings.methods.iter().find_map(|&m| {
                 (0..runs)
-                    .find(|&r| {
-                        !self
-                            .finished
-                            .iter()
-                            .any(|f| f.method == method_name(m) && f.run == r)
-                    })
+                    .find(|&r| !self.has_finished(m, r))
                     .map(|r| (m, r))
             });
             if next != Some((c.method, c.run)) {
@@ -141,6 +136,12 @@ impl Checkpoint {
         }
         self.settings.runs = runs;
         Ok(())
+    }
+
+    /// Whether run `run` of `method` is among the finished runs.
+    pub fn has_finished(&self, method: ConstraintHandling, run: usize) -> bool {
+        let name = method_name(method);
+        self.finished.iter().any(|r| r.method == name && r.run == run)
     }
 
     /// A new experiment.
@@ -344,7 +345,7 @@ pub fn run(dir: &Path, mut ck: Checkpoint, ev: &GaitEvaluator, ctl: &RunControl)
     for &method in &s.methods {
         for run in 0..s.runs {
             let name = method_name(method);
-            if ck.finished.iter().any(|r| r.method == name && r.run == run) {
+            if ck.has_finished(method, run) {
                 continue;
             }
             let config = GaConfig {
