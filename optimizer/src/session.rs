@@ -141,7 +141,9 @@ impl Checkpoint {
     /// Whether run `run` of `method` is among the finished runs.
     pub fn has_finished(&self, method: ConstraintHandling, run: usize) -> bool {
         let name = method_name(method);
-        self.finished.iter().any(|r| r.method == name && r.run == run)
+        self.finished
+            .iter()
+            .any(|r| r.method == name && r.run == run)
     }
 
     /// A new experiment.

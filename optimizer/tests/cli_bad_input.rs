@@ -6,15 +6,8 @@ use std::process::Command;
 
 use sim::fmi::Fmu;
 
-fn cpg_fmu() -> PathBuf {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/fmu/cpg.fmu");
-    assert!(
-        p.is_file(),
-        "{} is missing: run cargo xtask fmu",
-        p.display()
-    );
-    p
-}
+mod common;
+use common::cpg_fmu;
 
 fn tmp() -> tempfile::TempDir {
     tempfile::tempdir_in(env!("CARGO_TARGET_TMPDIR")).unwrap()

@@ -26,15 +26,8 @@ const GENERATIONS_HEADER: [&str; 9] = [
     "wall_time_s",
 ];
 
-fn cpg_fmu() -> PathBuf {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/fmu/cpg.fmu");
-    assert!(
-        p.is_file(),
-        "{} is missing: run cargo xtask fmu",
-        p.display()
-    );
-    p
-}
+mod common;
+use common::cpg_fmu;
 
 fn scratch(name: &str) -> PathBuf {
     let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
