@@ -22,13 +22,14 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod model;
+mod rapier_engine;
+pub mod tree;
+mod tree_engine;
 
 use std::path::PathBuf;
 
-use rapier3d::prelude::*;
-use rapier3d_urdf::{UrdfLinkHandle, UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
-
 use model::RobotSpec;
+pub use tree::TreeConfig;
 
 /// Leg order everywhere: FL, FR, HL, HR.
 pub const LEGS: [&str; 4] = ["FL", "FR", "HL", "HR"];
@@ -253,9 +254,25 @@ pub enum ServoModel {
     ImplicitSpring,
 }
 
+/// Which physics engine simulates the robot.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Engine {
+    /// Rapier 0.36 multibody (reduced coordinates) with Rapier's contact solver. The default.
+    #[default]
+    Rapier,
+    /// The small reduced-coordinate simulator of [`tree`], written for this robot: the same
+    /// kind of physics (floating tree, implicit joint springs, velocity-level contacts with
+    /// Coulomb friction) in a fraction of the time. See models/README.md for how the two agree.
+    Tree,
+}
+
 /// Plant configuration. Every field is public; see [`PlantConfig::default`] for the values.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PlantConfig {
+    /// The physics engine. Default [`Engine::Rapier`].
+    pub engine: Engine,
+    /// Settings of [`Engine::Tree`] (ignored by Rapier).
+    pub tree: TreeConfig,
     /// Path of the URDF. Default: `models/ers7.urdf` next to the `sim` crate (absolute, from
     /// the crate's build location).
     pub urdf_path: PathBuf,
@@ -340,6 +357,8 @@ impl Default for PlantConfig {
     fn default() -> Self {
         let gains = ServoGains { kp: 10.0, kd: 0.1 };
         Self {
+            engine: Engine::Rapier,
+            tree: TreeConfig::default(),
             urdf_path: PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../models/ers7.urdf")),
             dt: 0.001,
             solver_iterations: 1,
@@ -438,19 +457,28 @@ impl PlantConfig {
         if self.accel_window_steps == 0 {
             return bad("accel_window_steps = 0; use at least 1".into());
         }
+        if self.engine == Engine::Tree {
+            self.tree.validate().map_err(PlantError::InvalidConfig)?;
+            if self.per_leg_multibodies {
+                return bad(
+                    "per_leg_multibodies is a Rapier option; the tree engine always simulates one tree (set per_leg_multibodies = false or engine = Rapier)".into(),
+                );
+            }
+            if self.servo_model != ServoModel::ImplicitSpring {
+                return bad(
+                    "servo_model MotorConstraint is a Rapier option; the tree engine realises the servos as implicit springs (use ServoModel::ImplicitSpring or engine = Rapier)".into(),
+                );
+            }
+        }
         Ok(())
     }
 }
 
-/// One driven joint inside the multibody.
+/// One driven joint: its limits and servo, as the plant uses them.
 #[derive(Clone, Copy, Debug)]
 struct JointSlot {
     /// False for an abductor made rigid by `rigid_abductors`.
     active: bool,
-    /// The multibody the joint is in.
-    multibody: MultibodyIndex,
-    /// Link id inside that multibody.
-    link: usize,
     lower: f64,
     upper: f64,
     max_speed: f64,
@@ -458,46 +486,57 @@ struct JointSlot {
     gains: ServoGains,
 }
 
-/// The Rapier state that `reset` restores.
-#[derive(Clone)]
-struct World {
-    bodies: RigidBodySet,
-    colliders: ColliderSet,
-    impulse_joints: ImpulseJointSet,
-    multibodies: MultibodyJointSet,
-    islands: IslandManager,
-    broad_phase: BroadPhaseBvh,
-    narrow_phase: NarrowPhase,
-    ccd: CCDSolver,
-    soft_bodies: SoftBodySet,
+impl JointSlot {
+    /// The servo's spring deflection `e` (rad) at angle `q` for reference `r` and reference
+    /// speed `vref`: the servo torque is `kp e - kd v`, which equals `kp (r - q) + kd (vref - v)`
+    /// with the spring part `kp e` capped at the joint's max torque.
+    fn spring_error(&self, q: f64, r: f64, vref: f64) -> f64 {
+        let kp = self.gains.kp.max(1e-9);
+        let lead = self.gains.kd / kp * vref;
+        let span = self.max_torque / kp;
+        (r + lead - q).clamp(-span, span)
+    }
+}
+
+/// What the plant needs from a physics engine. Both engines hold the same robot and servo law;
+/// the plant around them does targets, the servo references, time and the sensors.
+trait Dynamics: Send {
+    /// Back to the initial state built at construction.
+    fn reset(&mut self);
+    /// One step with servo references `refs` (rad) and their speeds `vrefs` (rad/s);
+    /// `Err(what)` if the state is no longer finite.
+    fn step(&mut self, refs: &[[f64; 3]; 4], vrefs: &[[f64; 3]; 4]) -> Result<(), &'static str>;
+    /// Measured angle (rad) of leg `leg`, joint `j` (0 for a rigid joint).
+    fn joint_angle(&self, leg: usize, j: usize) -> f64;
+    /// Measured speed (rad/s) of leg `leg`, joint `j` (0 for a rigid joint).
+    fn joint_velocity(&self, leg: usize, j: usize) -> f64;
+    /// Trunk frame: rotation (columns = trunk axes in the world) and origin.
+    fn trunk_pose(&self) -> (nalgebra::Matrix3<f64>, nalgebra::Vector3<f64>);
+    /// Velocity of the trunk's centre of mass (m/s).
+    fn trunk_com_velocity(&self) -> [f64; 3];
+    /// Whole-robot centre of mass (m).
+    fn com(&self) -> [f64; 3];
+    /// Paw sphere centre of leg `leg` (m).
+    fn paw_position(&self, leg: usize) -> [f64; 3];
+    /// See [`Plant::trunk_part_spread`].
+    fn trunk_part_spread(&self) -> (f64, f64) {
+        (0.0, 0.0)
+    }
 }
 
 /// The ERS-7 simulation. `Send`: use one per worker thread.
 pub struct Plant {
     cfg: PlantConfig,
     spec: RobotSpec,
-    world: World,
-    initial: World,
-    pipeline: PhysicsPipeline,
-    params: IntegrationParameters,
-    gravity: Vector,
-    /// The multibodies of the robot (one, or one per leg with `per_leg_multibodies`).
-    multibodies: Vec<MultibodyIndex>,
-    /// The trunk body (with `per_leg_multibodies`: the FL quarter, whose frame is the trunk's).
-    trunk: RigidBodyHandle,
-    /// Every body making up the trunk (one, or the four quarters).
-    trunk_parts: Vec<RigidBodyHandle>,
+    engine: Box<dyn Dynamics>,
     /// `[leg][joint]`.
     joints: [[JointSlot; 3]; 4],
-    paw_body: [RigidBodyHandle; 4],
-    paw_center: [Vector; 4],
     paw_radius: [f64; 4],
-    /// (body, mass, local centre of mass) of every link, for the whole-robot CoM.
-    masses: Vec<(RigidBodyHandle, f64, Vector)>,
-    total_mass: f64,
     targets: JointTargets,
     /// Servo references (rate limited towards `targets`), `[leg][joint]`.
     refs: [[f64; 3]; 4],
+    /// Their speeds (rad/s).
+    vrefs: [[f64; 3]; 4],
     time: f64,
     steps: u64,
     /// Ring of the trunk CoM velocity over the last `accel_window_steps + 1` steps.
@@ -506,12 +545,8 @@ pub struct Plant {
     ring_filled: usize,
 }
 
-fn v3(v: Vector) -> [f64; 3] {
-    [v.x as f64, v.y as f64, v.z as f64]
-}
-
 impl Plant {
-    /// Parses the URDF, builds the Rapier world and puts the robot in its initial pose.
+    /// Parses the URDF, builds the engine's world and puts the robot in its initial pose.
     pub fn new(cfg: PlantConfig) -> Result<Plant, PlantError> {
         cfg.validate()?;
         let spec = model::load(&cfg.urdf_path)?;
@@ -527,172 +562,8 @@ impl Plant {
     }
 
     fn from_spec(cfg: PlantConfig, spec: RobotSpec) -> Result<Plant, PlantError> {
-        let friction = cfg.friction as Real;
-        let restitution = cfg.restitution as Real;
-        let options = UrdfLoaderOptions {
-            create_colliders_from_collision_shapes: true,
-            create_colliders_from_visual_shapes: false,
-            apply_imported_mass_props: true,
-            enable_joint_collisions: false,
-            make_roots_fixed: cfg.fixed_trunk,
-            squeeze_empty_fixed_links: false,
-            // Robot colliders touch only the ground (group 2), never each other: with
-            // `per_leg_multibodies` a paw and the trunk are in different multibodies, whose
-            // mutual contacts the self-contact switch would not cover.
-            collider_blueprint: ColliderBuilder::default()
-                .density(0.0)
-                .friction(friction)
-                .restitution(restitution)
-                .collision_groups(InteractionGroups::new(
-                    Group::GROUP_1,
-                    Group::GROUP_2,
-                    InteractionTestMode::And,
-                )),
-            rigid_body_blueprint: RigidBodyBuilder::dynamic().can_sleep(false),
-            ..Default::default()
-        };
-        let mesh_dir = cfg
-            .urdf_path
-            .parent()
-            .map(|p| p.to_path_buf())
-            .unwrap_or_default();
-        let robot = if cfg.rigid_abductors {
-            model::merge_abductors(&spec)?
-        } else {
-            spec.robot.clone()
-        };
-        let robot = if cfg.per_leg_multibodies {
-            model::split_trunk(&robot, &spec)?
-        } else {
-            robot
-        };
-        let mut urdf = UrdfRobot::from_robot(&robot, options, &mesh_dir);
-        // Which loader link / joint is which URDF element.
-        let link_index_of = |name: &str| -> Option<usize> {
-            let urdf_idx = robot.links.iter().position(|l| l.name == name)?;
-            urdf.links
-                .iter()
-                .position(|l| l.urdf_link_index == urdf_idx)
-        };
-        let trunk_i = link_index_of(model::TRUNK_LINK)
-            .ok_or_else(|| PlantError::InvalidConfig("loader dropped the trunk link".into()))?;
-        let mut joint_link_i = [[0usize; 3]; 4];
-        for (leg, specs) in spec.joints.iter().enumerate() {
-            for (j, js) in specs.iter().enumerate() {
-                if j == 1 && cfg.rigid_abductors {
-                    continue;
-                }
-                joint_link_i[leg][j] = link_index_of(&js.child).ok_or_else(|| {
-                    PlantError::InvalidConfig(format!("loader dropped link {}", js.child))
-                })?;
-            }
-        }
-        let link_masses: Vec<(usize, f64, [f64; 3])> = robot
-            .links
-            .iter()
-            .filter_map(|l| {
-                link_index_of(&l.name).map(|i| (i, l.inertial.mass.value, l.inertial.origin.xyz.0))
-            })
-            .collect();
-        let part_i: Vec<usize> = if cfg.per_leg_multibodies {
-            (0..4)
-                .map(|leg| {
-                    let name = model::trunk_part_name(leg);
-                    link_index_of(&name).ok_or_else(|| {
-                        PlantError::InvalidConfig(format!("loader dropped link {name}"))
-                    })
-                })
-                .collect::<Result<_, _>>()?
-        } else {
-            vec![trunk_i]
-        };
-        if cfg.per_leg_multibodies && cfg.fixed_trunk {
-            // The loader fixes only the URDF root; fix every trunk part.
-            for &i in &part_i {
-                urdf.links[i]
-                    .body
-                    .set_body_type(RigidBodyType::Fixed, false);
-            }
-        }
-
-        let mut bodies = RigidBodySet::new();
-        let mut colliders = ColliderSet::new();
-        let mut multibodies = MultibodyJointSet::new();
-        let mut impulse_joints = ImpulseJointSet::new();
-        let handles = if cfg.per_leg_multibodies {
-            insert_per_leg(
-                urdf,
-                &robot,
-                &mut bodies,
-                &mut colliders,
-                &mut impulse_joints,
-                &mut multibodies,
-            )
-        } else {
-            urdf.insert_using_multibody_joints(
-                &mut bodies,
-                &mut colliders,
-                &mut multibodies,
-                UrdfMultibodyOptions::DISABLE_SELF_CONTACTS,
-            )
-            .links
-        };
-        let trunk = handles[trunk_i].body;
-        let trunk_parts: Vec<RigidBodyHandle> = part_i.iter().map(|&i| handles[i].body).collect();
-        let ground_body = bodies.insert(RigidBodyBuilder::fixed());
-        colliders.insert_with_parent(
-            ColliderBuilder::new(SharedShape::halfspace(Vector::Z))
-                .friction(friction)
-                .restitution(restitution)
-                .collision_groups(InteractionGroups::new(
-                    Group::GROUP_2,
-                    Group::ALL,
-                    InteractionTestMode::And,
-                )),
-            ground_body,
-            &mut bodies,
-        );
-
-        let lower_body = |leg: usize| handles[joint_link_i[leg][2]].body;
-        let paw_body: [RigidBodyHandle; 4] = std::array::from_fn(lower_body);
-        let mut paw_center = [Vector::ZERO; 4];
-        for leg in 0..4 {
-            let l = &handles[joint_link_i[leg][2]];
-            // The J3 child has exactly one collider: the paw sphere (checked in `model`).
-            if l.colliders.is_empty() {
-                return Err(PlantError::InvalidConfig(format!(
-                    "the loader made no paw collider for leg {}",
-                    LEGS[leg]
-                )));
-            }
-            let p = spec.paws[leg].center;
-            paw_center[leg] = Vector::new(p[0] as Real, p[1] as Real, p[2] as Real);
-        }
-        let masses: Vec<(RigidBodyHandle, f64, Vector)> = link_masses
-            .iter()
-            .map(|&(i, m, c)| {
-                (
-                    handles[i].body,
-                    m,
-                    Vector::new(c[0] as Real, c[1] as Real, c[2] as Real),
-                )
-            })
-            .collect();
-
-        let mut robot_multibodies = Vec::new();
-        for &part in &trunk_parts {
-            let mb = multibodies
-                .rigid_body_link(part)
-                .ok_or_else(|| PlantError::InvalidConfig("the trunk is not in a multibody".into()))?
-                .multibody;
-            if !robot_multibodies.contains(&mb) {
-                robot_multibodies.push(mb);
-            }
-        }
         let mut joints = [[JointSlot {
             active: false,
-            multibody: robot_multibodies[0],
-            link: 0,
             lower: 0.0,
             upper: 0.0,
             max_speed: 0.0,
@@ -704,24 +575,9 @@ impl Plant {
                 if j == 1 && cfg.rigid_abductors {
                     continue;
                 }
-                let body = handles[joint_link_i[leg][j]].body;
-                let mb_link = multibodies.rigid_body_link(body).ok_or_else(|| {
-                    PlantError::InvalidConfig(format!(
-                        "joint {} is not part of a multibody",
-                        spec.joints[leg][j].name
-                    ))
-                })?;
-                if !robot_multibodies.contains(&mb_link.multibody) {
-                    return Err(PlantError::InvalidConfig(format!(
-                        "joint {} is in a multibody without a trunk part",
-                        spec.joints[leg][j].name
-                    )));
-                }
                 let js = &spec.joints[leg][j];
                 joints[leg][j] = JointSlot {
                     active: true,
-                    multibody: mb_link.multibody,
-                    link: mb_link.id,
                     lower: js.lower,
                     upper: js.upper,
                     max_speed: js.velocity,
@@ -730,50 +586,18 @@ impl Plant {
                 };
             }
         }
-
-        let params = IntegrationParameters {
-            dt: cfg.dt as Real,
-            num_solver_iterations: cfg.solver_iterations,
-            num_internal_stabilization_iterations: cfg.stabilization_iterations,
-            num_internal_pgs_iterations: cfg.pgs_iterations,
-            friction_in_bias_pass: cfg.friction_in_bias_pass,
-            // Nothing here is fast enough to tunnel: 1 ms steps, 17 mm paws.
-            max_ccd_substeps: 0,
-            // Contact recycling keeps contact points until a pair moved 5 cm: too coarse for
-            // paws that roll and lift every step; ball-halfspace contacts are cheap to redo.
-            contact_recycling: false,
-            ..Default::default()
+        let engine: Box<dyn Dynamics> = match cfg.engine {
+            Engine::Rapier => Box::new(rapier_engine::RapierEngine::new(&cfg, &spec, &joints)?),
+            Engine::Tree => Box::new(tree_engine::TreeEngine::new(&cfg, &spec, &joints)?),
         };
-        let world = World {
-            bodies,
-            colliders,
-            impulse_joints,
-            multibodies,
-            islands: IslandManager::new(),
-            broad_phase: BroadPhaseBvh::default(),
-            narrow_phase: NarrowPhase::new(),
-            ccd: CCDSolver::new(),
-            soft_bodies: SoftBodySet::default(),
-        };
-        let total_mass = spec.total_mass;
         let window = cfg.accel_window_steps;
         let mut plant = Plant {
-            initial: world.clone(),
-            world,
-            pipeline: PhysicsPipeline::new(),
-            params,
-            gravity: Vector::new(0.0, 0.0, -STANDARD_GRAVITY as Real),
-            multibodies: robot_multibodies,
-            trunk,
-            trunk_parts,
+            engine,
             joints,
-            paw_body,
-            paw_center,
             paw_radius: std::array::from_fn(|i| spec.paws[i].radius),
-            masses,
-            total_mass,
             targets: cfg.initial_pose,
             refs: [[0.0; 3]; 4],
+            vrefs: [[0.0; 3]; 4],
             time: 0.0,
             steps: 0,
             vel_ring: vec![[0.0; 3]; window + 1],
@@ -783,158 +607,36 @@ impl Plant {
             spec,
         };
         plant.check_targets(&plant.cfg.initial_pose.clone())?;
-        plant.pose_initial();
-        plant.initial = plant.world.clone();
         plant.reset();
         Ok(plant)
     }
 
-    /// Puts the freshly built world in the initial pose: joint angles, trunk pitched so that
-    /// the paws are level, lowest paw `drop_height` above the ground; servo motors configured;
-    /// Rapier's default multibody damping replaced by `joint_damping`.
-    fn pose_initial(&mut self) {
-        let cfg = self.cfg.clone();
-        let w = &mut self.world;
-        // Damping: none on the roots, `joint_damping` on the leg joints.
-        for &mbi in &self.multibodies {
-            let mb = w
-                .multibodies
-                .get_multibody_mut(mbi)
-                .expect("multibody exists");
-            mb.damping_mut().fill(0.0);
+    /// The initial servo reference of leg `leg`, joint `j`: the initial pose, clamped.
+    fn initial_ref(&self, leg: usize, j: usize) -> f64 {
+        let s = self.joints[leg][j];
+        if !s.active {
+            return 0.0;
         }
-        let mut disp: Vec<Vec<Real>> = self
-            .multibodies
-            .iter()
-            .map(|&mbi| vec![0.0; w.multibodies.get_multibody(mbi).expect("exists").ndofs()])
-            .collect();
-        for leg in 0..4 {
-            for j in 0..3 {
-                let slot = self.joints[leg][j];
-                if !slot.active {
-                    continue;
-                }
-                let k = self
-                    .multibodies
-                    .iter()
-                    .position(|&m| m == slot.multibody)
-                    .expect("slot multibody is listed");
-                let mb = w
-                    .multibodies
-                    .get_multibody_mut(slot.multibody)
-                    .expect("multibody exists");
-                let dof = mb.link(slot.link).expect("link exists").assembly_id();
-                let q = cfg.initial_pose.get(leg, j).clamp(slot.lower, slot.upper);
-                disp[k][dof] = q as Real;
-                let servo_kd = match cfg.servo_model {
-                    ServoModel::MotorConstraint => 0.0,
-                    ServoModel::ImplicitSpring => slot.gains.kd,
-                };
-                mb.damping_mut()[dof] = (cfg.joint_damping + servo_kd) as Real;
-                self.refs[leg][j] = q;
-            }
-        }
-        for (k, &mbi) in self.multibodies.iter().enumerate() {
-            let mb = w
-                .multibodies
-                .get_multibody_mut(mbi)
-                .expect("multibody exists");
-            mb.apply_displacements(&disp[k]);
-        }
-        // Puts every trunk part at `pose` and updates the legs.
-        let place = |w: &mut World, pose: Pose| {
-            for &part in &self.trunk_parts {
-                w.bodies[part].set_position(pose, true);
-            }
-            for &mbi in &self.multibodies {
-                let mb = w
-                    .multibodies
-                    .get_multibody_mut(mbi)
-                    .expect("multibody exists");
-                mb.forward_kinematics(&w.bodies, true);
-                mb.update_rigid_bodies(&mut w.bodies, true);
-            }
-        };
-        // First with the trunk at the origin, to find where the paws are.
-        if !cfg.fixed_trunk {
-            place(w, Pose::IDENTITY);
-        } else {
-            place(
-                w,
-                Pose::from_translation(Vector::new(0.0, 0.0, cfg.lifted_height as Real)),
-            );
-        }
-        if !cfg.fixed_trunk {
-            // Level the paws: pitch the trunk about y so fore and hind paw centres are at the
-            // same height, then lower it so the lowest paw touches (plus drop_height).
-            let paw = |leg: usize, bodies: &RigidBodySet| {
-                bodies[self.paw_body[leg]].position() * self.paw_center[leg]
-            };
-            let fore = (paw(0, &w.bodies) + paw(1, &w.bodies)) * 0.5;
-            let hind = (paw(2, &w.bodies) + paw(3, &w.bodies)) * 0.5;
-            let d = fore - hind;
-            // Rotation about +y by `pitch` lowers the nose for pitch > 0; we need the paw line
-            // horizontal: rotate by the angle that brings d.z to 0.
-            let pitch = d.z.atan2(d.x);
-            let rot = Pose::from_rotation(Rotation::from_axis_angle(Vector::Y, pitch));
-            let mut min_z = Real::MAX;
-            for leg in 0..4 {
-                let p = rot * paw(leg, &w.bodies);
-                min_z = min_z.min(p.z - self.spec.paws[leg].radius as Real);
-            }
-            let lift = -min_z + cfg.drop_height as Real;
-            let pose = Pose::from_translation(Vector::new(0.0, 0.0, lift)) * rot;
-            place(w, pose);
-        }
-        // Servo motors at the initial pose.
-        for leg in 0..4 {
-            for j in 0..3 {
-                let slot = self.joints[leg][j];
-                if !slot.active {
-                    continue;
-                }
-                let mb = w
-                    .multibodies
-                    .get_multibody_mut(slot.multibody)
-                    .expect("multibody exists");
-                let link = mb.link_mut(slot.link).expect("link exists");
-                if cfg.servo_model == ServoModel::ImplicitSpring {
-                    link.joint
-                        .set_spring(3, slot.gains.kp as Real, self.refs[leg][j] as Real);
-                    continue;
-                }
-                let data = &mut link.joint.data;
-                data.set_motor_model(JointAxis::AngX, MotorModel::ForceBased);
-                data.set_motor(
-                    JointAxis::AngX,
-                    self.refs[leg][j] as Real,
-                    0.0,
-                    slot.gains.kp as Real,
-                    slot.gains.kd as Real,
-                );
-                data.set_motor_max_force(JointAxis::AngX, slot.max_torque as Real);
-            }
-        }
+        self.cfg.initial_pose.get(leg, j).clamp(s.lower, s.upper)
     }
 
     /// Back to the initial pose at t = 0, all velocities zero, contacts forgotten. Does not
     /// reload the URDF. After `reset` the plant behaves bit for bit like a new one.
     pub fn reset(&mut self) {
-        self.world.clone_from(&self.initial);
-        self.pipeline = PhysicsPipeline::new();
+        self.engine.reset();
         self.targets = self.cfg.initial_pose;
         for leg in 0..4 {
             for j in 0..3 {
-                let s = self.joints[leg][j];
-                self.refs[leg][j] = self.cfg.initial_pose.get(leg, j).clamp(s.lower, s.upper);
+                self.refs[leg][j] = self.initial_ref(leg, j);
             }
         }
+        self.vrefs = [[0.0; 3]; 4];
         self.time = 0.0;
         self.steps = 0;
         self.vel_ring.iter_mut().for_each(|v| *v = [0.0; 3]);
         self.ring_head = 0;
         self.ring_filled = 0;
-        let v = v3(self.world.bodies[self.trunk].linvel());
+        let v = self.engine.trunk_com_velocity();
         self.push_velocity(v);
     }
 
@@ -988,74 +690,31 @@ impl Plant {
                 }
                 let target = self.targets.get(leg, j);
                 let old = self.refs[leg][j];
-                let new = if self.cfg.limit_speed {
+                let (new, vel) = if self.cfg.limit_speed {
                     let max = s.max_speed * dt;
-                    old + (target - old).clamp(-max, max)
+                    let new = old + (target - old).clamp(-max, max);
+                    (new, (new - old) / dt)
                 } else {
-                    target
+                    (target, 0.0)
                 };
                 self.refs[leg][j] = new;
-                let vel = if self.cfg.limit_speed {
-                    (new - old) / dt
-                } else {
-                    0.0
-                };
-                let mb = self
-                    .world
-                    .multibodies
-                    .get_multibody_mut(s.multibody)
-                    .expect("multibody exists");
-                let link = mb.link_mut(s.link).expect("link exists");
-                match self.cfg.servo_model {
-                    ServoModel::MotorConstraint => {
-                        link.joint.data.set_motor(
-                            JointAxis::AngX,
-                            new as Real,
-                            vel as Real,
-                            s.gains.kp as Real,
-                            s.gains.kd as Real,
-                        );
-                    }
-                    ServoModel::ImplicitSpring => {
-                        // kp (r - q) - kd v with r = ref + (kd / kp) vref gives
-                        // kp (ref - q) + kd (vref - v); the spring part capped at max_torque.
-                        let q = link.joint.coords()[3] as f64;
-                        let kp = s.gains.kp.max(1e-9);
-                        let lead = s.gains.kd / kp * vel;
-                        let span = s.max_torque / kp;
-                        let rest = q + (new + lead - q).clamp(-span, span);
-                        link.joint.set_spring(3, s.gains.kp as Real, rest as Real);
-                    }
-                }
+                self.vrefs[leg][j] = vel;
             }
         }
-        let w = &mut self.world;
-        self.pipeline.step(
-            self.gravity,
-            &self.params,
-            &mut w.islands,
-            &mut w.broad_phase,
-            &mut w.narrow_phase,
-            &mut w.bodies,
-            &mut w.colliders,
-            &mut w.impulse_joints,
-            &mut w.multibodies,
-            &mut w.soft_bodies,
-            &mut w.ccd,
-            &(),
-            &(),
-        );
+        let time = (self.steps + 1) as f64 * dt;
+        self.engine
+            .step(&self.refs, &self.vrefs)
+            .map_err(|what| PlantError::Diverged { time, what })?;
         self.steps += 1;
-        self.time = self.steps as f64 * dt;
-        let rb = &self.world.bodies[self.trunk];
-        let p = rb.translation();
+        self.time = time;
+        let (_, p) = self.engine.trunk_pose();
         if !(p.x.is_finite() && p.y.is_finite() && p.z.is_finite()) {
             return Err(PlantError::Diverged {
                 time: self.time,
                 what: "trunk position",
             });
         }
-        let v = v3(rb.linvel());
+        let v = self.engine.trunk_com_velocity();
         if !v.iter().all(|x| x.is_finite()) {
             return Err(PlantError::Diverged {
                 time: self.time,
@@ -1090,25 +749,16 @@ impl Plant {
 
     /// Total mass of the robot from the URDF (kg).
     pub fn total_mass(&self) -> f64 {
-        self.total_mass
+        self.spec.total_mass
     }
 
-    /// One value per active joint read from its multibody link (0 for rigid joints).
-    fn per_joint(&self, read: impl Fn(&Multibody, &MultibodyLink) -> f64) -> JointTargets {
+    fn per_joint(&self, read: impl Fn(usize, usize) -> f64) -> JointTargets {
         let mut out = JointTargets::default();
         for leg in 0..4 {
             for j in 0..3 {
-                let s = self.joints[leg][j];
-                if !s.active {
-                    continue;
+                if self.joints[leg][j].active {
+                    out.set(leg, j, read(leg, j));
                 }
-                let mb = self
-                    .world
-                    .multibodies
-                    .get_multibody(s.multibody)
-                    .expect("multibody exists");
-                let link = mb.link(s.link).expect("link exists");
-                out.set(leg, j, read(mb, link));
             }
         }
         out
@@ -1116,43 +766,27 @@ impl Plant {
 
     /// Measured joint angles (rad).
     pub fn joint_angles(&self) -> JointTargets {
-        self.per_joint(|_, link| link.joint().coords()[3] as f64)
+        self.per_joint(|leg, j| self.engine.joint_angle(leg, j))
     }
 
     /// Measured joint speeds (rad/s).
     pub fn joint_velocities(&self) -> JointTargets {
-        self.per_joint(|mb, link| mb.joint_velocity(link)[0] as f64)
+        self.per_joint(|leg, j| self.engine.joint_velocity(leg, j))
     }
 
     /// Reads all sensors.
     pub fn sense(&self) -> Sensors {
-        let b = &self.world.bodies;
-        let trunk = &b[self.trunk];
-        let pos = trunk.position();
-        let r = pos.rotation;
-        let ex = r * Vector::X;
-        let ey = r * Vector::Y;
-        let ez = r * Vector::Z;
-        let pitch = (-(ex.z as f64)).clamp(-1.0, 1.0).asin();
-        let roll = (ey.z as f64).atan2(ez.z as f64);
-        let yaw = (ex.y as f64).atan2(ex.x as f64);
-
-        let mut com = [0.0f64; 3];
-        for &(h, m, c) in &self.masses {
-            let p = v3(b[h].position() * c);
-            for k in 0..3 {
-                com[k] += m * p[k];
-            }
-        }
-        for c in &mut com {
-            *c /= self.total_mass;
-        }
+        let (r, t) = self.engine.trunk_pose();
+        let (ex, ey, ez) = (r.column(0), r.column(1), r.column(2));
+        let pitch = (-ex.z).clamp(-1.0, 1.0).asin();
+        let roll = ey.z.atan2(ez.z);
+        let yaw = ex.y.atan2(ex.x);
         let mut paw_position = [[0.0; 3]; 4];
         let mut paw_contact = [false; 4];
         for leg in 0..4 {
-            paw_position[leg] = v3(b[self.paw_body[leg]].position() * self.paw_center[leg]);
-            // Rapier's "active" contacts include speculative ones up to 2 cm away, so contact is
-            // decided geometrically against the flat ground: the sphere is within
+            paw_position[leg] = self.engine.paw_position(leg);
+            // Contact is decided geometrically against the flat ground (Rapier's "active"
+            // contacts include speculative ones up to 2 cm away): the sphere is within
             // `contact_distance` of it (or penetrating).
             paw_contact[leg] =
                 paw_position[leg][2] - self.paw_radius[leg] <= self.cfg.contact_distance;
@@ -1163,37 +797,29 @@ impl Plant {
         if span > 0 {
             let now = self.vel_ring[self.ring_head];
             let then = self.vel_ring[(self.ring_head + n - span) % n];
-            let t = span as f64 * self.cfg.dt;
+            let dt = span as f64 * self.cfg.dt;
             for k in 0..3 {
-                acc[k] = (now[k] - then[k]) / t;
+                acc[k] = (now[k] - then[k]) / dt;
             }
         }
         Sensors {
             time: self.time,
-            trunk_position: v3(pos.translation),
+            trunk_position: [t.x, t.y, t.z],
             orientation: [roll, pitch, yaw],
-            trunk_velocity: v3(trunk.linvel()),
+            trunk_velocity: self.engine.trunk_com_velocity(),
             trunk_acceleration: acc,
-            com,
+            com: self.engine.com(),
             paw_position,
             paw_contact,
         }
     }
 
     /// How far the trunk parts are from each other: the largest distance (m) and angle (rad)
-    /// between any part and the FL part. Always (0, 0) for a single multibody; with
-    /// [`PlantConfig::per_leg_multibodies`] it measures how rigid the welded trunk is.
+    /// between any part and the FL part. Always (0, 0) for a single multibody and for the tree
+    /// engine; with [`PlantConfig::per_leg_multibodies`] it measures how rigid the welded trunk
+    /// is.
     pub fn trunk_part_spread(&self) -> (f64, f64) {
-        let b = &self.world.bodies;
-        let p0 = b[self.trunk].position();
-        let mut dist: f64 = 0.0;
-        let mut angle: f64 = 0.0;
-        for &part in &self.trunk_parts[1..] {
-            let p = b[part].position();
-            dist = dist.max((p.translation - p0.translation).length() as f64);
-            angle = angle.max(p0.rotation.angle_between(p.rotation) as f64);
-        }
-        (dist, angle)
+        self.engine.trunk_part_spread()
     }
 
     /// Servo torque limit actually used for leg `leg`, joint `joint` (N m).
@@ -1211,48 +837,4 @@ impl Plant {
     pub fn spec(&self) -> &RobotSpec {
         &self.spec
     }
-}
-
-/// Inserts a robot whose trunk was split by [`model::split_trunk`]: the weld joints become fixed
-/// impulse joints, every other joint a multibody joint (so each leg with its trunk part is one
-/// multibody, self-contacts off). Returns the link handles in loader order.
-fn insert_per_leg(
-    urdf: UrdfRobot,
-    robot: &rapier3d_urdf::urdf_rs::Robot,
-    bodies: &mut RigidBodySet,
-    colliders: &mut ColliderSet,
-    impulse_joints: &mut ImpulseJointSet,
-    multibodies: &mut MultibodyJointSet,
-) -> Vec<UrdfLinkHandle> {
-    let links: Vec<UrdfLinkHandle> = urdf
-        .links
-        .into_iter()
-        .map(|link| {
-            let body = bodies.insert(link.body);
-            let colliders = link
-                .colliders
-                .into_iter()
-                .map(|co| rapier3d_urdf::UrdfColliderHandle {
-                    handle: colliders.insert_with_parent(co.collider, body, bodies),
-                    visual: co.visual,
-                })
-                .collect();
-            UrdfLinkHandle { body, colliders }
-        })
-        .collect();
-    for joint in urdf.joints {
-        let b1 = links[joint.link1].body;
-        let b2 = links[joint.link2].body;
-        let is_weld = robot.joints[joint.source_urdf_joint_index()]
-            .name
-            .starts_with(model::WELD_PREFIX);
-        if is_weld {
-            impulse_joints.insert(b1, b2, joint.joint, true);
-        } else if let Some(h) = multibodies.insert(b1, b2, joint.joint, true)
-            && let Some((mb, _)) = multibodies.get_mut(h)
-        {
-            mb.set_self_contacts_enabled(false);
-        }
-    }
-    links
 }

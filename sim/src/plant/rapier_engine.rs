@@ -1,0 +1,602 @@
+//! The Rapier engine ([`super::Engine::Rapier`], the default): the URDF loaded by
+//! `rapier3d-urdf` into one Rapier multibody (reduced coordinates), or one per leg with
+//! [`PlantConfig::per_leg_multibodies`], on a ground half-space.
+
+// Index loops over legs and joints read better than zipped iterators here.
+#![allow(clippy::needless_range_loop)]
+
+use ::nalgebra::{Matrix3, Vector3};
+use rapier3d::prelude::*;
+use rapier3d_urdf::{UrdfLinkHandle, UrdfLoaderOptions, UrdfMultibodyOptions, UrdfRobot};
+
+use super::model::{self, RobotSpec};
+use super::{Dynamics, JointSlot, LEGS, PlantConfig, PlantError, STANDARD_GRAVITY, ServoModel};
+
+/// Where a driven joint lives in Rapier.
+#[derive(Clone, Copy, Debug)]
+struct RapierJoint {
+    /// The multibody the joint is in.
+    multibody: MultibodyIndex,
+    /// Link id inside that multibody.
+    link: usize,
+}
+
+/// The Rapier state that `reset` restores.
+#[derive(Clone)]
+struct World {
+    bodies: RigidBodySet,
+    colliders: ColliderSet,
+    impulse_joints: ImpulseJointSet,
+    multibodies: MultibodyJointSet,
+    islands: IslandManager,
+    broad_phase: BroadPhaseBvh,
+    narrow_phase: NarrowPhase,
+    ccd: CCDSolver,
+    soft_bodies: SoftBodySet,
+}
+
+/// The robot in a Rapier world.
+pub(super) struct RapierEngine {
+    cfg: PlantConfig,
+    world: World,
+    initial: World,
+    pipeline: PhysicsPipeline,
+    params: IntegrationParameters,
+    gravity: Vector,
+    /// The multibodies of the robot (one, or one per leg with `per_leg_multibodies`).
+    multibodies: Vec<MultibodyIndex>,
+    /// The trunk body (with `per_leg_multibodies`: the FL quarter, whose frame is the trunk's).
+    trunk: RigidBodyHandle,
+    /// Every body making up the trunk (one, or the four quarters).
+    trunk_parts: Vec<RigidBodyHandle>,
+    /// `[leg][joint]`, `None` for a rigid abductor.
+    joints: [[Option<RapierJoint>; 3]; 4],
+    slots: [[JointSlot; 3]; 4],
+    paw_body: [RigidBodyHandle; 4],
+    paw_center: [Vector; 4],
+    paw_radius: [f64; 4],
+    /// (body, mass, local centre of mass) of every link, for the whole-robot CoM.
+    masses: Vec<(RigidBodyHandle, f64, Vector)>,
+    total_mass: f64,
+}
+
+fn v3(v: Vector) -> [f64; 3] {
+    [v.x as f64, v.y as f64, v.z as f64]
+}
+
+impl RapierEngine {
+    /// Builds the Rapier world from the checked URDF and puts the robot in its initial pose.
+    pub(super) fn new(
+        cfg: &PlantConfig,
+        spec: &RobotSpec,
+        slots: &[[JointSlot; 3]; 4],
+    ) -> Result<Self, PlantError> {
+        let friction = cfg.friction as Real;
+        let restitution = cfg.restitution as Real;
+        let options = UrdfLoaderOptions {
+            create_colliders_from_collision_shapes: true,
+            create_colliders_from_visual_shapes: false,
+            apply_imported_mass_props: true,
+            enable_joint_collisions: false,
+            make_roots_fixed: cfg.fixed_trunk,
+            squeeze_empty_fixed_links: false,
+            // Robot colliders touch only the ground (group 2), never each other: with
+            // `per_leg_multibodies` a paw and the trunk are in different multibodies, whose
+            // mutual contacts the self-contact switch would not cover.
+            collider_blueprint: ColliderBuilder::default()
+                .density(0.0)
+                .friction(friction)
+                .restitution(restitution)
+                .collision_groups(InteractionGroups::new(
+                    Group::GROUP_1,
+                    Group::GROUP_2,
+                    InteractionTestMode::And,
+                )),
+            rigid_body_blueprint: RigidBodyBuilder::dynamic().can_sleep(false),
+            ..Default::default()
+        };
+        let mesh_dir = cfg
+            .urdf_path
+            .parent()
+            .map(|p| p.to_path_buf())
+            .unwrap_or_default();
+        let robot = if cfg.rigid_abductors {
+            model::merge_abductors(spec)?
+        } else {
+            spec.robot.clone()
+        };
+        let robot = if cfg.per_leg_multibodies {
+            model::split_trunk(&robot, spec)?
+        } else {
+            robot
+        };
+        let mut urdf = UrdfRobot::from_robot(&robot, options, &mesh_dir);
+        // Which loader link / joint is which URDF element.
+        let link_index_of = |name: &str| -> Option<usize> {
+            let urdf_idx = robot.links.iter().position(|l| l.name == name)?;
+            urdf.links
+                .iter()
+                .position(|l| l.urdf_link_index == urdf_idx)
+        };
+        let trunk_i = link_index_of(model::TRUNK_LINK)
+            .ok_or_else(|| PlantError::InvalidConfig("loader dropped the trunk link".into()))?;
+        let mut joint_link_i = [[0usize; 3]; 4];
+        for (leg, specs) in spec.joints.iter().enumerate() {
+            for (j, js) in specs.iter().enumerate() {
+                if j == 1 && cfg.rigid_abductors {
+                    continue;
+                }
+                joint_link_i[leg][j] = link_index_of(&js.child).ok_or_else(|| {
+                    PlantError::InvalidConfig(format!("loader dropped link {}", js.child))
+                })?;
+            }
+        }
+        let link_masses: Vec<(usize, f64, [f64; 3])> = robot
+            .links
+            .iter()
+            .filter_map(|l| {
+                link_index_of(&l.name).map(|i| (i, l.inertial.mass.value, l.inertial.origin.xyz.0))
+            })
+            .collect();
+        let part_i: Vec<usize> = if cfg.per_leg_multibodies {
+            (0..4)
+                .map(|leg| {
+                    let name = model::trunk_part_name(leg);
+                    link_index_of(&name).ok_or_else(|| {
+                        PlantError::InvalidConfig(format!("loader dropped link {name}"))
+                    })
+                })
+                .collect::<Result<_, _>>()?
+        } else {
+            vec![trunk_i]
+        };
+        if cfg.per_leg_multibodies && cfg.fixed_trunk {
+            // The loader fixes only the URDF root; fix every trunk part.
+            for &i in &part_i {
+                urdf.links[i]
+                    .body
+                    .set_body_type(RigidBodyType::Fixed, false);
+            }
+        }
+
+        let mut bodies = RigidBodySet::new();
+        let mut colliders = ColliderSet::new();
+        let mut multibodies = MultibodyJointSet::new();
+        let mut impulse_joints = ImpulseJointSet::new();
+        let handles = if cfg.per_leg_multibodies {
+            insert_per_leg(
+                urdf,
+                &robot,
+                &mut bodies,
+                &mut colliders,
+                &mut impulse_joints,
+                &mut multibodies,
+            )
+        } else {
+            urdf.insert_using_multibody_joints(
+                &mut bodies,
+                &mut colliders,
+                &mut multibodies,
+                UrdfMultibodyOptions::DISABLE_SELF_CONTACTS,
+            )
+            .links
+        };
+        let trunk = handles[trunk_i].body;
+        let trunk_parts: Vec<RigidBodyHandle> = part_i.iter().map(|&i| handles[i].body).collect();
+        let ground_body = bodies.insert(RigidBodyBuilder::fixed());
+        colliders.insert_with_parent(
+            ColliderBuilder::new(SharedShape::halfspace(Vector::Z))
+                .friction(friction)
+                .restitution(restitution)
+                .collision_groups(InteractionGroups::new(
+                    Group::GROUP_2,
+                    Group::ALL,
+                    InteractionTestMode::And,
+                )),
+            ground_body,
+            &mut bodies,
+        );
+
+        let lower_body = |leg: usize| handles[joint_link_i[leg][2]].body;
+        let paw_body: [RigidBodyHandle; 4] = std::array::from_fn(lower_body);
+        let mut paw_center = [Vector::ZERO; 4];
+        for leg in 0..4 {
+            let l = &handles[joint_link_i[leg][2]];
+            // The J3 child has exactly one collider: the paw sphere (checked in `model`).
+            if l.colliders.is_empty() {
+                return Err(PlantError::InvalidConfig(format!(
+                    "the loader made no paw collider for leg {}",
+                    LEGS[leg]
+                )));
+            }
+            let p = spec.paws[leg].center;
+            paw_center[leg] = Vector::new(p[0] as Real, p[1] as Real, p[2] as Real);
+        }
+        let masses: Vec<(RigidBodyHandle, f64, Vector)> = link_masses
+            .iter()
+            .map(|&(i, m, c)| {
+                (
+                    handles[i].body,
+                    m,
+                    Vector::new(c[0] as Real, c[1] as Real, c[2] as Real),
+                )
+            })
+            .collect();
+
+        let mut robot_multibodies = Vec::new();
+        for &part in &trunk_parts {
+            let mb = multibodies
+                .rigid_body_link(part)
+                .ok_or_else(|| PlantError::InvalidConfig("the trunk is not in a multibody".into()))?
+                .multibody;
+            if !robot_multibodies.contains(&mb) {
+                robot_multibodies.push(mb);
+            }
+        }
+        let mut rjoints = [[None; 3]; 4];
+        for leg in 0..4 {
+            for j in 0..3 {
+                if !slots[leg][j].active {
+                    continue;
+                }
+                let body = handles[joint_link_i[leg][j]].body;
+                let mb_link = multibodies.rigid_body_link(body).ok_or_else(|| {
+                    PlantError::InvalidConfig(format!(
+                        "joint {} is not part of a multibody",
+                        spec.joints[leg][j].name
+                    ))
+                })?;
+                if !robot_multibodies.contains(&mb_link.multibody) {
+                    return Err(PlantError::InvalidConfig(format!(
+                        "joint {} is in a multibody without a trunk part",
+                        spec.joints[leg][j].name
+                    )));
+                }
+                rjoints[leg][j] = Some(RapierJoint {
+                    multibody: mb_link.multibody,
+                    link: mb_link.id,
+                });
+            }
+        }
+
+        let params = IntegrationParameters {
+            dt: cfg.dt as Real,
+            num_solver_iterations: cfg.solver_iterations,
+            num_internal_stabilization_iterations: cfg.stabilization_iterations,
+            num_internal_pgs_iterations: cfg.pgs_iterations,
+            friction_in_bias_pass: cfg.friction_in_bias_pass,
+            // Nothing here is fast enough to tunnel: 1 ms steps, 17 mm paws.
+            max_ccd_substeps: 0,
+            // Contact recycling keeps contact points until a pair moved 5 cm: too coarse for
+            // paws that roll and lift every step; ball-halfspace contacts are cheap to redo.
+            contact_recycling: false,
+            ..Default::default()
+        };
+        let world = World {
+            bodies,
+            colliders,
+            impulse_joints,
+            multibodies,
+            islands: IslandManager::new(),
+            broad_phase: BroadPhaseBvh::default(),
+            narrow_phase: NarrowPhase::new(),
+            ccd: CCDSolver::new(),
+            soft_bodies: SoftBodySet::default(),
+        };
+        let mut engine = RapierEngine {
+            initial: world.clone(),
+            world,
+            pipeline: PhysicsPipeline::new(),
+            params,
+            gravity: Vector::new(0.0, 0.0, -STANDARD_GRAVITY as Real),
+            multibodies: robot_multibodies,
+            trunk,
+            trunk_parts,
+            joints: rjoints,
+            slots: *slots,
+            paw_body,
+            paw_center,
+            paw_radius: std::array::from_fn(|i| spec.paws[i].radius),
+            masses,
+            total_mass: spec.total_mass,
+            cfg: cfg.clone(),
+        };
+        engine.pose_initial();
+        engine.initial = engine.world.clone();
+        Ok(engine)
+    }
+
+    /// Puts the freshly built world in the initial pose: joint angles, trunk pitched so that
+    /// the paws are level, lowest paw `drop_height` above the ground; servo motors configured;
+    /// Rapier's default multibody damping replaced by `joint_damping`.
+    fn pose_initial(&mut self) {
+        let cfg = self.cfg.clone();
+        let w = &mut self.world;
+        // Damping: none on the roots, `joint_damping` on the leg joints.
+        for &mbi in &self.multibodies {
+            let mb = w
+                .multibodies
+                .get_multibody_mut(mbi)
+                .expect("multibody exists");
+            mb.damping_mut().fill(0.0);
+        }
+        let mut refs = [[0.0f64; 3]; 4];
+        let mut disp: Vec<Vec<Real>> = self
+            .multibodies
+            .iter()
+            .map(|&mbi| vec![0.0; w.multibodies.get_multibody(mbi).expect("exists").ndofs()])
+            .collect();
+        for leg in 0..4 {
+            for j in 0..3 {
+                let (slot, rj) = match (self.slots[leg][j], self.joints[leg][j]) {
+                    (s, Some(rj)) if s.active => (s, rj),
+                    _ => continue,
+                };
+                let k = self
+                    .multibodies
+                    .iter()
+                    .position(|&m| m == rj.multibody)
+                    .expect("slot multibody is listed");
+                let mb = w
+                    .multibodies
+                    .get_multibody_mut(rj.multibody)
+                    .expect("multibody exists");
+                let dof = mb.link(rj.link).expect("link exists").assembly_id();
+                let q = cfg.initial_pose.get(leg, j).clamp(slot.lower, slot.upper);
+                disp[k][dof] = q as Real;
+                let servo_kd = match cfg.servo_model {
+                    ServoModel::MotorConstraint => 0.0,
+                    ServoModel::ImplicitSpring => slot.gains.kd,
+                };
+                mb.damping_mut()[dof] = (cfg.joint_damping + servo_kd) as Real;
+                refs[leg][j] = q;
+            }
+        }
+        for (k, &mbi) in self.multibodies.iter().enumerate() {
+            let mb = w
+                .multibodies
+                .get_multibody_mut(mbi)
+                .expect("multibody exists");
+            mb.apply_displacements(&disp[k]);
+        }
+        // Puts every trunk part at `pose` and updates the legs.
+        let place = |w: &mut World, pose: Pose| {
+            for &part in &self.trunk_parts {
+                w.bodies[part].set_position(pose, true);
+            }
+            for &mbi in &self.multibodies {
+                let mb = w
+                    .multibodies
+                    .get_multibody_mut(mbi)
+                    .expect("multibody exists");
+                mb.forward_kinematics(&w.bodies, true);
+                mb.update_rigid_bodies(&mut w.bodies, true);
+            }
+        };
+        // First with the trunk at the origin, to find where the paws are.
+        if !cfg.fixed_trunk {
+            place(w, Pose::IDENTITY);
+        } else {
+            place(
+                w,
+                Pose::from_translation(Vector::new(0.0, 0.0, cfg.lifted_height as Real)),
+            );
+        }
+        if !cfg.fixed_trunk {
+            // Level the paws: pitch the trunk about y so fore and hind paw centres are at the
+            // same height, then lower it so the lowest paw touches (plus drop_height).
+            let paw = |leg: usize, bodies: &RigidBodySet| {
+                bodies[self.paw_body[leg]].position() * self.paw_center[leg]
+            };
+            let fore = (paw(0, &w.bodies) + paw(1, &w.bodies)) * 0.5;
+            let hind = (paw(2, &w.bodies) + paw(3, &w.bodies)) * 0.5;
+            let d = fore - hind;
+            // Rotation about +y by `pitch` lowers the nose for pitch > 0; we need the paw line
+            // horizontal: rotate by the angle that brings d.z to 0.
+            let pitch = d.z.atan2(d.x);
+            let rot = Pose::from_rotation(Rotation::from_axis_angle(Vector::Y, pitch));
+            let mut min_z = Real::MAX;
+            for leg in 0..4 {
+                let p = rot * paw(leg, &w.bodies);
+                min_z = min_z.min(p.z - self.paw_radius[leg] as Real);
+            }
+            let lift = -min_z + cfg.drop_height as Real;
+            let pose = Pose::from_translation(Vector::new(0.0, 0.0, lift)) * rot;
+            place(w, pose);
+        }
+        // Servo motors at the initial pose.
+        for leg in 0..4 {
+            for j in 0..3 {
+                let (slot, rj) = match (self.slots[leg][j], self.joints[leg][j]) {
+                    (s, Some(rj)) if s.active => (s, rj),
+                    _ => continue,
+                };
+                let mb = w
+                    .multibodies
+                    .get_multibody_mut(rj.multibody)
+                    .expect("multibody exists");
+                let link = mb.link_mut(rj.link).expect("link exists");
+                if cfg.servo_model == ServoModel::ImplicitSpring {
+                    link.joint
+                        .set_spring(3, slot.gains.kp as Real, refs[leg][j] as Real);
+                    continue;
+                }
+                let data = &mut link.joint.data;
+                data.set_motor_model(JointAxis::AngX, MotorModel::ForceBased);
+                data.set_motor(
+                    JointAxis::AngX,
+                    refs[leg][j] as Real,
+                    0.0,
+                    slot.gains.kp as Real,
+                    slot.gains.kd as Real,
+                );
+                data.set_motor_max_force(JointAxis::AngX, slot.max_torque as Real);
+            }
+        }
+    }
+
+    fn joint(&self, leg: usize, j: usize) -> Option<(&Multibody, &MultibodyLink)> {
+        let rj = self.joints[leg][j]?;
+        let mb = self
+            .world
+            .multibodies
+            .get_multibody(rj.multibody)
+            .expect("multibody exists");
+        Some((mb, mb.link(rj.link).expect("link exists")))
+    }
+}
+
+impl Dynamics for RapierEngine {
+    fn reset(&mut self) {
+        self.world.clone_from(&self.initial);
+        self.pipeline = PhysicsPipeline::new();
+    }
+
+    fn step(&mut self, refs: &[[f64; 3]; 4], vrefs: &[[f64; 3]; 4]) -> Result<(), &'static str> {
+        for leg in 0..4 {
+            for j in 0..3 {
+                let (s, rj) = match (self.slots[leg][j], self.joints[leg][j]) {
+                    (s, Some(rj)) if s.active => (s, rj),
+                    _ => continue,
+                };
+                let mb = self
+                    .world
+                    .multibodies
+                    .get_multibody_mut(rj.multibody)
+                    .expect("multibody exists");
+                let link = mb.link_mut(rj.link).expect("link exists");
+                match self.cfg.servo_model {
+                    ServoModel::MotorConstraint => {
+                        link.joint.data.set_motor(
+                            JointAxis::AngX,
+                            refs[leg][j] as Real,
+                            vrefs[leg][j] as Real,
+                            s.gains.kp as Real,
+                            s.gains.kd as Real,
+                        );
+                    }
+                    ServoModel::ImplicitSpring => {
+                        // kp (r - q) - kd v with r = q + servo_error gives
+                        // kp (ref - q) + kd (vref - v), the spring part capped at max_torque.
+                        let q = link.joint.coords()[3] as f64;
+                        let rest = q + s.spring_error(q, refs[leg][j], vrefs[leg][j]);
+                        link.joint.set_spring(3, s.gains.kp as Real, rest as Real);
+                    }
+                }
+            }
+        }
+        let w = &mut self.world;
+        self.pipeline.step(
+            self.gravity,
+            &self.params,
+            &mut w.islands,
+            &mut w.broad_phase,
+            &mut w.narrow_phase,
+            &mut w.bodies,
+            &mut w.colliders,
+            &mut w.impulse_joints,
+            &mut w.multibodies,
+            &mut w.soft_bodies,
+            &mut w.ccd,
+            &(),
+            &(),
+        );
+        Ok(())
+    }
+
+    fn joint_angle(&self, leg: usize, j: usize) -> f64 {
+        self.joint(leg, j)
+            .map_or(0.0, |(_, link)| link.joint().coords()[3] as f64)
+    }
+
+    fn joint_velocity(&self, leg: usize, j: usize) -> f64 {
+        self.joint(leg, j)
+            .map_or(0.0, |(mb, link)| mb.joint_velocity(link)[0] as f64)
+    }
+
+    fn trunk_pose(&self) -> (Matrix3<f64>, Vector3<f64>) {
+        let pos = self.world.bodies[self.trunk].position();
+        let r = pos.rotation;
+        let cols = [r * Vector::X, r * Vector::Y, r * Vector::Z];
+        let m = Matrix3::from_fn(|row, col| cols[col][row] as f64);
+        let t = v3(pos.translation);
+        (m, Vector3::new(t[0], t[1], t[2]))
+    }
+
+    fn trunk_com_velocity(&self) -> [f64; 3] {
+        v3(self.world.bodies[self.trunk].linvel())
+    }
+
+    fn com(&self) -> [f64; 3] {
+        let b = &self.world.bodies;
+        let mut com = [0.0f64; 3];
+        for &(h, m, c) in &self.masses {
+            let p = v3(b[h].position() * c);
+            for k in 0..3 {
+                com[k] += m * p[k];
+            }
+        }
+        com.map(|c| c / self.total_mass)
+    }
+
+    fn paw_position(&self, leg: usize) -> [f64; 3] {
+        v3(self.world.bodies[self.paw_body[leg]].position() * self.paw_center[leg])
+    }
+
+    fn trunk_part_spread(&self) -> (f64, f64) {
+        let b = &self.world.bodies;
+        let p0 = b[self.trunk].position();
+        let mut dist: f64 = 0.0;
+        let mut angle: f64 = 0.0;
+        for &part in &self.trunk_parts[1..] {
+            let p = b[part].position();
+            dist = dist.max((p.translation - p0.translation).length() as f64);
+            angle = angle.max(p0.rotation.angle_between(p.rotation) as f64);
+        }
+        (dist, angle)
+    }
+}
+
+/// Inserts a robot whose trunk was split by [`model::split_trunk`]: the weld joints become fixed
+/// impulse joints, every other joint a multibody joint (so each leg with its trunk part is one
+/// multibody, self-contacts off). Returns the link handles in loader order.
+fn insert_per_leg(
+    urdf: UrdfRobot,
+    robot: &rapier3d_urdf::urdf_rs::Robot,
+    bodies: &mut RigidBodySet,
+    colliders: &mut ColliderSet,
+    impulse_joints: &mut ImpulseJointSet,
+    multibodies: &mut MultibodyJointSet,
+) -> Vec<UrdfLinkHandle> {
+    let links: Vec<UrdfLinkHandle> = urdf
+        .links
+        .into_iter()
+        .map(|link| {
+            let body = bodies.insert(link.body);
+            let colliders = link
+                .colliders
+                .into_iter()
+                .map(|co| rapier3d_urdf::UrdfColliderHandle {
+                    handle: colliders.insert_with_parent(co.collider, body, bodies),
+                    visual: co.visual,
+                })
+                .collect();
+            UrdfLinkHandle { body, colliders }
+        })
+        .collect();
+    for joint in urdf.joints {
+        let b1 = links[joint.link1].body;
+        let b2 = links[joint.link2].body;
+        let is_weld = robot.joints[joint.source_urdf_joint_index()]
+            .name
+            .starts_with(model::WELD_PREFIX);
+        if is_weld {
+            impulse_joints.insert(b1, b2, joint.joint, true);
+        } else if let Some(h) = multibodies.insert(b1, b2, joint.joint, true)
+            && let Some((mb, _)) = multibodies.get_mut(h)
+        {
+            mb.set_self_contacts_enabled(false);
+        }
+    }
+    links
+}

@@ -1,0 +1,887 @@
+//! A small reduced-coordinate simulator for a floating tree of rigid links on flat ground,
+//! written for this robot: the alternative to Rapier that [`super::Engine::Tree`] selects.
+//!
+//! Why: Rapier's multibody recomputes a dense mass matrix over all 18 degrees of freedom for every
+//! one of the 13 links each step (about 60 % of a 50 us step), although a leg link moves with only
+//! 9 of them (the floating trunk's 6 and its own leg's 3). The ERS-7 on flat ground needs only
+//! a handful of contact points (four paw spheres, the trunk box's corners), so the whole step can
+//! be written out directly and costs a few microseconds. The physics is the same kind Rapier
+//! uses for a multibody: reduced coordinates, velocity-level contacts with Coulomb friction,
+//! implicit joint springs, semi-implicit Euler.
+//!
+//! One step of `dt = h`, in generalized velocities `u = [v, w, qdot]` (the trunk frame origin's
+//! world velocity, the trunk's world angular velocity, the joint speeds):
+//! 1. Kinematics of every link in the world frame, and the velocity-product ("bias")
+//!    accelerations `a_c`, `alpha` a link would have with `du/dt = 0`.
+//! 2. Mass matrix and bias forces by Kane's method over the link Jacobians (sparse: each link
+//!    only touches the trunk's columns and its own chain of joints):
+//!    `M = sum J_v' m J_v + J_w' I J_w`, `b = sum J_v' m (a_c - g) + J_w' (I alpha + w x I w)`.
+//! 3. `(M + h D) u+ = M u + h (tau - b) + J_c' lambda`: joint torques `tau` explicit, joint
+//!    damping `D` implicit in the new velocity (the servo's spring `kp` enters `D` as `h kp`,
+//!    which is backward Euler on the spring, as Rapier does for its joint springs).
+//! 4. Contact and joint-limit constraints as velocity-level complementarity rows: a contact may
+//!    not close its gap within the step (Baumgarte correction of penetration), its friction
+//!    impulse lies in the Coulomb cone, a joint stays inside its range. Solved by projected
+//!    Gauss-Seidel on the Delassus matrix `W = J A^-1 J'`, warm started from the previous step.
+//!    Friction has no bias term, so a standing robot does not creep.
+//! 5. Positions from the new velocities.
+//!
+//! The module knows nothing about servos or the ERS-7: it takes joint torques and damping
+//! coefficients and returns kinematics.
+
+// Index loops over dofs, rows and links read better than zipped iterators here.
+#![allow(clippy::needless_range_loop)]
+
+use nalgebra::{Matrix3, Rotation3, Unit, UnitQuaternion, Vector3};
+use rapier3d_urdf::urdf_rs::{Geometry, JointType, Robot};
+
+type V = Vector3<f64>;
+type M = Matrix3<f64>;
+
+/// Settings of the tree simulator (part of [`super::PlantConfig`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TreeConfig {
+    /// Projected Gauss-Seidel sweeps over the contact and limit rows per step. Default 20
+    /// (warm started; the standing and crawl results do not change beyond 10).
+    pub pgs_iterations: usize,
+    /// Fraction of a contact's penetration (or a joint's limit violation) corrected per step
+    /// (Baumgarte). Default 0.2.
+    pub erp: f64,
+    /// Contact points closer to the ground than this (m) become constraint rows (speculative:
+    /// a row only stops the gap from closing). Default 0.005.
+    pub contact_margin: f64,
+    /// Joints closer to a limit than this (rad) get a limit row. Default 0.05.
+    pub limit_margin: f64,
+}
+
+impl Default for TreeConfig {
+    fn default() -> Self {
+        Self {
+            pgs_iterations: 20,
+            erp: 0.2,
+            contact_margin: 0.005,
+            limit_margin: 0.05,
+        }
+    }
+}
+
+impl TreeConfig {
+    /// Checks the values; the message names the bad field.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.pgs_iterations == 0 {
+            return Err("tree.pgs_iterations = 0; use at least 1, e.g. 20".into());
+        }
+        if !(self.erp.is_finite() && (0.0..=1.0).contains(&self.erp)) {
+            return Err(format!("tree.erp = {}; use a value in [0, 1]", self.erp));
+        }
+        if !(self.contact_margin.is_finite() && self.contact_margin >= 0.0) {
+            return Err(format!(
+                "tree.contact_margin = {} m; use a value >= 0",
+                self.contact_margin
+            ));
+        }
+        if !(self.limit_margin.is_finite() && self.limit_margin >= 0.0) {
+            return Err(format!(
+                "tree.limit_margin = {} rad; use a value >= 0",
+                self.limit_margin
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// One rigid link of the tree.
+#[derive(Clone, Debug)]
+struct Link {
+    /// Parent link (`None` for the root).
+    parent: Option<usize>,
+    /// Joint frame relative to the parent's frame.
+    origin_rot: M,
+    origin_pos: V,
+    /// Joint axis (unit) in the link frame; zero for a fixed joint.
+    axis: V,
+    /// Index of the joint in `q` (`None` for the root and fixed joints).
+    joint: Option<usize>,
+    mass: f64,
+    /// Centre of mass in the link frame.
+    com: V,
+    /// Inertia about the centre of mass, link frame.
+    inertia: M,
+    /// `(column of u, link)` of every joint from the root down to this link.
+    chain: Vec<(usize, usize)>,
+}
+
+/// A point that can touch the ground: a sphere (radius > 0) or a corner (radius 0).
+#[derive(Clone, Copy, Debug)]
+struct ContactPoint {
+    link: usize,
+    local: V,
+    radius: f64,
+}
+
+/// How a constraint row's impulse is bounded.
+#[derive(Clone, Copy, Debug)]
+enum RowKind {
+    /// `lambda >= 0`.
+    Unilateral,
+    /// First of a friction pair: `|(lambda, lambda_next)| <= mu lambda[normal]`.
+    Friction { normal: usize, mu: f64 },
+    /// Second of a friction pair (handled with the first).
+    FrictionSecond,
+}
+
+/// Where a row's warm-start impulse is kept.
+#[derive(Clone, Copy, Debug)]
+enum RowSource {
+    Contact { point: usize, k: usize },
+    Limit { joint: usize, upper: bool },
+}
+
+/// The ground plane z = 0: its contact coefficients.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ground {
+    /// Coulomb friction coefficient.
+    pub friction: f64,
+    /// Restitution (applied to impacts faster than 0.01 m/s).
+    pub restitution: f64,
+}
+
+/// Errors building the tree from a URDF (the plant wraps them).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TreeError(pub String);
+
+/// The simulator. Build it with [`TreeSim::from_robot`], set the initial state, then call
+/// [`TreeSim::step`].
+#[derive(Clone, Debug)]
+pub struct TreeSim {
+    links: Vec<Link>,
+    points: Vec<ContactPoint>,
+    limits: Vec<(f64, f64)>,
+    /// Columns of `u` for the floating trunk: 6, or 0 when it is fixed.
+    nb: usize,
+    /// Size of `u`.
+    n: usize,
+    dt: f64,
+    gravity: V,
+    friction: f64,
+    restitution: f64,
+    cfg: TreeConfig,
+    // State.
+    base_pos: V,
+    base_rot: UnitQuaternion<f64>,
+    q: Vec<f64>,
+    u: Vec<f64>,
+    // Kinematics of the current state.
+    rot: Vec<M>,
+    pos: Vec<V>,
+    axis_w: Vec<V>,
+    omega: Vec<V>,
+    vel: Vec<V>,
+    // Per-step scratch, allocated once.
+    alpha_b: Vec<V>,
+    acc_b: Vec<V>,
+    cols: Vec<(usize, V, V)>,
+    mass: Vec<f64>,
+    chol: Vec<f64>,
+    bias: Vec<f64>,
+    rhs: Vec<f64>,
+    u_free: Vec<f64>,
+    jrows: Vec<f64>,
+    y: Vec<f64>,
+    w: Vec<f64>,
+    target: Vec<f64>,
+    kind: Vec<RowKind>,
+    source: Vec<RowSource>,
+    lambda: Vec<f64>,
+    vrow: Vec<f64>,
+    warm_contact: Vec<[f64; 3]>,
+    warm_limit: Vec<[f64; 2]>,
+}
+
+fn cholesky_in_place(a: &mut [f64], n: usize) -> bool {
+    for j in 0..n {
+        let mut d = a[j * n + j];
+        for k in 0..j {
+            d -= a[j * n + k] * a[j * n + k];
+        }
+        if d.is_nan() || d <= 0.0 {
+            return false;
+        }
+        let d = d.sqrt();
+        a[j * n + j] = d;
+        for i in j + 1..n {
+            let mut s = a[i * n + j];
+            for k in 0..j {
+                s -= a[i * n + k] * a[j * n + k];
+            }
+            a[i * n + j] = s / d;
+        }
+    }
+    true
+}
+
+/// Solves `L L' x = b` in place (`L` lower triangle of `l`).
+fn cholesky_solve(l: &[f64], n: usize, x: &mut [f64]) {
+    for i in 0..n {
+        let mut s = x[i];
+        for k in 0..i {
+            s -= l[i * n + k] * x[k];
+        }
+        x[i] = s / l[i * n + i];
+    }
+    for i in (0..n).rev() {
+        let mut s = x[i];
+        for k in i + 1..n {
+            s -= l[k * n + i] * x[k];
+        }
+        x[i] = s / l[i * n + i];
+    }
+}
+
+fn rpy(r: [f64; 3]) -> M {
+    *Rotation3::from_euler_angles(r[0], r[1], r[2]).matrix()
+}
+
+fn v(a: [f64; 3]) -> V {
+    V::new(a[0], a[1], a[2])
+}
+
+impl TreeSim {
+    /// Builds the tree from a URDF rooted at `root`. Revolute (and continuous) joints become
+    /// degrees of freedom in the order of `joint_order` (URDF joint names; every movable joint
+    /// must be listed); fixed joints weld their child to the parent. Contact points: every sphere
+    /// collision, and the eight corners of every box collision. `fixed_root` pins the root; `dt` is
+    /// the step (s).
+    pub fn from_robot(
+        robot: &Robot,
+        root: &str,
+        joint_order: &[String],
+        fixed_root: bool,
+        dt: f64,
+        ground: Ground,
+        cfg: TreeConfig,
+    ) -> Result<TreeSim, TreeError> {
+        cfg.validate().map_err(TreeError)?;
+        let link_index = |name: &str| robot.links.iter().position(|l| l.name == name);
+        let root_i = link_index(root)
+            .ok_or_else(|| TreeError(format!("the URDF has no root link `{root}`")))?;
+        let nb = if fixed_root { 0 } else { 6 };
+        // Breadth first from the root, so parents come before children.
+        let mut order: Vec<(usize, Option<usize>)> = vec![(root_i, None)];
+        let mut links: Vec<Link> = Vec::new();
+        let mut urdf_to_tree = vec![usize::MAX; robot.links.len()];
+        let mut limits = vec![(0.0, 0.0); joint_order.len()];
+        let mut seen_joint = vec![false; joint_order.len()];
+        let mut head = 0;
+        while head < order.len() {
+            let (li, via) = order[head];
+            head += 1;
+            let l = &robot.links[li];
+            let inertial = &l.inertial;
+            let ir = rpy(inertial.origin.rpy.0);
+            let i = &inertial.inertia;
+            let local = M::new(
+                i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
+            );
+            let mut link = Link {
+                parent: None,
+                origin_rot: M::identity(),
+                origin_pos: V::zeros(),
+                axis: V::zeros(),
+                joint: None,
+                mass: inertial.mass.value,
+                com: v(inertial.origin.xyz.0),
+                inertia: ir * local * ir.transpose(),
+                chain: Vec::new(),
+            };
+            if !(link.mass.is_finite() && link.mass > 0.0) {
+                return Err(TreeError(format!(
+                    "link `{}` has mass {}; every link needs a positive mass",
+                    l.name, link.mass
+                )));
+            }
+            if let Some(ji) = via {
+                let j = &robot.joints[ji];
+                let parent = urdf_to_tree[link_index(&j.parent.link).expect("joint parent")];
+                link.parent = Some(parent);
+                link.origin_rot = rpy(j.origin.rpy.0);
+                link.origin_pos = v(j.origin.xyz.0);
+                link.chain = links[parent].chain.clone();
+                match j.joint_type {
+                    JointType::Fixed => {}
+                    JointType::Revolute | JointType::Continuous => {
+                        let k = joint_order
+                            .iter()
+                            .position(|n| n == &j.name)
+                            .ok_or_else(|| {
+                                TreeError(format!(
+                                    "joint `{}` is movable but not among the driven joints",
+                                    j.name
+                                ))
+                            })?;
+                        let axis = v(j.axis.xyz.0);
+                        let norm = axis.norm();
+                        if !(norm.is_finite() && norm > 1e-9) {
+                            return Err(TreeError(format!("joint `{}` has a zero axis", j.name)));
+                        }
+                        link.axis = axis / norm;
+                        link.joint = Some(k);
+                        seen_joint[k] = true;
+                        limits[k] = if j.joint_type == JointType::Continuous {
+                            (f64::NEG_INFINITY, f64::INFINITY)
+                        } else {
+                            (j.limit.lower, j.limit.upper)
+                        };
+                        link.chain.push((nb + k, links.len()));
+                    }
+                    ref other => {
+                        return Err(TreeError(format!(
+                            "joint `{}` is {other:?}; the tree simulator handles revolute, continuous and fixed joints",
+                            j.name
+                        )));
+                    }
+                }
+            }
+            urdf_to_tree[li] = links.len();
+            links.push(link);
+            for (ji, j) in robot.joints.iter().enumerate() {
+                if j.parent.link == l.name {
+                    let ci = link_index(&j.child.link).ok_or_else(|| {
+                        TreeError(format!(
+                            "joint `{}` names a missing link `{}`",
+                            j.name, j.child.link
+                        ))
+                    })?;
+                    if urdf_to_tree[ci] != usize::MAX || order.iter().any(|&(o, _)| o == ci) {
+                        return Err(TreeError(format!(
+                            "link `{}` is reached twice; the links must form a tree",
+                            j.child.link
+                        )));
+                    }
+                    order.push((ci, Some(ji)));
+                }
+            }
+        }
+        if let Some(k) = seen_joint.iter().position(|s| !s) {
+            return Err(TreeError(format!(
+                "joint `{}` is not a movable joint under `{root}`",
+                joint_order[k]
+            )));
+        }
+        let mut points = Vec::new();
+        for (li, l) in robot.links.iter().enumerate() {
+            let ti = urdf_to_tree[li];
+            if ti == usize::MAX {
+                continue;
+            }
+            for c in &l.collision {
+                let r = rpy(c.origin.rpy.0);
+                let o = v(c.origin.xyz.0);
+                match &c.geometry {
+                    Geometry::Sphere { radius } => points.push(ContactPoint {
+                        link: ti,
+                        local: o,
+                        radius: *radius,
+                    }),
+                    Geometry::Box { size } => {
+                        let h = v(size.0) * 0.5;
+                        for corner in 0..8 {
+                            let s = |bit: usize| if corner >> bit & 1 == 1 { 1.0 } else { -1.0 };
+                            let p = V::new(s(0) * h.x, s(1) * h.y, s(2) * h.z);
+                            points.push(ContactPoint {
+                                link: ti,
+                                local: o + r * p,
+                                radius: 0.0,
+                            });
+                        }
+                    }
+                    _ => {
+                        return Err(TreeError(format!(
+                            "link `{}` has a collision shape other than a sphere or box; the tree simulator supports only those",
+                            l.name
+                        )));
+                    }
+                }
+            }
+        }
+        let nl = links.len();
+        let nj = joint_order.len();
+        let n = nb + nj;
+        let max_rows = 3 * points.len() + nj;
+        let max_chain = links.iter().map(|l| l.chain.len()).max().unwrap_or(0);
+        let mut sim = TreeSim {
+            links,
+            limits,
+            nb,
+            n,
+            dt,
+            gravity: V::new(0.0, 0.0, -super::STANDARD_GRAVITY),
+            friction: ground.friction,
+            restitution: ground.restitution,
+            cfg,
+            base_pos: V::zeros(),
+            base_rot: UnitQuaternion::identity(),
+            q: vec![0.0; nj],
+            u: vec![0.0; n],
+            rot: vec![M::identity(); nl],
+            pos: vec![V::zeros(); nl],
+            axis_w: vec![V::zeros(); nl],
+            omega: vec![V::zeros(); nl],
+            vel: vec![V::zeros(); nl],
+            alpha_b: vec![V::zeros(); nl],
+            acc_b: vec![V::zeros(); nl],
+            cols: Vec::with_capacity(nb + max_chain),
+            mass: vec![0.0; n * n],
+            chol: vec![0.0; n * n],
+            bias: vec![0.0; n],
+            rhs: vec![0.0; n],
+            u_free: vec![0.0; n],
+            jrows: vec![0.0; max_rows * n],
+            y: vec![0.0; max_rows * n],
+            w: vec![0.0; max_rows * max_rows],
+            target: vec![0.0; max_rows],
+            kind: Vec::with_capacity(max_rows),
+            source: Vec::with_capacity(max_rows),
+            lambda: vec![0.0; max_rows],
+            vrow: vec![0.0; max_rows],
+            warm_contact: vec![[0.0; 3]; points.len()],
+            warm_limit: vec![[0.0; 2]; nj],
+            points,
+        };
+        sim.update_kinematics();
+        Ok(sim)
+    }
+
+    /// Number of driven joints.
+    pub fn joints(&self) -> usize {
+        self.q.len()
+    }
+
+    /// Puts the tree at rest in a state: root pose and joint angles; forgets the warm start.
+    pub fn set_state(&mut self, base_pos: V, base_rot: UnitQuaternion<f64>, q: &[f64]) {
+        self.base_pos = base_pos;
+        self.base_rot = base_rot;
+        self.q.copy_from_slice(q);
+        self.u.iter_mut().for_each(|x| *x = 0.0);
+        self.warm_contact.iter_mut().for_each(|x| *x = [0.0; 3]);
+        self.warm_limit.iter_mut().for_each(|x| *x = [0.0; 2]);
+        self.update_kinematics();
+    }
+
+    /// Forward kinematics and link velocities of the current state.
+    fn update_kinematics(&mut self) {
+        let nb = self.nb;
+        for i in 0..self.links.len() {
+            let l = &self.links[i];
+            match l.parent {
+                None => {
+                    self.rot[i] = *self.base_rot.to_rotation_matrix().matrix();
+                    self.pos[i] = self.base_pos;
+                    if nb == 6 {
+                        self.vel[i] = V::new(self.u[0], self.u[1], self.u[2]);
+                        self.omega[i] = V::new(self.u[3], self.u[4], self.u[5]);
+                    } else {
+                        self.vel[i] = V::zeros();
+                        self.omega[i] = V::zeros();
+                    }
+                    self.axis_w[i] = V::zeros();
+                }
+                Some(p) => {
+                    let frame = self.rot[p] * l.origin_rot;
+                    self.pos[i] = self.pos[p] + self.rot[p] * l.origin_pos;
+                    let d = self.pos[i] - self.pos[p];
+                    self.vel[i] = self.vel[p] + self.omega[p].cross(&d);
+                    match l.joint {
+                        Some(k) => {
+                            let s = frame * l.axis;
+                            let qd = self.u[nb + k];
+                            let r =
+                                Rotation3::from_axis_angle(&Unit::new_unchecked(l.axis), self.q[k]);
+                            self.rot[i] = frame * r.matrix();
+                            self.axis_w[i] = s;
+                            self.omega[i] = self.omega[p] + s * qd;
+                        }
+                        None => {
+                            self.rot[i] = frame;
+                            self.axis_w[i] = V::zeros();
+                            self.omega[i] = self.omega[p];
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Jacobian columns `(index in u, linear, angular)` of a point `x` on link `i`, into `cols`.
+    fn fill_cols(&mut self, i: usize, x: V) {
+        self.cols.clear();
+        if self.nb == 6 {
+            let r = x - self.base_pos;
+            for k in 0..3 {
+                let mut e = V::zeros();
+                e[k] = 1.0;
+                self.cols.push((k, e, V::zeros()));
+            }
+            for k in 0..3 {
+                let mut e = V::zeros();
+                e[k] = 1.0;
+                self.cols.push((3 + k, e.cross(&r), e));
+            }
+        }
+        for &(col, j) in &self.links[i].chain {
+            let s = self.axis_w[j];
+            self.cols.push((col, s.cross(&(x - self.pos[j])), s));
+        }
+    }
+
+    /// Advances one step with joint torques `tau` (N m, explicit) and joint damping `damp`
+    /// (N m s/rad, implicit in the new velocity), both indexed like `joint_order`. Returns
+    /// false if the state stopped being finite or the mass matrix lost positive definiteness.
+    pub fn step(&mut self, tau: &[f64], damp: &[f64]) -> bool {
+        let (n, nb, h) = (self.n, self.nb, self.dt);
+        // Bias accelerations (du/dt = 0) of each link's frame origin.
+        for i in 0..self.links.len() {
+            match self.links[i].parent {
+                None => {
+                    self.alpha_b[i] = V::zeros();
+                    self.acc_b[i] = V::zeros();
+                }
+                Some(p) => {
+                    let d = self.pos[i] - self.pos[p];
+                    let wp = self.omega[p];
+                    let spin = match self.links[i].joint {
+                        Some(k) => self.axis_w[i] * self.u[nb + k],
+                        None => V::zeros(),
+                    };
+                    self.alpha_b[i] = self.alpha_b[p] + wp.cross(&spin);
+                    self.acc_b[i] =
+                        self.acc_b[p] + self.alpha_b[p].cross(&d) + wp.cross(&wp.cross(&d));
+                }
+            }
+        }
+        // Mass matrix and bias forces.
+        self.mass.iter_mut().for_each(|x| *x = 0.0);
+        self.bias.iter_mut().for_each(|x| *x = 0.0);
+        for i in 0..self.links.len() {
+            let (m, com, inertia) = {
+                let l = &self.links[i];
+                (l.mass, l.com, l.inertia)
+            };
+            let rot = self.rot[i];
+            let r = rot * com;
+            let c = self.pos[i] + r;
+            let iw = rot * inertia * rot.transpose();
+            let w = self.omega[i];
+            let a_c = self.acc_b[i] + self.alpha_b[i].cross(&r) + w.cross(&w.cross(&r));
+            let force = (a_c - self.gravity) * m;
+            let torque = iw * self.alpha_b[i] + w.cross(&(iw * w));
+            self.fill_cols(i, c);
+            for a in 0..self.cols.len() {
+                let (ia, la, wa) = self.cols[a];
+                let iwa = iw * wa;
+                self.bias[ia] += la.dot(&force) + wa.dot(&torque);
+                for b in 0..=a {
+                    let (ib, lb, wb) = self.cols[b];
+                    let e = m * la.dot(&lb) + wb.dot(&iwa);
+                    self.mass[ia * n + ib] += e;
+                    if ia != ib {
+                        self.mass[ib * n + ia] += e;
+                    }
+                }
+            }
+        }
+        // Free velocity: (M + h D) u_free = M u + h (tau - b).
+        for r in 0..n {
+            let mut s = 0.0;
+            for c in 0..n {
+                s += self.mass[r * n + c] * self.u[c];
+            }
+            let t = if r >= nb { tau[r - nb] } else { 0.0 };
+            self.rhs[r] = s + h * (t - self.bias[r]);
+        }
+        self.chol.copy_from_slice(&self.mass);
+        for k in 0..self.q.len() {
+            self.chol[(nb + k) * n + nb + k] += h * damp[k];
+        }
+        if !cholesky_in_place(&mut self.chol, n) {
+            return false;
+        }
+        self.u_free.copy_from_slice(&self.rhs);
+        cholesky_solve(&self.chol, n, &mut self.u_free);
+
+        let rows = self.build_rows();
+        self.solve_rows(rows);
+
+        // u+ = u_free + A^-1 J' lambda; then positions.
+        self.u.copy_from_slice(&self.u_free);
+        for r in 0..rows {
+            let l = self.lambda[r];
+            if l != 0.0 {
+                for c in 0..n {
+                    self.u[c] += self.y[r * n + c] * l;
+                }
+            }
+        }
+        for r in 0..rows {
+            let l = self.lambda[r];
+            match self.source[r] {
+                RowSource::Contact { point, k } => self.warm_contact[point][k] = l,
+                RowSource::Limit { joint, upper } => self.warm_limit[joint][upper as usize] = l,
+            }
+        }
+        if nb == 6 {
+            self.base_pos += V::new(self.u[0], self.u[1], self.u[2]) * h;
+            let w = V::new(self.u[3], self.u[4], self.u[5]);
+            self.base_rot = UnitQuaternion::from_scaled_axis(w * h) * self.base_rot;
+            self.base_rot.renormalize();
+        }
+        for k in 0..self.q.len() {
+            self.q[k] += self.u[nb + k] * h;
+        }
+        self.update_kinematics();
+        self.u.iter().all(|x| x.is_finite()) && self.base_pos.iter().all(|x| x.is_finite())
+    }
+
+    /// Builds the constraint rows (Jacobian rows, targets, kinds) for the current state;
+    /// returns their number.
+    fn build_rows(&mut self) -> usize {
+        let (n, nb, h) = (self.n, self.nb, self.dt);
+        self.kind.clear();
+        self.source.clear();
+        let mut rows = 0;
+        for p in 0..self.points.len() {
+            let cp = self.points[p];
+            let center = self.pos[cp.link] + self.rot[cp.link] * cp.local;
+            let gap = center.z - cp.radius;
+            if gap > self.cfg.contact_margin {
+                self.warm_contact[p] = [0.0; 3];
+                continue;
+            }
+            let x = center - V::new(0.0, 0.0, cp.radius);
+            self.fill_cols(cp.link, x);
+            for k in 0..3 {
+                let row = &mut self.jrows[(rows + k) * n..(rows + k + 1) * n];
+                row.iter_mut().for_each(|e| *e = 0.0);
+            }
+            let mut vn = 0.0;
+            for &(c, lin, _) in &self.cols {
+                // Rows: normal (z), friction along x, friction along y.
+                self.jrows[rows * n + c] = lin.z;
+                self.jrows[(rows + 1) * n + c] = lin.x;
+                self.jrows[(rows + 2) * n + c] = lin.y;
+                vn += lin.z * self.u[c];
+            }
+            let mut target = if gap >= 0.0 {
+                -gap / h
+            } else {
+                self.cfg.erp * (-gap) / h
+            };
+            if self.restitution > 0.0 && vn < -0.01 {
+                target = target.max(-self.restitution * vn);
+            }
+            self.target[rows] = target;
+            self.target[rows + 1] = 0.0;
+            self.target[rows + 2] = 0.0;
+            self.kind.push(RowKind::Unilateral);
+            self.kind.push(RowKind::Friction {
+                normal: rows,
+                mu: self.friction,
+            });
+            self.kind.push(RowKind::FrictionSecond);
+            for k in 0..3 {
+                self.source.push(RowSource::Contact { point: p, k });
+                self.lambda[rows + k] = self.warm_contact[p][k];
+            }
+            rows += 3;
+        }
+        for k in 0..self.q.len() {
+            let (lo, hi) = self.limits[k];
+            let q = self.q[k];
+            for upper in [false, true] {
+                // Distance to the limit, positive inside the range.
+                let dist = if upper { hi - q } else { q - lo };
+                if dist > self.cfg.limit_margin {
+                    self.warm_limit[k][upper as usize] = 0.0;
+                    continue;
+                }
+                let row = &mut self.jrows[rows * n..(rows + 1) * n];
+                row.iter_mut().for_each(|e| *e = 0.0);
+                row[nb + k] = if upper { -1.0 } else { 1.0 };
+                self.target[rows] = if dist >= 0.0 {
+                    -dist / h
+                } else {
+                    self.cfg.erp * (-dist) / h
+                };
+                self.kind.push(RowKind::Unilateral);
+                self.source.push(RowSource::Limit { joint: k, upper });
+                self.lambda[rows] = self.warm_limit[k][upper as usize];
+                rows += 1;
+            }
+        }
+        rows
+    }
+
+    /// Projected Gauss-Seidel on the rows: fills `lambda`.
+    fn solve_rows(&mut self, rows: usize) {
+        let n = self.n;
+        if rows == 0 {
+            return;
+        }
+        for r in 0..rows {
+            let y = &mut self.y[r * n..(r + 1) * n];
+            y.copy_from_slice(&self.jrows[r * n..(r + 1) * n]);
+            cholesky_solve(&self.chol, n, y);
+        }
+        for r in 0..rows {
+            let jr = &self.jrows[r * n..(r + 1) * n];
+            let mut vf = 0.0;
+            for c in 0..n {
+                vf += jr[c] * self.u_free[c];
+            }
+            for s in 0..=r {
+                let ys = &self.y[s * n..(s + 1) * n];
+                let mut e = 0.0;
+                for c in 0..n {
+                    e += jr[c] * ys[c];
+                }
+                self.w[r * rows + s] = e;
+                self.w[s * rows + r] = e;
+            }
+            self.vrow[r] = vf;
+        }
+        // Start from the warm impulses: v = v_free + W lambda.
+        for r in 0..rows {
+            let mut s = self.vrow[r];
+            for c in 0..rows {
+                s += self.w[r * rows + c] * self.lambda[c];
+            }
+            self.vrow[r] = s;
+        }
+        let apply = |w: &[f64], vrow: &mut [f64], col: usize, d: f64| {
+            for s in 0..rows {
+                vrow[s] += w[s * rows + col] * d;
+            }
+        };
+        for _ in 0..self.cfg.pgs_iterations {
+            for r in 0..rows {
+                match self.kind[r] {
+                    RowKind::Unilateral => {
+                        let wrr = self.w[r * rows + r];
+                        if wrr <= 0.0 {
+                            continue;
+                        }
+                        let new = (self.lambda[r] - (self.vrow[r] - self.target[r]) / wrr).max(0.0);
+                        let d = new - self.lambda[r];
+                        if d != 0.0 {
+                            self.lambda[r] = new;
+                            apply(&self.w, &mut self.vrow, r, d);
+                        }
+                    }
+                    RowKind::Friction { normal, mu } => {
+                        let (a, b) = (r, r + 1);
+                        let limit = mu * self.lambda[normal];
+                        let (w11, w12, w22) = (
+                            self.w[a * rows + a],
+                            self.w[a * rows + b],
+                            self.w[b * rows + b],
+                        );
+                        let det = w11 * w22 - w12 * w12;
+                        let (v1, v2) = (self.vrow[a], self.vrow[b]);
+                        let (mut l1, mut l2) = if det > 1e-12 * (w11 * w22).max(1e-300) {
+                            (
+                                self.lambda[a] - (w22 * v1 - w12 * v2) / det,
+                                self.lambda[b] - (w11 * v2 - w12 * v1) / det,
+                            )
+                        } else {
+                            (self.lambda[a] - v1 / w11, self.lambda[b] - v2 / w22)
+                        };
+                        let norm = (l1 * l1 + l2 * l2).sqrt();
+                        if norm > limit {
+                            let s = if norm > 0.0 { limit / norm } else { 0.0 };
+                            l1 *= s;
+                            l2 *= s;
+                        }
+                        let (d1, d2) = (l1 - self.lambda[a], l2 - self.lambda[b]);
+                        self.lambda[a] = l1;
+                        self.lambda[b] = l2;
+                        if d1 != 0.0 {
+                            apply(&self.w, &mut self.vrow, a, d1);
+                        }
+                        if d2 != 0.0 {
+                            apply(&self.w, &mut self.vrow, b, d2);
+                        }
+                    }
+                    RowKind::FrictionSecond => {}
+                }
+            }
+        }
+    }
+
+    /// Joint angle `k` (rad).
+    pub fn q(&self, k: usize) -> f64 {
+        self.q[k]
+    }
+
+    /// Joint speed `k` (rad/s).
+    pub fn qdot(&self, k: usize) -> f64 {
+        self.u[self.nb + k]
+    }
+
+    /// Pose of link `i` (tree order; 0 is the root): rotation and frame origin.
+    pub fn link_pose(&self, i: usize) -> (&M, &V) {
+        (&self.rot[i], &self.pos[i])
+    }
+
+    /// World position of a point given in link `i`'s frame.
+    pub fn point(&self, i: usize, local: V) -> V {
+        self.pos[i] + self.rot[i] * local
+    }
+
+    /// Velocity of the root's centre of mass (m/s).
+    pub fn root_com_velocity(&self) -> V {
+        let r = self.rot[0] * self.links[0].com;
+        self.vel[0] + self.omega[0].cross(&r)
+    }
+
+    /// Whole-tree centre of mass (m).
+    pub fn com(&self) -> V {
+        let mut s = V::zeros();
+        let mut m = 0.0;
+        for (i, l) in self.links.iter().enumerate() {
+            s += (self.pos[i] + self.rot[i] * l.com) * l.mass;
+            m += l.mass;
+        }
+        s / m
+    }
+
+    /// Tree index of the link moved by joint `k`.
+    pub fn link_of_joint(&self, k: usize) -> usize {
+        self.links
+            .iter()
+            .position(|l| l.joint == Some(k))
+            .expect("every joint has a link")
+    }
+
+    /// Kinetic energy (J), for tests.
+    pub fn kinetic_energy(&self) -> f64 {
+        let mut e = 0.0;
+        for (i, l) in self.links.iter().enumerate() {
+            let r = self.rot[i] * l.com;
+            let vc = self.vel[i] + self.omega[i].cross(&r);
+            let iw = self.rot[i] * l.inertia * self.rot[i].transpose();
+            e += 0.5 * l.mass * vc.norm_squared() + 0.5 * self.omega[i].dot(&(iw * self.omega[i]));
+        }
+        e
+    }
+
+    /// Potential energy in gravity (J), for tests.
+    pub fn potential_energy(&self) -> f64 {
+        -self.com().dot(&self.gravity) * self.links.iter().map(|l| l.mass).sum::<f64>()
+    }
+
+    /// Sets all generalized velocities (for tests): `[v, w, qdot]`, or `qdot` with a fixed root.
+    pub fn set_velocities(&mut self, u: &[f64]) {
+        self.u.copy_from_slice(u);
+        self.update_kinematics();
+    }
+}

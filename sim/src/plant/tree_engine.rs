@@ -1,0 +1,167 @@
+//! The tree engine ([`super::Engine::Tree`]): the checked ERS-7 URDF as a [`TreeSim`], with the
+//! plant's servo law turned into joint torques and implicit damping.
+
+// Index loops over legs and joints read better than zipped iterators here.
+#![allow(clippy::needless_range_loop)]
+
+use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+
+use super::model::{self, RobotSpec};
+use super::tree::{Ground, TreeSim};
+use super::{Dynamics, JointSlot, PlantConfig, PlantError};
+
+type V = Vector3<f64>;
+
+/// The robot as a tree of links.
+pub(super) struct TreeEngine {
+    sim: TreeSim,
+    dt: f64,
+    joint_damping: f64,
+    slots: [[JointSlot; 3]; 4],
+    /// `[leg][joint]` -> index of the joint in the tree (`None` for a rigid abductor).
+    index: [[Option<usize>; 3]; 4],
+    paw_link: [usize; 4],
+    paw_center: [V; 4],
+    initial_pos: V,
+    initial_rot: UnitQuaternion<f64>,
+    initial_q: Vec<f64>,
+    tau: Vec<f64>,
+    damp: Vec<f64>,
+}
+
+impl TreeEngine {
+    /// Builds the tree from the checked URDF and computes the initial state: the initial pose,
+    /// the trunk pitched so that the paws are level, the lowest paw `drop_height` above the
+    /// ground (or the trunk fixed at `lifted_height`).
+    pub(super) fn new(
+        cfg: &PlantConfig,
+        spec: &RobotSpec,
+        slots: &[[JointSlot; 3]; 4],
+    ) -> Result<Self, PlantError> {
+        let robot = if cfg.rigid_abductors {
+            model::merge_abductors(spec)?
+        } else {
+            spec.robot.clone()
+        };
+        let mut names = Vec::new();
+        let mut index = [[None; 3]; 4];
+        let mut initial_q = Vec::new();
+        for leg in 0..4 {
+            for j in 0..3 {
+                let s = slots[leg][j];
+                if !s.active {
+                    continue;
+                }
+                index[leg][j] = Some(names.len());
+                names.push(spec.joints[leg][j].name.clone());
+                initial_q.push(cfg.initial_pose.get(leg, j).clamp(s.lower, s.upper));
+            }
+        }
+        let mut sim = TreeSim::from_robot(
+            &robot,
+            model::TRUNK_LINK,
+            &names,
+            cfg.fixed_trunk,
+            cfg.dt,
+            Ground {
+                friction: cfg.friction,
+                restitution: cfg.restitution,
+            },
+            cfg.tree,
+        )
+        .map_err(|e| {
+            PlantError::InvalidConfig(format!("the tree engine cannot use this URDF: {}", e.0))
+        })?;
+        let paw_link: [usize; 4] = std::array::from_fn(|leg| {
+            sim.link_of_joint(index[leg][2].expect("knees are always driven"))
+        });
+        let paw_center: [V; 4] = std::array::from_fn(|leg| V::from(spec.paws[leg].center));
+        let (initial_pos, initial_rot) = if cfg.fixed_trunk {
+            (
+                V::new(0.0, 0.0, cfg.lifted_height),
+                UnitQuaternion::identity(),
+            )
+        } else {
+            sim.set_state(V::zeros(), UnitQuaternion::identity(), &initial_q);
+            let paw = |leg: usize| sim.point(paw_link[leg], paw_center[leg]);
+            let d = (paw(0) + paw(1)) * 0.5 - (paw(2) + paw(3)) * 0.5;
+            // Rotating about +y by `pitch` makes the fore-hind paw line horizontal.
+            let pitch = d.z.atan2(d.x);
+            let rot = UnitQuaternion::from_axis_angle(&V::y_axis(), pitch);
+            let min_z = (0..4)
+                .map(|leg| (rot * paw(leg)).z - spec.paws[leg].radius)
+                .fold(f64::INFINITY, f64::min);
+            (V::new(0.0, 0.0, -min_z + cfg.drop_height), rot)
+        };
+        sim.set_state(initial_pos, initial_rot, &initial_q);
+        let n = names.len();
+        Ok(TreeEngine {
+            sim,
+            dt: cfg.dt,
+            joint_damping: cfg.joint_damping,
+            slots: *slots,
+            index,
+            paw_link,
+            paw_center,
+            initial_pos,
+            initial_rot,
+            initial_q,
+            tau: vec![0.0; n],
+            damp: vec![0.0; n],
+        })
+    }
+}
+
+impl Dynamics for TreeEngine {
+    fn reset(&mut self) {
+        self.sim
+            .set_state(self.initial_pos, self.initial_rot, &self.initial_q);
+    }
+
+    fn step(&mut self, refs: &[[f64; 3]; 4], vrefs: &[[f64; 3]; 4]) -> Result<(), &'static str> {
+        for leg in 0..4 {
+            for j in 0..3 {
+                let Some(k) = self.index[leg][j] else {
+                    continue;
+                };
+                let s = self.slots[leg][j];
+                let e = s.spring_error(self.sim.q(k), refs[leg][j], vrefs[leg][j]);
+                // kp e explicit; the spring's -kp h v+ and the damper's -kd v+ implicit.
+                self.tau[k] = s.gains.kp * e;
+                self.damp[k] = self.dt * s.gains.kp + s.gains.kd + self.joint_damping;
+            }
+        }
+        if self.sim.step(&self.tau, &self.damp) {
+            Ok(())
+        } else {
+            Err("tree state")
+        }
+    }
+
+    fn joint_angle(&self, leg: usize, j: usize) -> f64 {
+        self.index[leg][j].map_or(0.0, |k| self.sim.q(k))
+    }
+
+    fn joint_velocity(&self, leg: usize, j: usize) -> f64 {
+        self.index[leg][j].map_or(0.0, |k| self.sim.qdot(k))
+    }
+
+    fn trunk_pose(&self) -> (Matrix3<f64>, Vector3<f64>) {
+        let (r, p) = self.sim.link_pose(0);
+        (*r, *p)
+    }
+
+    fn trunk_com_velocity(&self) -> [f64; 3] {
+        self.sim.root_com_velocity().into()
+    }
+
+    fn com(&self) -> [f64; 3] {
+        self.sim.com().into()
+    }
+
+    fn paw_position(&self, leg: usize) -> [f64; 3] {
+        self.sim
+            .point(self.paw_link[leg], self.paw_center[leg])
+            .into()
+    }
+}
