@@ -18,7 +18,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use optimizer::evaluate::GaitEvaluator;
 use optimizer::ga::{ConstraintHandling, GaConfig, Survival};
 use optimizer::gait::{Fitness, PARAMETERS};
-use optimizer::session::{self, Checkpoint, RunControl, Settings, method_name};
+use optimizer::session::{self, Checkpoint, PlantEngine, RunControl, Settings, method_name};
 use sim::master::{MasterConfig, resolve_parameters};
 use sim::plant::PlantConfig;
 
@@ -202,6 +202,27 @@ struct PlantFlags {
     /// Faster plant (about 0.7x the cost per step): one multibody per leg, the trunk made of four welded quarters (it flexes up to 0.1 deg).
     #[arg(long)]
     per_leg_multibodies: bool,
+    /// Physics engine: rapier (Rapier multibody) or tree (our reduced-coordinate simulator, several times faster; see models/README.md).
+    #[arg(long, value_enum, default_value_t = EngineArg::Rapier)]
+    engine: EngineArg,
+}
+
+/// The plant's physics engine.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
+enum EngineArg {
+    /// Rapier 0.36 multibody.
+    Rapier,
+    /// The reduced-coordinate tree simulator written for this robot.
+    Tree,
+}
+
+impl EngineArg {
+    fn stored(self) -> PlantEngine {
+        match self {
+            EngineArg::Rapier => PlantEngine::Rapier,
+            EngineArg::Tree => PlantEngine::Tree,
+        }
+    }
 }
 
 fn parse_assignments(items: &[String]) -> Result<Vec<(String, f64)>> {
@@ -240,6 +261,7 @@ fn evaluator(
     let plant = PlantConfig {
         rigid_abductors: flags.rigid_abductors,
         per_leg_multibodies: flags.per_leg_multibodies,
+        engine: flags.engine.stored().to_sim(),
         ..PlantConfig::default()
     };
     let ev = GaitEvaluator::new(fmu, plant, master, Fitness::default(), threads)?;
@@ -311,6 +333,7 @@ fn optimize(a: OptimizeArgs) -> Result<()> {
                 fixed: parse_assignments(&a.set)?,
                 rigid_abductors: a.plant.rigid_abductors,
                 per_leg_multibodies: a.plant.per_leg_multibodies,
+                engine: a.plant.engine.stored(),
             }),
         )
     };
@@ -323,6 +346,10 @@ fn optimize(a: OptimizeArgs) -> Result<()> {
         PlantFlags {
             rigid_abductors: ck.settings.rigid_abductors,
             per_leg_multibodies: ck.settings.per_leg_multibodies,
+            engine: match ck.settings.engine {
+                PlantEngine::Rapier => EngineArg::Rapier,
+                PlantEngine::Tree => EngineArg::Tree,
+            },
         },
     )?;
     if ck.settings.bounds.is_empty() {
@@ -566,6 +593,7 @@ fn bench(a: BenchArgs) -> Result<()> {
             seed_gait: false,
             rigid_abductors: a.plant.rigid_abductors,
             per_leg_multibodies: a.plant.per_leg_multibodies,
+            engine: a.plant.engine.stored(),
             bounds: ev
                 .parameter_specs()
                 .iter()

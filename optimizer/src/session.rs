@@ -44,6 +44,30 @@ pub struct Settings {
     /// Plant with one multibody per leg (trunk quarters welded): about 0.7x the cost per step.
     #[serde(default)]
     pub per_leg_multibodies: bool,
+    /// The physics engine of the plant (sessions from before the choice existed used Rapier).
+    #[serde(default)]
+    pub engine: PlantEngine,
+}
+
+/// The plant's physics engine, as stored in a session (see [`sim::plant::Engine`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PlantEngine {
+    /// Rapier multibody (the default).
+    #[default]
+    Rapier,
+    /// The reduced-coordinate tree simulator written for this robot (several times faster).
+    Tree,
+}
+
+impl PlantEngine {
+    /// The plant's engine setting.
+    pub fn to_sim(self) -> sim::plant::Engine {
+        match self {
+            PlantEngine::Rapier => sim::plant::Engine::Rapier,
+            PlantEngine::Tree => sim::plant::Engine::Tree,
+        }
+    }
 }
 
 impl Settings {
@@ -247,9 +271,13 @@ fn header(s: &Settings, threads: usize) -> String {
         (false, true) => "; plant with per-leg multibodies",
         (true, true) => "; plant with rigid abductors and per-leg multibodies",
     };
+    let engine = match s.engine {
+        PlantEngine::Rapier => "",
+        PlantEngine::Tree => "; tree physics engine",
+    };
     format!(
         "FMU `{}`; methods {}; {} run(s) of population {} x {} generations; {} s evaluations; seed {}; \
-         seed gait {}{plant}; {} thread(s).",
+         seed gait {}{plant}{engine}; {} thread(s).",
         s.fmu.display(),
         s.methods_label(),
         s.runs,

@@ -2,7 +2,7 @@
 //! a warm-up, with a counting global allocator.
 
 use sim::metrics::{MetricsConfig, MetricsRecorder};
-use sim::plant::{JointTargets, Plant, PlantConfig};
+use sim::plant::{Engine, JointTargets, Plant, PlantConfig};
 
 mod common;
 
@@ -11,8 +11,12 @@ static GLOBAL: common::counting::Counting = common::counting::Counting;
 
 use common::counting::count;
 
-fn step_sense_and_record_allocation_counts() {
-    let mut p = Plant::new(PlantConfig::default()).unwrap();
+fn step_sense_and_record_allocation_counts(engine: Engine, bound: f64) {
+    let mut p = Plant::new(PlantConfig {
+        engine,
+        ..Default::default()
+    })
+    .unwrap();
     let mut rec = MetricsRecorder::new(MetricsConfig::default());
     let mut t = JointTargets::standing(std::f64::consts::FRAC_PI_6);
     let mut run = |p: &mut Plant, rec: &mut MetricsRecorder, n: usize| {
@@ -28,11 +32,11 @@ fn step_sense_and_record_allocation_counts() {
     run(&mut p, &mut rec, 2000); // warm-up: Rapier sizes its work buffers
     let ((), n) = count(|| run(&mut p, &mut rec, 3000));
     let per_step = n as f64 / 3000.0;
-    eprintln!("heap allocations per step after warm-up: {per_step:.2}");
-    // Our own code allocates nothing per step; what remains is inside Rapier's pipeline.
-    // The bound documents the measured value so a regression (e.g. per-step Vecs in the plant)
-    // shows up.
-    assert!(per_step < ALLOC_BOUND, "{per_step} allocations per step");
+    eprintln!("heap allocations per step after warm-up ({engine:?}): {per_step:.2}");
+    // Our own code allocates nothing per step; what remains with Rapier is inside its
+    // pipeline. The bound documents the measured value so a regression (e.g. per-step Vecs in
+    // the plant) shows up; the tree engine allocates nothing at all.
+    assert!(per_step <= bound, "{per_step} allocations per step");
 }
 
 /// Measured: 12.3 allocations per step with rapier3d 0.36.1 and the default config (all inside `PhysicsPipeline::step`).
@@ -41,7 +45,8 @@ const ALLOC_BOUND: f64 = 20.0;
 /// Both checks in one test: the counter is global, and parallel tests would pollute it.
 #[test]
 fn allocation_counts() {
-    step_sense_and_record_allocation_counts();
+    step_sense_and_record_allocation_counts(Engine::Rapier, ALLOC_BOUND);
+    step_sense_and_record_allocation_counts(Engine::Tree, 0.0);
     sense_and_record_do_not_allocate();
 }
 

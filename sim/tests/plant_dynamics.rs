@@ -2,23 +2,64 @@
 #![allow(clippy::needless_range_loop)]
 
 use sim::metrics::{MetricsConfig, evaluate};
-use sim::plant::{JointTargets, Plant, PlantConfig, Sensors};
+use sim::plant::{Engine, JointTargets, Plant, PlantConfig, Sensors};
 
 #[path = "support/crawl.rs"]
 mod crawl;
 use crawl::{KNEE, crawl};
 
-fn lifted() -> Plant {
+/// The default configuration on `engine`.
+fn base(engine: Engine) -> PlantConfig {
+    PlantConfig {
+        engine,
+        ..Default::default()
+    }
+}
+
+fn lifted(engine: Engine) -> Plant {
     Plant::new(PlantConfig {
         fixed_trunk: true,
-        ..Default::default()
+        ..base(engine)
     })
     .expect("plant builds")
 }
 
-#[test]
-fn forward_kinematics_matches_the_ers7_geometry() {
-    let p = lifted();
+/// Runs each listed test once per engine: `rapier::name` and `tree::name`.
+macro_rules! on_both_engines {
+    ($($name:ident),* $(,)?) => {
+        mod rapier {
+            $(#[test]
+            fn $name() {
+                super::$name(sim::plant::Engine::Rapier)
+            })*
+        }
+        mod tree {
+            $(#[test]
+            fn $name() {
+                super::$name(sim::plant::Engine::Tree)
+            })*
+        }
+    };
+}
+
+on_both_engines!(
+    forward_kinematics_matches_the_ers7_geometry,
+    joint_signs_follow_the_ers7_convention,
+    stands_for_12_s_at_the_webots_height_and_pitch,
+    standing_does_not_creep,
+    dropped_from_2_cm_it_settles,
+    hip_servo_tracks_a_sine_lifted,
+    hip_servo_tracks_a_sine_on_the_ground,
+    crude_crawl_walks_forward_and_stays_up,
+    deterministic_across_runs_and_resets,
+    rigid_abductors_keep_mass_and_centre_of_mass,
+    rigid_abductors_stand_and_crawl,
+    servo_respects_the_speed_limit,
+    collapsing_robot_is_reported_as_a_fall,
+);
+
+fn forward_kinematics_matches_the_ers7_geometry(engine: Engine) {
+    let p = lifted(engine);
     let s = p.sense();
     // FL paw: hip (0.065, 0.0625, 0) + knee (0.009, 0.0047, -0.0695) + the paw offset
     // (-0.0019, 0, -0.060) turned by J3 = 30 deg about (0, -1, 0).
@@ -58,9 +99,8 @@ fn hold(p: &mut Plant, t: &JointTargets, secs: f64) -> Sensors {
     p.sense()
 }
 
-#[test]
-fn joint_signs_follow_the_ers7_convention() {
-    let mut p = lifted();
+fn joint_signs_follow_the_ers7_convention(engine: Engine) {
+    let mut p = lifted(engine);
     let rest = p.sense();
     let mut t = JointTargets::standing(KNEE);
     t.hip = [0.4; 4];
@@ -95,9 +135,8 @@ fn joint_signs_follow_the_ers7_convention() {
     }
 }
 
-#[test]
-fn stands_for_12_s_at_the_webots_height_and_pitch() {
-    let mut p = Plant::new(PlantConfig::default()).unwrap();
+fn stands_for_12_s_at_the_webots_height_and_pitch(engine: Engine) {
+    let mut p = Plant::new(base(engine)).unwrap();
     let s0 = p.sense();
     let mut min_z = f64::MAX;
     let mut max_z = f64::MIN;
@@ -134,27 +173,29 @@ fn stands_for_12_s_at_the_webots_height_and_pitch() {
 /// per-leg multibodies) and no joint more than 0.05 deg. Catches slow creep modes that a 12 s drift check misses: with Rapier's
 /// `friction_in_bias_pass` on, the paws crept apart exponentially (4 mm and 1.5 deg of hip by
 /// 24 s, doubling every ~4 s).
-#[test]
-fn standing_does_not_creep() {
+fn standing_does_not_creep(engine: Engine) {
     // (configuration, bound on paw travel in m). The welded trunk quarters of
     // `per_leg_multibodies` give a little: 0.075 mm measured.
     for (cfg, paw_bound) in [
-        (PlantConfig::default(), 5e-5),
+        (base(engine), 5e-5),
         (
             PlantConfig {
                 rigid_abductors: true,
-                ..Default::default()
+                ..base(engine)
             },
             5e-5,
         ),
         (
             PlantConfig {
                 per_leg_multibodies: true,
-                ..Default::default()
+                ..base(engine)
             },
             1.5e-4,
         ),
     ] {
+        if cfg.per_leg_multibodies && engine == Engine::Tree {
+            continue; // a Rapier option
+        }
         let mut p = Plant::new(cfg.clone()).unwrap();
         p.set_targets(&JointTargets::standing(30f64.to_radians()))
             .unwrap();
@@ -183,7 +224,7 @@ fn standing_does_not_creep() {
             }
         }
         eprintln!(
-            "creep over 28 s (rigid_abductors {}, per_leg_multibodies {}): paw {:.4} mm, joint {:.4} deg",
+            "creep over 28 s ({engine:?}, rigid_abductors {}, per_leg_multibodies {}): paw {:.4} mm, joint {:.4} deg",
             cfg.rigid_abductors,
             cfg.per_leg_multibodies,
             worst_paw * 1000.0,
@@ -198,11 +239,10 @@ fn standing_does_not_creep() {
     }
 }
 
-#[test]
-fn dropped_from_2_cm_it_settles() {
+fn dropped_from_2_cm_it_settles(engine: Engine) {
     let mut p = Plant::new(PlantConfig {
         drop_height: 0.02,
-        ..Default::default()
+        ..base(engine)
     })
     .unwrap();
     let z0 = p.sense().trunk_position[2];
@@ -256,9 +296,8 @@ fn sine_rms(p: &mut Plant) -> [f64; 4] {
     sq.map(|s| (s / n as f64).sqrt().to_degrees())
 }
 
-#[test]
-fn hip_servo_tracks_a_sine_lifted() {
-    let mut p = lifted();
+fn hip_servo_tracks_a_sine_lifted(engine: Engine) {
+    let mut p = lifted(engine);
     let rms = sine_rms(&mut p);
     eprintln!("lifted hip tracking RMS error (deg): {rms:?}");
     for r in rms {
@@ -266,9 +305,8 @@ fn hip_servo_tracks_a_sine_lifted() {
     }
 }
 
-#[test]
-fn hip_servo_tracks_a_sine_on_the_ground() {
-    let mut p = Plant::new(PlantConfig::default()).unwrap();
+fn hip_servo_tracks_a_sine_on_the_ground(engine: Engine) {
+    let mut p = Plant::new(base(engine)).unwrap();
     let rms = sine_rms(&mut p);
     eprintln!("ground hip tracking RMS error (deg): {rms:?}");
     for r in rms {
@@ -277,9 +315,8 @@ fn hip_servo_tracks_a_sine_on_the_ground() {
     assert!(p.sense().trunk_position[2] > 0.1, "robot fell");
 }
 
-#[test]
-fn crude_crawl_walks_forward_and_stays_up() {
-    let mut p = Plant::new(PlantConfig::default()).unwrap();
+fn crude_crawl_walks_forward_and_stays_up(engine: Engine) {
+    let mut p = Plant::new(base(engine)).unwrap();
     let m = evaluate(&mut p, 12.0, &MetricsConfig::default(), crawl).unwrap();
     eprintln!("crawl: {m:?}");
     assert!(m.fall.is_none(), "fell: {:?}", m.fall);
@@ -307,10 +344,9 @@ fn trace(p: &mut Plant) -> Vec<u64> {
     out
 }
 
-#[test]
-fn deterministic_across_runs_and_resets() {
-    let mut a = Plant::new(PlantConfig::default()).unwrap();
-    let mut b = Plant::new(PlantConfig::default()).unwrap();
+fn deterministic_across_runs_and_resets(engine: Engine) {
+    let mut a = Plant::new(base(engine)).unwrap();
+    let mut b = Plant::new(base(engine)).unwrap();
     let ta = trace(&mut a);
     let tb = trace(&mut b);
     assert!(ta == tb, "two plants differ");
@@ -318,13 +354,12 @@ fn deterministic_across_runs_and_resets() {
     assert!(ta == ta2, "reset plant differs from its first run");
 }
 
-#[test]
-fn rigid_abductors_keep_mass_and_centre_of_mass() {
-    let servoed = lifted();
+fn rigid_abductors_keep_mass_and_centre_of_mass(engine: Engine) {
+    let servoed = lifted(engine);
     let rigid = Plant::new(PlantConfig {
         fixed_trunk: true,
         rigid_abductors: true,
-        ..Default::default()
+        ..base(engine)
     })
     .unwrap();
     assert!((rigid.total_mass() - 1.628).abs() < 1e-9);
@@ -343,11 +378,10 @@ fn rigid_abductors_keep_mass_and_centre_of_mass() {
     assert_eq!(rigid.joint_angles().abductor, [0.0; 4]);
 }
 
-#[test]
-fn rigid_abductors_stand_and_crawl() {
+fn rigid_abductors_stand_and_crawl(engine: Engine) {
     let mut p = Plant::new(PlantConfig {
         rigid_abductors: true,
-        ..Default::default()
+        ..base(engine)
     })
     .unwrap();
     let s0 = p.sense();
@@ -458,11 +492,10 @@ fn per_leg_multibodies_behave_like_one_multibody() {
     assert!(t1 == t2, "two per-leg plants differ");
 }
 
-#[test]
-fn servo_respects_the_speed_limit() {
+fn servo_respects_the_speed_limit(engine: Engine) {
     // A 70 deg knee step and a 57 deg hip step on the lifted robot. The servo reference ramps
     // at the URDF speed limit, so the joints cannot arrive sooner than distance / max speed.
-    let mut p = lifted();
+    let mut p = lifted(engine);
     let mut t = JointTargets::standing(KNEE);
     let knee_goal = 100f64.to_radians();
     t.knee = [knee_goal; 4];
@@ -519,9 +552,8 @@ fn servo_respects_the_speed_limit() {
     }
 }
 
-#[test]
-fn collapsing_robot_is_reported_as_a_fall() {
-    let mut p = Plant::new(PlantConfig::default()).unwrap();
+fn collapsing_robot_is_reported_as_a_fall(engine: Engine) {
+    let mut p = Plant::new(base(engine)).unwrap();
     let m = evaluate(&mut p, 12.0, &MetricsConfig::default(), |_, t| {
         // Knees fully flexed: the trunk sinks onto the ground.
         t.knee = [127f64.to_radians(); 4];
@@ -564,4 +596,60 @@ fn motor_constraint_servo_also_stands_and_tracks() {
     let rms = sine_rms(&mut lifted);
     eprintln!("motor constraint lifted RMS (deg): {rms:?}");
     assert!(rms.iter().all(|&r| r < 2.0), "{rms:?}");
+}
+
+/// The tree engine against Rapier on the same robot and commands: the same standing pose, and
+/// the crude crawl's velocity, vibration and WSM close (the contact models differ: Rapier's
+/// contacts are slightly soft, a loaded paw sinks about 0.1 mm, the tree's are rigid).
+#[test]
+fn tree_engine_agrees_with_rapier() {
+    let stand = |engine: Engine| {
+        let mut p = Plant::new(base(engine)).unwrap();
+        for _ in 0..12_000 {
+            p.step().unwrap();
+        }
+        p.sense()
+    };
+    let (r, t) = (stand(Engine::Rapier), stand(Engine::Tree));
+    eprintln!(
+        "standing z {:.5} / {:.5} m, pitch {:.3} / {:.3} deg (Rapier / tree)",
+        r.trunk_position[2],
+        t.trunk_position[2],
+        r.orientation[1].to_degrees(),
+        t.orientation[1].to_degrees()
+    );
+    assert!((r.trunk_position[2] - t.trunk_position[2]).abs() < 5e-4);
+    assert!((r.orientation[1] - t.orientation[1]).abs().to_degrees() < 0.1);
+    for leg in 0..4 {
+        for k in 0..2 {
+            assert!((r.paw_position[leg][k] - t.paw_position[leg][k]).abs() < 5e-4);
+        }
+    }
+    let walk = |engine: Engine| {
+        let mut p = Plant::new(base(engine)).unwrap();
+        evaluate(&mut p, 12.0, &MetricsConfig::default(), crawl).unwrap()
+    };
+    let (mr, mt) = (walk(Engine::Rapier), walk(Engine::Tree));
+    eprintln!("crawl Rapier: {mr:?}\ncrawl tree: {mt:?}");
+    assert!(mt.fall.is_none());
+    let rel = |a: f64, b: f64| (a / b - 1.0).abs();
+    // Measured: velocity +3.3 %, vibration +8 %, WSM +0.3 mm.
+    assert!(
+        rel(mt.velocity, mr.velocity) < 0.1,
+        "velocity {} vs {}",
+        mt.velocity,
+        mr.velocity
+    );
+    assert!(
+        rel(mt.vibration, mr.vibration) < 0.2,
+        "vibration {} vs {}",
+        mt.vibration,
+        mr.vibration
+    );
+    assert!(
+        (mt.wsm_mean - mr.wsm_mean).abs() < 1.5,
+        "WSM {} vs {}",
+        mt.wsm_mean,
+        mr.wsm_mean
+    );
 }

@@ -171,6 +171,34 @@ fn bad_config_is_rejected() {
         let e = Plant::new(cfg).err().expect("must fail");
         assert!(matches!(e, PlantError::InvalidConfig(_)), "{e}");
     }
+    // Options of one engine asked of the other, and bad tree settings, name what to change.
+    let tree = |cfg: PlantConfig| {
+        Plant::new(PlantConfig {
+            engine: sim::plant::Engine::Tree,
+            ..cfg
+        })
+        .err()
+        .expect("must fail")
+        .to_string()
+    };
+    let e = tree(PlantConfig {
+        per_leg_multibodies: true,
+        ..Default::default()
+    });
+    assert!(e.contains("per_leg_multibodies is a Rapier option"), "{e}");
+    let e = tree(PlantConfig {
+        servo_model: sim::plant::ServoModel::MotorConstraint,
+        ..Default::default()
+    });
+    assert!(e.contains("MotorConstraint is a Rapier option"), "{e}");
+    let e = tree(PlantConfig {
+        tree: sim::plant::TreeConfig {
+            erp: 2.0,
+            ..Default::default()
+        },
+        ..Default::default()
+    });
+    assert!(e.contains("tree.erp = 2"), "{e}");
 }
 
 #[test]

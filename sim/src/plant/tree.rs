@@ -32,17 +32,21 @@
 // Index loops over dofs, rows and links read better than zipped iterators here.
 #![allow(clippy::needless_range_loop)]
 
-use nalgebra::{Matrix3, Rotation3, Unit, UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, Matrix6, Rotation3, Unit, UnitQuaternion, Vector3, Vector6};
 use rapier3d_urdf::urdf_rs::{Geometry, JointType, Robot};
 
 type V = Vector3<f64>;
 type M = Matrix3<f64>;
+type M6 = Matrix6<f64>;
+type V6 = Vector6<f64>;
 
 /// Settings of the tree simulator (part of [`super::PlantConfig`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TreeConfig {
-    /// Projected Gauss-Seidel sweeps over the contact and limit rows per step. Default 20
-    /// (warm started; the standing and crawl results do not change beyond 10).
+    /// Projected Gauss-Seidel sweeps over the contact and limit rows per step. Default 10.
+    /// Warm started from the previous step, so few are needed: on the crude crawl, 3, 5, 10,
+    /// 20 and 40 sweeps give velocities within 0.4 % and vibrations within 1.2 % of each other;
+    /// each sweep costs about 0.1 us.
     pub pgs_iterations: usize,
     /// Fraction of a contact's penetration (or a joint's limit violation) corrected per step
     /// (Baumgarte). Default 0.2.
@@ -57,7 +61,7 @@ pub struct TreeConfig {
 impl Default for TreeConfig {
     fn default() -> Self {
         Self {
-            pgs_iterations: 20,
+            pgs_iterations: 10,
             erp: 0.2,
             contact_margin: 0.005,
             limit_margin: 0.05,
@@ -161,6 +165,9 @@ pub struct TreeSim {
     nb: usize,
     /// Size of `u`.
     n: usize,
+    /// For each column of `u`, the column it hangs from in the tree (`NONE` for the first):
+    /// the trunk's six form a chain, a joint hangs from the joint above it or the trunk's last.
+    dof_parent: Vec<usize>,
     dt: f64,
     gravity: V,
     friction: f64,
@@ -181,7 +188,14 @@ pub struct TreeSim {
     alpha_b: Vec<V>,
     acc_b: Vec<V>,
     cols: Vec<(usize, V, V)>,
-    mass: Vec<f64>,
+    /// Composite spatial inertias and bias wrenches, per link.
+    ic: Vec<M6>,
+    wc: Vec<V6>,
+    /// Motion subspace (spatial axis) of each column of u.
+    motion: Vec<V6>,
+    /// The link each column of u moves (the root for the trunk's six).
+    dof_link: Vec<usize>,
+    /// Mass matrix plus implicit damping, factorized in place (`L' L`).
     chol: Vec<f64>,
     bias: Vec<f64>,
     rhs: Vec<f64>,
@@ -198,43 +212,65 @@ pub struct TreeSim {
     warm_limit: Vec<[f64; 2]>,
 }
 
-fn cholesky_in_place(a: &mut [f64], n: usize) -> bool {
-    for j in 0..n {
-        let mut d = a[j * n + j];
-        for k in 0..j {
-            d -= a[j * n + k] * a[j * n + k];
-        }
+/// No parent (`dof_parent` of a root degree of freedom).
+const NONE: usize = usize::MAX;
+
+/// Featherstone's LTL factorization `H = L' L` in place (RBDA, table 6.3): `L` lower triangular
+/// with the sparsity of the tree, no fill-in. `parent[k] < k` is the degree of freedom that
+/// `k` hangs from (`NONE` for the first). Reads only the entries of `H` between a degree of
+/// freedom and its ancestors; returns false if `H` is not positive definite.
+fn ltl_factor(h: &mut [f64], n: usize, parent: &[usize]) -> bool {
+    for k in (0..n).rev() {
+        let d = h[k * n + k];
         if d.is_nan() || d <= 0.0 {
             return false;
         }
-        let d = d.sqrt();
-        a[j * n + j] = d;
-        for i in j + 1..n {
-            let mut s = a[i * n + j];
-            for k in 0..j {
-                s -= a[i * n + k] * a[j * n + k];
+        let a = d.sqrt();
+        h[k * n + k] = a;
+        let mut i = parent[k];
+        while i != NONE {
+            h[k * n + i] /= a;
+            i = parent[i];
+        }
+        let mut i = parent[k];
+        while i != NONE {
+            let hki = h[k * n + i];
+            let mut j = i;
+            while j != NONE {
+                h[i * n + j] -= hki * h[k * n + j];
+                j = parent[j];
             }
-            a[i * n + j] = s / d;
+            i = parent[i];
         }
     }
     true
 }
 
-/// Solves `L L' x = b` in place (`L` lower triangle of `l`).
-fn cholesky_solve(l: &[f64], n: usize, x: &mut [f64]) {
-    for i in 0..n {
-        let mut s = x[i];
-        for k in 0..i {
-            s -= l[i * n + k] * x[k];
+/// Solves `L' z = b` in place (`b` becomes `z`).
+fn ltl_solve_lt(l: &[f64], n: usize, parent: &[usize], x: &mut [f64]) {
+    for k in (0..n).rev() {
+        x[k] /= l[k * n + k];
+        let xk = x[k];
+        if xk != 0.0 {
+            let mut i = parent[k];
+            while i != NONE {
+                x[i] -= l[k * n + i] * xk;
+                i = parent[i];
+            }
         }
-        x[i] = s / l[i * n + i];
     }
-    for i in (0..n).rev() {
-        let mut s = x[i];
-        for k in i + 1..n {
-            s -= l[k * n + i] * x[k];
+}
+
+/// Solves `L x = y` in place (`y` becomes `x`).
+fn ltl_solve_l(l: &[f64], n: usize, parent: &[usize], x: &mut [f64]) {
+    for k in 0..n {
+        let mut s = x[k];
+        let mut i = parent[k];
+        while i != NONE {
+            s -= l[k * n + i] * x[i];
+            i = parent[i];
         }
-        x[i] = s / l[i * n + i];
+        x[k] = s / l[k * n + k];
     }
 }
 
@@ -407,6 +443,35 @@ impl TreeSim {
         let nl = links.len();
         let nj = joint_order.len();
         let n = nb + nj;
+        let mut dof_parent = vec![NONE; n];
+        let mut dof_link = vec![0; n];
+        for (i, l) in links.iter().enumerate() {
+            if let Some(k) = l.joint {
+                dof_link[nb + k] = i;
+            }
+        }
+        for k in 1..nb {
+            dof_parent[k] = k - 1;
+        }
+        for l in &links {
+            if l.joint.is_some() {
+                let m = l.chain.len();
+                let (col, _) = l.chain[m - 1];
+                dof_parent[col] = if m >= 2 {
+                    l.chain[m - 2].0
+                } else if nb > 0 {
+                    nb - 1
+                } else {
+                    NONE
+                };
+                if dof_parent[col] != NONE && dof_parent[col] > col {
+                    return Err(TreeError(format!(
+                        "joint `{}` is listed before the joint it hangs from; list the driven joints parents first",
+                        joint_order[col - nb]
+                    )));
+                }
+            }
+        }
         let max_rows = 3 * points.len() + nj;
         let max_chain = links.iter().map(|l| l.chain.len()).max().unwrap_or(0);
         let mut sim = TreeSim {
@@ -414,6 +479,7 @@ impl TreeSim {
             limits,
             nb,
             n,
+            dof_parent,
             dt,
             gravity: V::new(0.0, 0.0, -super::STANDARD_GRAVITY),
             friction: ground.friction,
@@ -431,7 +497,10 @@ impl TreeSim {
             alpha_b: vec![V::zeros(); nl],
             acc_b: vec![V::zeros(); nl],
             cols: Vec::with_capacity(nb + max_chain),
-            mass: vec![0.0; n * n],
+            ic: vec![M6::zeros(); nl],
+            wc: vec![V6::zeros(); nl],
+            motion: vec![V6::zeros(); n],
+            dof_link,
             chol: vec![0.0; n * n],
             bias: vec![0.0; n],
             rhs: vec![0.0; n],
@@ -559,9 +628,8 @@ impl TreeSim {
                 }
             }
         }
-        // Mass matrix and bias forces.
-        self.mass.iter_mut().for_each(|x| *x = 0.0);
-        self.bias.iter_mut().for_each(|x| *x = 0.0);
+        // Spatial inertia (about the world origin, world axes, angular part first) and bias
+        // wrench of every link, then summed over subtrees (composite rigid bodies).
         for i in 0..self.links.len() {
             let (m, com, inertia) = {
                 let l = &self.links[i];
@@ -575,52 +643,97 @@ impl TreeSim {
             let a_c = self.acc_b[i] + self.alpha_b[i].cross(&r) + w.cross(&w.cross(&r));
             let force = (a_c - self.gravity) * m;
             let torque = iw * self.alpha_b[i] + w.cross(&(iw * w));
-            self.fill_cols(i, c);
-            for a in 0..self.cols.len() {
-                let (ia, la, wa) = self.cols[a];
-                let iwa = iw * wa;
-                self.bias[ia] += la.dot(&force) + wa.dot(&torque);
-                for b in 0..=a {
-                    let (ib, lb, wb) = self.cols[b];
-                    let e = m * la.dot(&lb) + wb.dot(&iwa);
-                    self.mass[ia * n + ib] += e;
-                    if ia != ib {
-                        self.mass[ib * n + ia] += e;
-                    }
+            let cx = c.cross_matrix();
+            let ic = &mut self.ic[i];
+            ic.fixed_view_mut::<3, 3>(0, 0)
+                .copy_from(&(iw - cx * cx * m));
+            ic.fixed_view_mut::<3, 3>(0, 3).copy_from(&(cx * m));
+            ic.fixed_view_mut::<3, 3>(3, 0)
+                .copy_from(&(cx.transpose() * m));
+            ic.fixed_view_mut::<3, 3>(3, 3)
+                .copy_from(&(M::identity() * m));
+            let wc = &mut self.wc[i];
+            wc.fixed_rows_mut::<3>(0)
+                .copy_from(&(torque + c.cross(&force)));
+            wc.fixed_rows_mut::<3>(3).copy_from(&force);
+        }
+        for i in (1..self.links.len()).rev() {
+            let p = self.links[i].parent.expect("only the root has no parent");
+            let (ici, wci) = (self.ic[i], self.wc[i]);
+            self.ic[p] += ici;
+            self.wc[p] += wci;
+        }
+        // Motion subspace of every column of u: (angular; linear velocity of the body point at
+        // the world origin).
+        for j in 0..n {
+            self.motion[j] = if j < nb {
+                let mut e = V::zeros();
+                e[j % 3] = 1.0;
+                if j < 3 {
+                    V6::new(0.0, 0.0, 0.0, e.x, e.y, e.z)
+                } else {
+                    let l = self.base_pos.cross(&e);
+                    V6::new(e.x, e.y, e.z, l.x, l.y, l.z)
                 }
+            } else {
+                let li = self.dof_link[j];
+                let s = self.axis_w[li];
+                let l = self.pos[li].cross(&s);
+                V6::new(s.x, s.y, s.z, l.x, l.y, l.z)
+            };
+        }
+        // Mass matrix entries between each column and its ancestors (all the LTL factorization
+        // reads): M_jk = S_k' IC_j S_j, IC_j the composite inertia below column j; bias
+        // b_j = S_j' (composite bias wrench).
+        for j in 0..n {
+            let li = self.dof_link[j];
+            let f = self.ic[li] * self.motion[j];
+            self.bias[j] = self.motion[j].dot(&self.wc[li]);
+            let mut k = j;
+            while k != NONE {
+                let e = self.motion[k].dot(&f);
+                self.chol[j * n + k] = e;
+                self.chol[k * n + j] = e;
+                k = self.dof_parent[k];
             }
         }
-        // Free velocity: (M + h D) u_free = M u + h (tau - b).
+        // Free velocity: (M + h D) (u_free - u) = h (tau - b) - h D u.
         for r in 0..n {
-            let mut s = 0.0;
-            for c in 0..n {
-                s += self.mass[r * n + c] * self.u[c];
-            }
-            let t = if r >= nb { tau[r - nb] } else { 0.0 };
-            self.rhs[r] = s + h * (t - self.bias[r]);
+            self.rhs[r] = if r >= nb {
+                let k = r - nb;
+                h * (tau[k] - self.bias[r] - damp[k] * self.u[r])
+            } else {
+                -h * self.bias[r]
+            };
         }
-        self.chol.copy_from_slice(&self.mass);
         for k in 0..self.q.len() {
             self.chol[(nb + k) * n + nb + k] += h * damp[k];
         }
-        if !cholesky_in_place(&mut self.chol, n) {
+        if !ltl_factor(&mut self.chol, n, &self.dof_parent) {
             return false;
         }
-        self.u_free.copy_from_slice(&self.rhs);
-        cholesky_solve(&self.chol, n, &mut self.u_free);
+        ltl_solve_lt(&self.chol, n, &self.dof_parent, &mut self.rhs);
+        ltl_solve_l(&self.chol, n, &self.dof_parent, &mut self.rhs);
+        for c in 0..n {
+            self.u_free[c] = self.u[c] + self.rhs[c];
+        }
 
         let rows = self.build_rows();
         self.solve_rows(rows);
 
-        // u+ = u_free + A^-1 J' lambda; then positions.
-        self.u.copy_from_slice(&self.u_free);
+        // u+ = u_free + A^-1 J' lambda = u_free + L^-1 (sum of z_r lambda_r); then positions.
+        self.rhs.iter_mut().for_each(|x| *x = 0.0);
         for r in 0..rows {
             let l = self.lambda[r];
             if l != 0.0 {
                 for c in 0..n {
-                    self.u[c] += self.y[r * n + c] * l;
+                    self.rhs[c] += self.y[r * n + c] * l;
                 }
             }
+        }
+        ltl_solve_l(&self.chol, n, &self.dof_parent, &mut self.rhs);
+        for c in 0..n {
+            self.u[c] = self.u_free[c] + self.rhs[c];
         }
         for r in 0..rows {
             let l = self.lambda[r];
@@ -727,10 +840,11 @@ impl TreeSim {
         if rows == 0 {
             return;
         }
+        // z_r = L^-T J_r' (kept in `y`), so that W = J A^-1 J' = Z' Z.
         for r in 0..rows {
             let y = &mut self.y[r * n..(r + 1) * n];
             y.copy_from_slice(&self.jrows[r * n..(r + 1) * n]);
-            cholesky_solve(&self.chol, n, y);
+            ltl_solve_lt(&self.chol, n, &self.dof_parent, y);
         }
         for r in 0..rows {
             let jr = &self.jrows[r * n..(r + 1) * n];
@@ -738,11 +852,12 @@ impl TreeSim {
             for c in 0..n {
                 vf += jr[c] * self.u_free[c];
             }
+            let yr = &self.y[r * n..(r + 1) * n];
             for s in 0..=r {
                 let ys = &self.y[s * n..(s + 1) * n];
                 let mut e = 0.0;
                 for c in 0..n {
-                    e += jr[c] * ys[c];
+                    e += yr[c] * ys[c];
                 }
                 self.w[r * rows + s] = e;
                 self.w[s * rows + r] = e;
@@ -785,16 +900,19 @@ impl TreeSim {
                             self.w[a * rows + b],
                             self.w[b * rows + b],
                         );
-                        let det = w11 * w22 - w12 * w12;
+                        // One scalar step for both directions (1 / the largest eigenvalue of
+                        // the 2x2 block), then the projection onto the friction disk: its fixed
+                        // points are Coulomb's law, a sliding contact's impulse opposing its
+                        // slip. (A 2x2 block solve before the projection would rotate the impulse
+                        // away from the slip whenever the block is not isotropic.)
+                        let half = 0.5 * (w11 + w22);
+                        let top = half + (0.25 * (w11 - w22).powi(2) + w12 * w12).sqrt();
+                        if top <= 0.0 {
+                            continue;
+                        }
                         let (v1, v2) = (self.vrow[a], self.vrow[b]);
-                        let (mut l1, mut l2) = if det > 1e-12 * (w11 * w22).max(1e-300) {
-                            (
-                                self.lambda[a] - (w22 * v1 - w12 * v2) / det,
-                                self.lambda[b] - (w11 * v2 - w12 * v1) / det,
-                            )
-                        } else {
-                            (self.lambda[a] - v1 / w11, self.lambda[b] - v2 / w22)
-                        };
+                        let mut l1 = self.lambda[a] - v1 / top;
+                        let mut l2 = self.lambda[b] - v2 / top;
                         let norm = (l1 * l1 + l2 * l2).sqrt();
                         if norm > limit {
                             let s = if norm > 0.0 { limit / norm } else { 0.0 };
@@ -872,6 +990,20 @@ impl TreeSim {
             e += 0.5 * l.mass * vc.norm_squared() + 0.5 * self.omega[i].dot(&(iw * self.omega[i]));
         }
         e
+    }
+
+    /// Linear momentum (kg m/s) and angular momentum about the centre of mass (kg m^2/s).
+    pub fn momentum(&self) -> (V, V) {
+        let c = self.com();
+        let (mut p, mut l) = (V::zeros(), V::zeros());
+        for (i, link) in self.links.iter().enumerate() {
+            let r = self.rot[i] * link.com;
+            let vc = self.vel[i] + self.omega[i].cross(&r);
+            let iw = self.rot[i] * link.inertia * self.rot[i].transpose();
+            p += vc * link.mass;
+            l += (self.pos[i] + r - c).cross(&(vc * link.mass)) + iw * self.omega[i];
+        }
+        (p, l)
     }
 
     /// Potential energy in gravity (J), for tests.
