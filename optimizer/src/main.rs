@@ -29,7 +29,7 @@ use sim::plant::PlantConfig;
     about = "Optimize the crawl gait of a CPG FMU on a simulated Sony AIBO ERS-7",
     long_about = "Runs a genetic algorithm (SBX crossover, polynomial mutation, bound projection) over the 7 CPG \
 parameters muFL, OFL, muHL, OHL, omega_sw, KFL, KHL of an FMI 2.0 Co-Simulation FMU. Every chromosome is \
-co-simulated with a Rapier model of the ERS-7 at 1 ms and scored by velocity, vibration and stability margin. \
+co-simulated with a model of the ERS-7 (Rapier, or with --engine tree our faster tree simulator) at 1 ms and scored by velocity, vibration and stability margin. \
 Constraints on the posture are handled by repair or by Deb's tournament rules.\n\nExample: optimizer --fmu \
 target/fmu/cpg.fmu --method both --runs 30 --seed-gait",
     args_conflicts_with_subcommands = true

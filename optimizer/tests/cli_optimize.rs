@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use optimizer::ga::{ConstraintHandling, Objective};
 use optimizer::gait::PARAMETERS;
-use optimizer::session::Checkpoint;
+use optimizer::session::{Checkpoint, PlantEngine};
 use sim::fmi::{Fmu, StartValue};
 
 const GENERATIONS_HEADER: [&str; 9] = [
@@ -720,5 +720,42 @@ fn resume_with_more_runs_extends_a_finished_session() {
         Checkpoint::load(&mid).unwrap().settings.runs,
         1,
         "checkpoint untouched"
+    );
+}
+
+/// `--engine tree` is kept in the session: the summary names it, a halted run resumes on it to
+/// the uninterrupted result, and the result differs from Rapier's (the engine is really used).
+#[test]
+fn tree_engine_session_keeps_its_engine_across_resume() {
+    let fmu = cpg_fmu();
+    let fmu = fmu.to_str().unwrap();
+    let full = scratch("tree_full");
+    optimizer_ok(&repro_args(
+        fmu,
+        full.to_str().unwrap(),
+        &["--engine", "tree"],
+    ));
+    let ck = Checkpoint::load(&full).unwrap();
+    assert_eq!(ck.settings.engine, PlantEngine::Tree);
+    let summary = std::fs::read_to_string(full.join("summary.md")).unwrap();
+    assert!(summary.contains("tree physics engine"), "{summary}");
+    let halted = scratch("tree_halted");
+    let h = halted.to_str().unwrap();
+    optimizer_ok(&repro_args(
+        fmu,
+        h,
+        &["--engine", "tree", "--halt-after", "2"],
+    ));
+    assert!(Checkpoint::load(&halted).unwrap().current.is_some());
+    optimizer_ok(&["--resume", h]);
+    assert_eq!(
+        csv_without_wall_time(&full),
+        csv_without_wall_time(&halted),
+        "resumed tree session differs"
+    );
+    assert_ne!(
+        csv_without_wall_time(&full),
+        csv_without_wall_time(reference()),
+        "the tree engine gave Rapier's result"
     );
 }

@@ -1,12 +1,12 @@
 //! Plant step benchmark: microseconds per 1 ms step and real-time factor, standing and crawling,
-//! for several solver iteration counts. Run with `cargo bench -p sim --bench plant_step`.
+//! for both engines and the faster plant variants. Run with `cargo bench -p sim --bench plant_step`.
 //! Prints one line per case; the default configuration is marked.
 
 #![allow(clippy::needless_range_loop)]
 
 use std::time::Instant;
 
-use sim::plant::{JointTargets, Plant, PlantConfig};
+use sim::plant::{Engine, JointTargets, Plant, PlantConfig};
 
 #[path = "../tests/support/crawl.rs"]
 mod crawl;
@@ -38,35 +38,52 @@ fn main() {
     let def = PlantConfig::default();
     let secs = 12.0;
     println!("plant_step: {secs} s simulated per case, dt = 1 ms, best of 2 runs after a warm-up");
-    // (solver iterations, PGS iterations, rigid abductors, per-leg multibodies)
-    let cases = [
+    let with = |f: &dyn Fn(&mut PlantConfig)| {
+        let mut c = PlantConfig::default();
+        f(&mut c);
+        c
+    };
+    let cases: Vec<(&str, PlantConfig)> = vec![
+        ("default (Rapier, single multibody)", def.clone()),
+        ("tree engine", with(&|c| c.engine = Engine::Tree)),
         (
-            def.solver_iterations,
-            def.pgs_iterations,
-            def.rigid_abductors,
-            def.per_leg_multibodies,
+            "tree engine, rigid abductors",
+            with(&|c| {
+                c.engine = Engine::Tree;
+                c.rigid_abductors = true
+            }),
         ),
-        (1, 2, false, true),
-        (1, 4, false, true),
-        (1, 2, true, true),
-        (1, 2, false, false),
-        (1, 2, true, false),
+        (
+            "Rapier per-leg multibodies",
+            with(&|c| c.per_leg_multibodies = true),
+        ),
+        (
+            "Rapier per-leg multibodies, 4 PGS",
+            with(&|c| {
+                c.per_leg_multibodies = true;
+                c.pgs_iterations = 4
+            }),
+        ),
+        (
+            "Rapier per-leg + rigid abductors",
+            with(&|c| {
+                c.per_leg_multibodies = true;
+                c.rigid_abductors = true
+            }),
+        ),
+        (
+            "Rapier rigid abductors",
+            with(&|c| c.rigid_abductors = true),
+        ),
     ];
     // PLANT_STEP_CASE=i runs only case i (for profiling).
     let only: Option<usize> = std::env::var("PLANT_STEP_CASE")
         .ok()
         .and_then(|v| v.parse().ok());
-    for (i, (iters, pgs, rigid, per_leg)) in cases.into_iter().enumerate() {
+    for (i, (label, cfg)) in cases.into_iter().enumerate() {
         if only.is_some_and(|o| o != i) {
             continue;
         }
-        let cfg = PlantConfig {
-            solver_iterations: iters,
-            pgs_iterations: pgs,
-            rigid_abductors: rigid,
-            per_leg_multibodies: per_leg,
-            ..Default::default()
-        };
         let mut p = Plant::new(cfg).expect("plant builds");
         for (name, walk) in [("standing", false), ("crawl", true)] {
             let _ = run(&mut p, 1.0, walk);
@@ -74,8 +91,7 @@ fn main() {
             let b = run(&mut p, secs, walk);
             let best = if a.0 < b.0 { a } else { b };
             println!(
-                "solver {iters} pgs {pgs} rigid_abductors {rigid:5} per_leg {per_leg:5}{} {name:9}: {:7.1} us/step  real-time factor {:6.1}  (final z {:.4} m, x {:+.4} m)",
-                if i == 0 { " (default)" } else { "          " },
+                "{i}: {label:36} {name:9}: {:7.1} us/step  real-time factor {:6.1}  (final z {:.4} m, x {:+.4} m)",
                 best.0,
                 1000.0 / best.0,
                 best.1,
