@@ -1,6 +1,7 @@
 //! `sim`: everything between a CPG FMU and a gait's metrics.
 //!
-//! - [`plant`]: the Sony AIBO ERS-7 as a Rapier multibody with position servos and sensors;
+//! - [`plant`]: the Sony AIBO ERS-7 with position servos and sensors, simulated by Rapier (a
+//!   multibody) or by our faster reduced-coordinate tree simulator ([`plant::tree`]);
 //! - [`metrics`]: velocity, vibration, stability margins and falls from the plant's sensor samples;
 //! - [`fmi`]: an FMI 2.0 Co-Simulation importer (safe unzip, model description, dlopen, safe instances);
 //! - [`master`]: the 1 ms co-simulation loop joining an FMU instance and a plant.

@@ -1,6 +1,10 @@
-//! The Sony AIBO ERS-7 plant: the URDF model simulated by Rapier as one multibody (reduced
-//! coordinates) on a flat ground, with a position servo on every joint and the sensors the
-//! paper's robot would read.
+//! The Sony AIBO ERS-7 plant: the URDF model on a flat ground, with a position servo on every
+//! joint and the sensors the paper's robot would read, simulated by one of two engines
+//! ([`Engine`]): Rapier as one multibody (reduced coordinates; the default,
+//! `rapier_engine.rs`), or our reduced-coordinate tree simulator ([`tree`], `tree_engine.rs`),
+//! the same physics 10-14x faster. The engines sit behind a small private `Dynamics` trait; this
+//! module owns what they share: targets, the servo references and their speed limit, the servo
+//! law's spring deflection, time and the sensors.
 //!
 //! Build a [`Plant`] once with [`Plant::new`] (this parses the URDF), then for every evaluation
 //! call [`Plant::reset`], and in a loop [`Plant::set_targets`] and [`Plant::step`] (1 ms by
@@ -11,8 +15,8 @@
 //! swings it backward, J2 positive abducts outward, J3 positive flexes the knee.
 //!
 //! The servo on every joint is a PD controller, kp (ref - q) + kd (vref - v), by default
-//! ([`ServoModel::ImplicitSpring`]) realised as a multibody joint spring plus joint damping that
-//! Rapier integrates implicitly, its spring torque capped at the joint's URDF `effort`
+//! ([`ServoModel::ImplicitSpring`]) realised as a joint spring plus joint damping that the
+//! engine integrates implicitly, its spring torque capped at the joint's URDF `effort`
 //! (5.4542 N m on the ERS-7). The ERS-7 speed limit (URDF `velocity`) is respected by ramping
 //! the servo's internal reference towards the commanded target at most at that speed, with the
 //! ramp's velocity as the servo's velocity reference. Rapier's default multibody damping is
