@@ -202,6 +202,9 @@ pub struct TreeSim {
     u_free: Vec<f64>,
     jrows: Vec<f64>,
     y: Vec<f64>,
+    /// Per row, the indices of the non-zeros of its `y` (`zlen` of them).
+    zpat: Vec<usize>,
+    zlen: Vec<usize>,
     w: Vec<f64>,
     target: Vec<f64>,
     kind: Vec<RowKind>,
@@ -507,6 +510,8 @@ impl TreeSim {
             u_free: vec![0.0; n],
             jrows: vec![0.0; max_rows * n],
             y: vec![0.0; max_rows * n],
+            zpat: vec![0; max_rows * n],
+            zlen: vec![0; max_rows],
             w: vec![0.0; max_rows * max_rows],
             target: vec![0.0; max_rows],
             kind: Vec::with_capacity(max_rows),
@@ -726,7 +731,7 @@ impl TreeSim {
         for r in 0..rows {
             let l = self.lambda[r];
             if l != 0.0 {
-                for c in 0..n {
+                for &c in &self.zpat[r * n..r * n + self.zlen[r]] {
                     self.rhs[c] += self.y[r * n + c] * l;
                 }
             }
@@ -841,10 +846,22 @@ impl TreeSim {
             return;
         }
         // z_r = L^-T J_r' (kept in `y`), so that W = J A^-1 J' = Z' Z.
+        // z_r is non-zero only on the trunk's columns and the row's own chain of joints: keep
+        // the indices of its non-zeros, so that the products below skip exact zeros (which
+        // leaves every sum bit for bit what the dense loop gives).
         for r in 0..rows {
             let y = &mut self.y[r * n..(r + 1) * n];
             y.copy_from_slice(&self.jrows[r * n..(r + 1) * n]);
             ltl_solve_lt(&self.chol, n, &self.dof_parent, y);
+            let pat = &mut self.zpat[r * n..(r + 1) * n];
+            let mut len = 0;
+            for c in 0..n {
+                if y[c] != 0.0 {
+                    pat[len] = c;
+                    len += 1;
+                }
+            }
+            self.zlen[r] = len;
         }
         for r in 0..rows {
             let jr = &self.jrows[r * n..(r + 1) * n];
@@ -853,10 +870,11 @@ impl TreeSim {
                 vf += jr[c] * self.u_free[c];
             }
             let yr = &self.y[r * n..(r + 1) * n];
+            let pat = &self.zpat[r * n..r * n + self.zlen[r]];
             for s in 0..=r {
                 let ys = &self.y[s * n..(s + 1) * n];
                 let mut e = 0.0;
-                for c in 0..n {
+                for &c in pat {
                     e += yr[c] * ys[c];
                 }
                 self.w[r * rows + s] = e;
