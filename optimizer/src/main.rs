@@ -203,26 +203,8 @@ struct PlantFlags {
     #[arg(long)]
     per_leg_multibodies: bool,
     /// Physics engine: rapier (Rapier multibody) or tree (our reduced-coordinate simulator, several times faster; see models/README.md).
-    #[arg(long, value_enum, default_value_t = EngineArg::Rapier)]
-    engine: EngineArg,
-}
-
-/// The plant's physics engine.
-#[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
-enum EngineArg {
-    /// Rapier 0.36 multibody.
-    Rapier,
-    /// The reduced-coordinate tree simulator written for this robot.
-    Tree,
-}
-
-impl EngineArg {
-    fn stored(self) -> PlantEngine {
-        match self {
-            EngineArg::Rapier => PlantEngine::Rapier,
-            EngineArg::Tree => PlantEngine::Tree,
-        }
-    }
+    #[arg(long, value_enum, default_value_t = PlantEngine::Rapier)]
+    engine: PlantEngine,
 }
 
 fn parse_assignments(items: &[String]) -> Result<Vec<(String, f64)>> {
@@ -261,7 +243,7 @@ fn evaluator(
     let plant = PlantConfig {
         rigid_abductors: flags.rigid_abductors,
         per_leg_multibodies: flags.per_leg_multibodies,
-        engine: flags.engine.stored().to_sim(),
+        engine: flags.engine.to_sim(),
         ..PlantConfig::default()
     };
     let ev = GaitEvaluator::new(fmu, plant, master, Fitness::default(), threads)?;
@@ -333,7 +315,7 @@ fn optimize(a: OptimizeArgs) -> Result<()> {
                 fixed: parse_assignments(&a.set)?,
                 rigid_abductors: a.plant.rigid_abductors,
                 per_leg_multibodies: a.plant.per_leg_multibodies,
-                engine: a.plant.engine.stored(),
+                engine: a.plant.engine,
             }),
         )
     };
@@ -346,10 +328,7 @@ fn optimize(a: OptimizeArgs) -> Result<()> {
         PlantFlags {
             rigid_abductors: ck.settings.rigid_abductors,
             per_leg_multibodies: ck.settings.per_leg_multibodies,
-            engine: match ck.settings.engine {
-                PlantEngine::Rapier => EngineArg::Rapier,
-                PlantEngine::Tree => EngineArg::Tree,
-            },
+            engine: ck.settings.engine,
         },
     )?;
     if ck.settings.bounds.is_empty() {
@@ -593,7 +572,7 @@ fn bench(a: BenchArgs) -> Result<()> {
             seed_gait: false,
             rigid_abductors: a.plant.rigid_abductors,
             per_leg_multibodies: a.plant.per_leg_multibodies,
-            engine: a.plant.engine.stored(),
+            engine: a.plant.engine,
             bounds: ev
                 .parameter_specs()
                 .iter()

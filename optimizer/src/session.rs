@@ -49,11 +49,12 @@ pub struct Settings {
     pub engine: PlantEngine,
 }
 
-/// The plant's physics engine, as stored in a session (see [`sim::plant::Engine`]).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+/// The plant's physics engine, as chosen on the command line (`--engine`) and stored in a
+/// session (see [`sim::plant::Engine`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum PlantEngine {
-    /// Rapier multibody (the default).
+    /// Rapier 0.36 multibody (the default).
     #[default]
     Rapier,
     /// The reduced-coordinate tree simulator written for this robot (several times faster).

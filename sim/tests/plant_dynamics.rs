@@ -24,6 +24,21 @@ fn lifted(engine: Engine) -> Plant {
     .expect("plant builds")
 }
 
+/// A fresh plant of `cfg` left standing at its initial pose for 12 s: its sensors then.
+fn stand_12_s(cfg: PlantConfig) -> Sensors {
+    let mut p = Plant::new(cfg).unwrap();
+    for _ in 0..12_000 {
+        p.step().unwrap();
+    }
+    p.sense()
+}
+
+/// The metrics of the crude crawl on a fresh plant of `cfg` over 12 s.
+fn crawl_12_s(cfg: PlantConfig) -> sim::metrics::GaitMetrics {
+    let mut p = Plant::new(cfg).unwrap();
+    evaluate(&mut p, 12.0, &MetricsConfig::default(), crawl).unwrap()
+}
+
 /// Runs each listed test once per engine: `rapier::name` and `tree::name`.
 macro_rules! on_both_engines {
     ($($name:ident),* $(,)?) => {
@@ -416,14 +431,7 @@ fn per_leg_multibodies_behave_like_one_multibody() {
         per_leg_multibodies: true,
         ..Default::default()
     };
-    let stand = |cfg: &PlantConfig| {
-        let mut p = Plant::new(cfg.clone()).unwrap();
-        for _ in 0..12_000 {
-            p.step().unwrap();
-        }
-        p.sense()
-    };
-    let (a, b) = (stand(&single), stand(&split));
+    let (a, b) = (stand_12_s(single.clone()), stand_12_s(split.clone()));
     eprintln!(
         "standing z {:.5} / {:.5} m, pitch {:.3} / {:.3} deg (single / per leg)",
         a.trunk_position[2],
@@ -435,11 +443,7 @@ fn per_leg_multibodies_behave_like_one_multibody() {
     assert!((a.orientation[1] - b.orientation[1]).abs().to_degrees() < 0.1);
     assert_eq!(b.paw_contact, [true; 4]);
 
-    let crawl_metrics = |cfg: &PlantConfig| {
-        let mut p = Plant::new(cfg.clone()).unwrap();
-        evaluate(&mut p, 12.0, &MetricsConfig::default(), crawl).unwrap()
-    };
-    let (ma, mb) = (crawl_metrics(&single), crawl_metrics(&split));
+    let (ma, mb) = (crawl_12_s(single.clone()), crawl_12_s(split.clone()));
     eprintln!("crawl single: {ma:?}\ncrawl per leg: {mb:?}");
     assert!(mb.fall.is_none());
     assert!(
@@ -603,14 +607,10 @@ fn motor_constraint_servo_also_stands_and_tracks() {
 /// contacts are slightly soft, a loaded paw sinks about 0.1 mm, the tree's are rigid).
 #[test]
 fn tree_engine_agrees_with_rapier() {
-    let stand = |engine: Engine| {
-        let mut p = Plant::new(base(engine)).unwrap();
-        for _ in 0..12_000 {
-            p.step().unwrap();
-        }
-        p.sense()
-    };
-    let (r, t) = (stand(Engine::Rapier), stand(Engine::Tree));
+    let (r, t) = (
+        stand_12_s(base(Engine::Rapier)),
+        stand_12_s(base(Engine::Tree)),
+    );
     eprintln!(
         "standing z {:.5} / {:.5} m, pitch {:.3} / {:.3} deg (Rapier / tree)",
         r.trunk_position[2],
@@ -625,11 +625,10 @@ fn tree_engine_agrees_with_rapier() {
             assert!((r.paw_position[leg][k] - t.paw_position[leg][k]).abs() < 5e-4);
         }
     }
-    let walk = |engine: Engine| {
-        let mut p = Plant::new(base(engine)).unwrap();
-        evaluate(&mut p, 12.0, &MetricsConfig::default(), crawl).unwrap()
-    };
-    let (mr, mt) = (walk(Engine::Rapier), walk(Engine::Tree));
+    let (mr, mt) = (
+        crawl_12_s(base(Engine::Rapier)),
+        crawl_12_s(base(Engine::Tree)),
+    );
     eprintln!("crawl Rapier: {mr:?}\ncrawl tree: {mt:?}");
     assert!(mt.fall.is_none());
     let rel = |a: f64, b: f64| (a / b - 1.0).abs();

@@ -49,7 +49,7 @@ pub(super) struct RapierEngine {
     trunk: RigidBodyHandle,
     /// Every body making up the trunk (one, or the four quarters).
     trunk_parts: Vec<RigidBodyHandle>,
-    /// `[leg][joint]`, `None` for a rigid abductor.
+    /// `[leg][joint]`, `None` exactly for the joints that are not driven (rigid abductors).
     joints: [[Option<RapierJoint>; 3]; 4],
     slots: [[JointSlot; 3]; 4],
     paw_body: [RigidBodyHandle; 4],
@@ -328,10 +328,10 @@ impl RapierEngine {
             .collect();
         for leg in 0..4 {
             for j in 0..3 {
-                let (slot, rj) = match (self.slots[leg][j], self.joints[leg][j]) {
-                    (s, Some(rj)) if s.active => (s, rj),
-                    _ => continue,
+                let Some(rj) = self.joints[leg][j] else {
+                    continue;
                 };
+                let slot = self.slots[leg][j];
                 let k = self
                     .multibodies
                     .iter()
@@ -407,10 +407,10 @@ impl RapierEngine {
         // Servo motors at the initial pose.
         for leg in 0..4 {
             for j in 0..3 {
-                let (slot, rj) = match (self.slots[leg][j], self.joints[leg][j]) {
-                    (s, Some(rj)) if s.active => (s, rj),
-                    _ => continue,
+                let Some(rj) = self.joints[leg][j] else {
+                    continue;
                 };
+                let slot = self.slots[leg][j];
                 let mb = w
                     .multibodies
                     .get_multibody_mut(rj.multibody)
@@ -455,10 +455,10 @@ impl Dynamics for RapierEngine {
     fn step(&mut self, refs: &[[f64; 3]; 4], vrefs: &[[f64; 3]; 4]) -> Result<(), &'static str> {
         for leg in 0..4 {
             for j in 0..3 {
-                let (s, rj) = match (self.slots[leg][j], self.joints[leg][j]) {
-                    (s, Some(rj)) if s.active => (s, rj),
-                    _ => continue,
+                let Some(rj) = self.joints[leg][j] else {
+                    continue;
                 };
+                let s = self.slots[leg][j];
                 let mb = self
                     .world
                     .multibodies

@@ -526,11 +526,6 @@ impl TreeSim {
         Ok(sim)
     }
 
-    /// Number of driven joints.
-    pub fn joints(&self) -> usize {
-        self.q.len()
-    }
-
     /// Puts the tree at rest in a state: root pose and joint angles; forgets the warm start.
     pub fn set_state(&mut self, base_pos: V, base_rot: UnitQuaternion<f64>, q: &[f64]) {
         self.base_pos = base_pos;

@@ -15,8 +15,6 @@ type V = Vector3<f64>;
 /// The robot as a tree of links.
 pub(super) struct TreeEngine {
     sim: TreeSim,
-    dt: f64,
-    joint_damping: f64,
     slots: [[JointSlot; 3]; 4],
     /// `[leg][joint]` -> index of the joint in the tree (`None` for a rigid abductor).
     index: [[Option<usize>; 3]; 4],
@@ -25,7 +23,9 @@ pub(super) struct TreeEngine {
     initial_pos: V,
     initial_rot: UnitQuaternion<f64>,
     initial_q: Vec<f64>,
+    /// Joint torques of the current step (the servos' explicit spring part).
     tau: Vec<f64>,
+    /// Implicit joint damping per joint: `dt kp + kd + joint_damping`, constant.
     damp: Vec<f64>,
 }
 
@@ -95,10 +95,17 @@ impl TreeEngine {
         };
         sim.set_state(initial_pos, initial_rot, &initial_q);
         let n = names.len();
+        let mut damp = vec![0.0; n];
+        for leg in 0..4 {
+            for j in 0..3 {
+                if let Some(k) = index[leg][j] {
+                    let g = slots[leg][j].gains;
+                    damp[k] = cfg.dt * g.kp + g.kd + cfg.joint_damping;
+                }
+            }
+        }
         Ok(TreeEngine {
             sim,
-            dt: cfg.dt,
-            joint_damping: cfg.joint_damping,
             slots: *slots,
             index,
             paw_link,
@@ -107,7 +114,7 @@ impl TreeEngine {
             initial_rot,
             initial_q,
             tau: vec![0.0; n],
-            damp: vec![0.0; n],
+            damp,
         })
     }
 }
@@ -126,9 +133,9 @@ impl Dynamics for TreeEngine {
                 };
                 let s = self.slots[leg][j];
                 let e = s.spring_error(self.sim.q(k), refs[leg][j], vrefs[leg][j]);
-                // kp e explicit; the spring's -kp h v+ and the damper's -kd v+ implicit.
+                // kp e explicit; the spring's -kp h v+ and the damper's -kd v+ implicit
+                // (`damp`, fixed at construction).
                 self.tau[k] = s.gains.kp * e;
-                self.damp[k] = self.dt * s.gains.kp + s.gains.kd + self.joint_damping;
             }
         }
         if self.sim.step(&self.tau, &self.damp) {
