@@ -5,6 +5,7 @@
 # to the optimizer, e.g. ./run.sh --method both --runs 30.
 set -euo pipefail
 cd "$(dirname "$0")"
+scripts/setup
 cargo xtask fmu
 cargo build --release -p optimizer
 exec ./target/release/optimizer --fmu target/fmu/cpg.fmu --seed-gait "$@"

@@ -1,0 +1,212 @@
+//! The command line: argument structs (clap) shared by the subcommands, and value parsing. No work is done
+//! here; each subcommand's work lives in [`crate::commands`].
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+use optimizer::ga::ConstraintHandling;
+use optimizer::session::PlantEngine;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "optimizer",
+    version,
+    about = "Optimize the crawl gait of a CPG FMU on a simulated Sony AIBO ERS-7",
+    long_about = "Runs a genetic algorithm (SBX crossover, polynomial mutation, bound projection) over the 7 CPG \
+parameters muFL, OFL, muHL, OHL, omega_sw, KFL, KHL of an FMI 2.0 Co-Simulation FMU. Every chromosome is \
+co-simulated with a model of the ERS-7 (Rapier, or with --engine tree our faster tree simulator) at 1 ms and scored by velocity, vibration and stability margin. \
+Constraints on the posture are handled by repair or by Deb's tournament rules.\n\nExample: optimizer --fmu \
+target/fmu/cpg.fmu --method both --runs 30 --seed-gait",
+    args_conflicts_with_subcommands = true
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+    #[command(flatten)]
+    pub optimize: OptimizeArgs,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Simulate one gait and print its metrics (optionally write the trajectory).
+    Simulate(SimulateArgs),
+    /// Time one GA run per method and print the wall times.
+    Bench(BenchArgs),
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
+pub enum MethodArg {
+    /// Deb's tournament rules: infeasible chromosomes are never simulated.
+    Tournament,
+    /// Infeasible chromosomes are repaired (O and K moved) and simulated.
+    Repair,
+    /// Both, one after the other (the paper's comparison).
+    Both,
+}
+
+impl MethodArg {
+    pub fn methods(self) -> Vec<ConstraintHandling> {
+        match self {
+            MethodArg::Tournament => vec![ConstraintHandling::Tournament],
+            MethodArg::Repair => vec![ConstraintHandling::Repair],
+            MethodArg::Both => vec![ConstraintHandling::Tournament, ConstraintHandling::Repair],
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
+pub enum SurvivalArg {
+    /// Offspring replace the population, the best `--elitism` parents survive.
+    Generational,
+    /// Parents and offspring compete; the best `--population` survive (pymoo's GA).
+    MuPlusLambda,
+}
+
+#[derive(Args, Debug)]
+pub struct OptimizeArgs {
+    /// The CPG FMU to optimize (e.g. target/fmu/cpg.fmu, built by `cargo xtask fmu`).
+    #[arg(long, value_name = "FILE")]
+    pub fmu: Option<PathBuf>,
+    /// Constraint handling.
+    #[arg(long, value_enum, default_value = "tournament")]
+    pub method: MethodArg,
+    /// Chromosomes per generation.
+    #[arg(long, default_value_t = 50)]
+    pub population: usize,
+    /// Generations per run (including the initial population).
+    #[arg(long, default_value_t = 50)]
+    pub generations: usize,
+    /// Independent runs per method [default: 1]. With --resume: raise the session's runs per
+    /// method (adds runs to a finished session).
+    #[arg(long)]
+    pub runs: Option<usize>,
+    /// Random seed: the same seed gives the same result for any thread count.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Simulated seconds per evaluation.
+    #[arg(long, default_value_t = 12.0)]
+    pub duration: f64,
+    /// Put the FMU's start values (the hand-tuned gait) into the first population, as the paper does.
+    #[arg(long)]
+    pub seed_gait: bool,
+    /// Evaluation threads (0 = one per core).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// Output folder (default results/<timestamp>).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Continue an interrupted session in DIR with its settings.
+    #[arg(long, value_name = "DIR", conflicts_with = "out")]
+    pub resume: Option<PathBuf>,
+    /// Set an FMU parameter before every evaluation (repeatable), e.g. --set knee_swing_lift=30.
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    pub set: Vec<String>,
+    /// Override a parameter's bounds (repeatable), e.g. --bound omega_sw=2:8. Default: the FMU's min/max.
+    #[arg(long = "bound", value_name = "NAME=LO:HI")]
+    pub bound: Vec<String>,
+    /// Crossover probability per pair.
+    #[arg(long, default_value_t = 0.9)]
+    pub crossover_prob: f64,
+    /// SBX distribution index.
+    #[arg(long, default_value_t = 20.0)]
+    pub eta_c: f64,
+    /// Mutation probability per variable (default 1/7).
+    #[arg(long)]
+    pub mutation_prob: Option<f64>,
+    /// Polynomial mutation distribution index.
+    #[arg(long, default_value_t = 20.0)]
+    pub eta_m: f64,
+    /// Best parents kept each generation (generational survival).
+    #[arg(long, default_value_t = 1)]
+    pub elitism: usize,
+    /// Survival scheme.
+    #[arg(long, value_enum, default_value = "generational")]
+    pub survival: SurvivalArg,
+    #[command(flatten)]
+    pub plant: PlantFlags,
+    /// For tests: stop as if interrupted after this many generations.
+    #[arg(long, hide = true)]
+    pub halt_after: Option<usize>,
+}
+
+#[derive(Args, Debug)]
+pub struct SimulateArgs {
+    /// The CPG FMU.
+    #[arg(long, value_name = "FILE")]
+    pub fmu: PathBuf,
+    /// Set a parameter (repeatable), e.g. --set muFL=900 --set OFL=-10.
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    pub set: Vec<String>,
+    /// Take parameters from a best.json written by the optimizer (--set wins).
+    #[arg(long, value_name = "FILE")]
+    pub params: Option<PathBuf>,
+    /// Simulated seconds.
+    #[arg(long, default_value_t = 12.0)]
+    pub duration: f64,
+    /// Write the trajectory (every 1 ms step) to this CSV file.
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
+    #[command(flatten)]
+    pub plant: PlantFlags,
+}
+
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// The CPG FMU.
+    #[arg(long, value_name = "FILE")]
+    pub fmu: PathBuf,
+    /// Methods to time.
+    #[arg(long, value_enum, default_value = "both")]
+    pub method: MethodArg,
+    /// Chromosomes per generation.
+    #[arg(long, default_value_t = 50)]
+    pub population: usize,
+    /// Generations.
+    #[arg(long, default_value_t = 50)]
+    pub generations: usize,
+    /// Simulated seconds per evaluation.
+    #[arg(long, default_value_t = 12.0)]
+    pub duration: f64,
+    /// Evaluation threads (0 = one per core).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// Random seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    #[command(flatten)]
+    pub plant: PlantFlags,
+}
+
+/// Plant options shared by optimize, simulate and bench (both make a step cheaper; see
+/// sim/benches/README.md).
+#[derive(Args, Debug, Clone, Copy)]
+pub struct PlantFlags {
+    /// Faster plant: abductors (J2) rigid at 0 instead of servoed (they are held at 0 in this gait anyway).
+    #[arg(long)]
+    pub rigid_abductors: bool,
+    /// Faster plant (about 0.7x the cost per step): one multibody per leg, the trunk made of four welded quarters (it flexes up to 0.1 deg).
+    #[arg(long)]
+    pub per_leg_multibodies: bool,
+    /// Physics engine: rapier (Rapier multibody) or tree (our reduced-coordinate simulator, several times faster; see models/README.md).
+    #[arg(long, value_enum, default_value_t = PlantEngine::Rapier)]
+    pub engine: PlantEngine,
+}
+
+/// Parses `NAME=VALUE` items (`--set`).
+pub fn parse_assignments(items: &[String]) -> Result<Vec<(String, f64)>> {
+    items
+        .iter()
+        .map(|s| {
+            let (k, v) = s
+                .split_once('=')
+                .with_context(|| format!("'{s}' is not NAME=VALUE"))?;
+            let v: f64 = v
+                .trim()
+                .parse()
+                .with_context(|| format!("'{v}' in '{s}' is not a number"))?;
+            Ok((k.trim().to_string(), v))
+        })
+        .collect()
+}

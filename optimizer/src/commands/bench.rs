@@ -1,0 +1,68 @@
+//! `optimizer bench`: the wall time of one GA run per method.
+
+use std::time::Instant;
+
+use anyhow::Result;
+
+use optimizer::ga::GaConfig;
+use optimizer::session::{self, Checkpoint, RunControl, Settings, method_name};
+
+use super::evaluator;
+use crate::cli::BenchArgs;
+
+/// Times one run per method and prints the wall times.
+pub fn run(a: BenchArgs) -> Result<()> {
+    let ev = evaluator(&a.fmu, a.duration, a.threads, &[], a.plant)?;
+    println!(
+        "GA bench: population {} x {} generations, {} s evaluations, {} thread(s)",
+        a.population,
+        a.generations,
+        a.duration,
+        ev.threads()
+    );
+    for method in a.method.methods() {
+        let dir = tempfile::tempdir()?;
+        let ck = Checkpoint::new(Settings {
+            fmu: a.fmu.clone(),
+            methods: vec![method],
+            runs: 1,
+            ga: GaConfig {
+                population: a.population,
+                generations: a.generations,
+                seed: a.seed,
+                ..GaConfig::default()
+            },
+            duration: a.duration,
+            seed_gait: false,
+            rigid_abductors: a.plant.rigid_abductors,
+            per_leg_multibodies: a.plant.per_leg_multibodies,
+            engine: a.plant.engine,
+            bounds: ev
+                .parameter_specs()
+                .iter()
+                .map(|p| (p.min, p.max))
+                .collect(),
+            fixed: vec![],
+        });
+        let sims0 = ev.simulations();
+        let t0 = Instant::now();
+        session::run(
+            dir.path(),
+            ck,
+            &ev,
+            &RunControl {
+                halt_after: None,
+                progress: false,
+            },
+        )?;
+        let wall = t0.elapsed().as_secs_f64();
+        let sims = ev.simulations() - sims0;
+        println!(
+            "{:<10} {wall:8.1} s wall, {sims} simulations, {:.3} s per simulation ({:.1} simulated s per wall s)",
+            method_name(method),
+            wall / sims.max(1) as f64,
+            sims as f64 * a.duration / wall
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,45 @@
+//! One module per subcommand; `main.rs` only parses and dispatches.
+
+pub mod bench;
+pub mod optimize;
+pub mod simulate;
+
+use std::path::Path;
+
+use anyhow::{Result, bail};
+
+use optimizer::evaluate::GaitEvaluator;
+use optimizer::gait::Fitness;
+use sim::master::{MasterConfig, resolve_parameters};
+use sim::plant::PlantConfig;
+
+use crate::cli::PlantFlags;
+
+/// The GA's evaluator for an FMU with the plant options and fixed parameters of a command.
+pub fn evaluator(
+    fmu: &Path,
+    duration: f64,
+    threads: usize,
+    fixed: &[(String, f64)],
+    flags: PlantFlags,
+) -> Result<GaitEvaluator> {
+    if !fmu.exists() {
+        bail!(
+            "{} does not exist: build the CPG FMU with `cargo xtask fmu` (it writes target/fmu/cpg.fmu)",
+            fmu.display()
+        );
+    }
+    let master = MasterConfig {
+        duration,
+        ..MasterConfig::default()
+    };
+    let plant = PlantConfig {
+        rigid_abductors: flags.rigid_abductors,
+        per_leg_multibodies: flags.per_leg_multibodies,
+        engine: flags.engine.to_sim(),
+        ..PlantConfig::default()
+    };
+    let ev = GaitEvaluator::new(fmu, plant, master, Fitness::default(), threads)?;
+    let fixed = resolve_parameters(ev.fmu().model_description(), fixed)?;
+    Ok(ev.with_fixed(fixed))
+}
