@@ -126,6 +126,29 @@ pub struct OptimizeArgs {
     pub survival: SurvivalArg,
     #[command(flatten)]
     pub plant: PlantFlags,
+    /// Runs of the session in progress at once (each deterministic on its own: the results do not
+    /// change). Default: 1 while the workers are at most half a population, else about two evaluations
+    /// per worker.
+    #[arg(long, value_name = "N")]
+    pub parallel_runs: Option<usize>,
+    /// Spread the evaluations over MPI ranks: start with `mpirun -n N optimizer --mpi ...` (needs a build
+    /// with `--features mpi`). Rank 0 runs the GA and writes the files; every rank evaluates with
+    /// --threads threads. See docs/scaling.md.
+    #[arg(long)]
+    pub mpi: bool,
+    /// With --mpi: evaluation threads of rank 0 (default: --threads; 0 = rank 0 only leads).
+    #[arg(long, value_name = "N", requires = "mpi")]
+    pub mpi_root_threads: Option<usize>,
+    /// With --mpi: seconds a worker rank may stay silent before rank 0 declares it lost (it says it
+    /// is alive every second).
+    #[arg(
+        long,
+        value_name = "SECONDS",
+        default_value_t = 10.0,
+        requires = "mpi",
+        hide = true
+    )]
+    pub mpi_silence_limit: f64,
     /// For tests: stop as if interrupted after this many generations.
     #[arg(long, hide = true)]
     pub halt_after: Option<usize>,

@@ -1,20 +1,26 @@
 //! An optimization session: methods x runs of the GA on the gait problem, with a checkpoint after every
 //! generation, a progress bar, and the result files of [`crate::report`].
 //!
+//! The runs of a session are independent: several can be in progress at once (each in its own thread, all
+//! evaluating through one [`Workers`]), and every result file lists them in the session's order.
+//!
 //! Files in the output folder:
-//! - `checkpoint.json`: everything needed to continue (`--resume DIR`), written atomically after every
-//!   generation, so a Ctrl-C or a kill loses at most the generation in progress;
+//! - `checkpoint.json` and `runs/METHOD-RUN.json`: everything needed to continue (`--resume DIR`), written
+//!   atomically after every generation, so a Ctrl-C or a kill loses at most the generations in progress
+//!   (see [`Checkpoint`]);
 //! - `generations.csv`, `summary.md`, `fitness.svg`, `best.json`, `best.fmu` (rewritten as runs finish).
 
 use std::fs;
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 
-use crate::evaluate::{GaitEvaluator, fitness_inputs};
+use crate::evaluate::{GaitEvaluator, Workers, fitness_inputs};
 use crate::ga::{ConstraintHandling, Ga, GaConfig, GaState};
 use crate::gait::{GaitProblem, PARAMETERS};
 use crate::report::{self, GaitSummary, GenerationRow, RunSummary};
@@ -82,7 +88,7 @@ impl Settings {
     }
 }
 
-/// The run in progress.
+/// A run in progress.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CurrentRun {
     /// Method.
@@ -97,23 +103,45 @@ pub struct CurrentRun {
     pub elapsed_s: f64,
 }
 
-/// The checkpoint file's content.
+/// The checkpoint: `DIR/checkpoint.json` (settings, finished runs, the hand-tuned gait) and one file per
+/// run in progress, `DIR/runs/METHOD-RUN.json` ([`CurrentRun`]), each written atomically by its own run
+/// after every generation. Several runs can be in progress at once (`--parallel-runs`, `--mpi`); each file
+/// holds a run at a generation boundary, so a kill loses at most the generations in progress.
+///
+/// Version 1 (one run at a time) kept the run in progress inside `checkpoint.json` as `current`; it is
+/// still read.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Checkpoint {
     /// Format version.
     pub version: u32,
     /// The experiment.
     pub settings: Settings,
-    /// Finished runs.
+    /// Finished runs, in the session's order (method by method, run by run).
     pub finished: Vec<RunSummary>,
-    /// The run in progress, if any.
-    pub current: Option<CurrentRun>,
+    /// The runs in progress, in the session's order (read from `runs/`, or from a version-1 file).
+    #[serde(default, deserialize_with = "one_or_many", skip_serializing)]
+    pub current: Vec<CurrentRun>,
     /// Metrics of the hand-tuned gait (with `seed_gait`).
     pub hand_tuned: Option<GaitSummary>,
 }
 
+/// `current` of a version-1 checkpoint (`null` or one run) or a list.
+fn one_or_many<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<CurrentRun>, D::Error> {
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum OneOrMany {
+        Many(Vec<CurrentRun>),
+        One(Option<Box<CurrentRun>>),
+    }
+    Ok(match OneOrMany::deserialize(d)? {
+        OneOrMany::Many(v) => v,
+        OneOrMany::One(o) => o.map(|b| vec![*b]).unwrap_or_default(),
+    })
+}
+
 const CHECKPOINT: &str = "checkpoint.json";
-const CHECKPOINT_VERSION: u32 = 1;
+const RUNS_DIR: &str = "runs";
+const CHECKPOINT_VERSION: u32 = 2;
 
 /// Lower-case name of a method as used on the command line and in files.
 pub fn method_name(m: ConstraintHandling) -> &'static str {
@@ -130,34 +158,22 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     Ok(())
 }
 
+/// The file of a run in progress.
+fn run_file(dir: &Path, method: ConstraintHandling, run: usize) -> PathBuf {
+    dir.join(RUNS_DIR)
+        .join(format!("{}-{run}.json", method_name(method)))
+}
+
 impl Checkpoint {
     /// Changes the number of runs per method of a session, e.g. to add runs to a finished one
-    /// (`optimizer --resume DIR --runs 30`). Runs go method by method, so a session whose run in
-    /// progress is not the next one under the new count must be finished first; and runs cannot
-    /// be taken away.
+    /// (`optimizer --resume DIR --runs 30`); runs cannot be taken away. Runs are independent, so runs in
+    /// progress carry on and the new ones join them.
     pub fn set_runs(&mut self, runs: usize) -> Result<()> {
         let old = self.settings.runs;
         if runs < old {
             bail!(
                 "this session has {old} run(s) per method; --runs can raise that but not lower it (results of finished runs are kept)"
             );
-        }
-        if runs == old {
-            return Ok(());
-        }
-        if let Some(c) = &self.current {
-            let next = self.settings.methods.iter().find_map(|&m| {
-                (0..runs)
-                    .find(|&r| !self.has_finished(m, r))
-                    .map(|r| (m, r))
-            });
-            if next != Some((c.method, c.run)) {
-                bail!(
-                    "this session is in the middle of {} run {}, and runs go method by method: finish it first with `optimizer --resume DIR`, then add runs with `optimizer --resume DIR --runs {runs}`",
-                    method_name(c.method),
-                    c.run + 1
-                );
-            }
         }
         self.settings.runs = runs;
         Ok(())
@@ -177,12 +193,33 @@ impl Checkpoint {
             version: CHECKPOINT_VERSION,
             settings,
             finished: vec![],
-            current: None,
+            current: vec![],
             hand_tuned: None,
         }
     }
 
-    /// Reads `DIR/checkpoint.json`.
+    /// Position of a run in the session's order (method by method, then run by run); the order of a
+    /// session run one run at a time, and of every result file.
+    fn order_of(&self, method: &str, run: usize) -> (usize, usize) {
+        let m = self
+            .settings
+            .methods
+            .iter()
+            .position(|&x| method_name(x) == method)
+            .unwrap_or(usize::MAX);
+        (m, run)
+    }
+
+    fn sort(&mut self) {
+        let mut finished = std::mem::take(&mut self.finished);
+        finished.sort_by_key(|r| self.order_of(&r.method, r.run));
+        self.finished = finished;
+        let mut current = std::mem::take(&mut self.current);
+        current.sort_by_key(|c| self.order_of(method_name(c.method), c.run));
+        self.current = current;
+    }
+
+    /// Reads `DIR/checkpoint.json` and the runs in progress in `DIR/runs/`.
     pub fn load(dir: &Path) -> Result<Checkpoint> {
         let path = dir.join(CHECKPOINT);
         let text = fs::read_to_string(&path).with_context(|| {
@@ -191,35 +228,81 @@ impl Checkpoint {
                 path.display()
             )
         })?;
-        let c: Checkpoint = serde_json::from_str(&text)
+        let mut c: Checkpoint = serde_json::from_str(&text)
             .with_context(|| format!("{} is not a checkpoint of this optimizer", path.display()))?;
-        if c.version != CHECKPOINT_VERSION {
+        if !(1..=CHECKPOINT_VERSION).contains(&c.version) {
             bail!(
-                "{} has checkpoint version {}, this optimizer reads version {CHECKPOINT_VERSION}",
+                "{} has checkpoint version {}, this optimizer reads versions 1 to {CHECKPOINT_VERSION}",
                 path.display(),
                 c.version
             );
         }
+        if c.version >= 2 {
+            c.current.clear();
+            for &method in &c.settings.methods {
+                for run in 0..c.settings.runs {
+                    let file = run_file(dir, method, run);
+                    if c.has_finished(method, run) || !file.exists() {
+                        continue;
+                    }
+                    let text = fs::read_to_string(&file)
+                        .with_context(|| format!("reading {}", file.display()))?;
+                    let cur: CurrentRun = serde_json::from_str(&text).with_context(|| {
+                        format!(
+                            "{} is not a run of this optimizer's checkpoint",
+                            file.display()
+                        )
+                    })?;
+                    if (cur.method, cur.run) != (method, run) {
+                        bail!(
+                            "{} holds {} run {}, not the run its name says: the checkpoint was edited",
+                            file.display(),
+                            method_name(cur.method),
+                            cur.run
+                        );
+                    }
+                    c.current.push(cur);
+                }
+            }
+        }
+        c.version = CHECKPOINT_VERSION;
+        c.sort();
         Ok(c)
     }
 
-    fn save(&self, dir: &Path) -> Result<()> {
+    /// Writes `checkpoint.json` (not the runs in progress: each run writes its own file).
+    fn save_main(&self, dir: &Path) -> Result<()> {
         write_atomic(&dir.join(CHECKPOINT), &serde_json::to_vec(self)?)
     }
 
+    /// Writes the whole checkpoint: `checkpoint.json` and every run in progress.
+    pub fn save(&self, dir: &Path) -> Result<()> {
+        for c in &self.current {
+            save_run(dir, c)?;
+        }
+        self.save_main(dir)
+    }
+
+    /// Finished and partial runs in the session's order.
     fn all_runs(&self) -> Vec<RunSummary> {
         let mut runs = self.finished.clone();
-        if let Some(c) = &self.current {
-            runs.push(RunSummary {
-                run: c.run,
-                method: method_name(c.method).into(),
-                rows: c.rows.clone(),
-                best_params: None,
-                best: None,
-            });
-        }
+        runs.extend(self.current.iter().map(|c| RunSummary {
+            run: c.run,
+            method: method_name(c.method).into(),
+            rows: c.rows.clone(),
+            best_params: None,
+            best: None,
+        }));
+        runs.sort_by_key(|r| self.order_of(&r.method, r.run));
         runs
     }
+}
+
+fn save_run(dir: &Path, c: &CurrentRun) -> Result<()> {
+    let path = run_file(dir, c.method, c.run);
+    fs::create_dir_all(path.parent().expect("runs/ has a parent"))
+        .with_context(|| format!("creating {}", dir.join(RUNS_DIR).display()))?;
+    write_atomic(&path, &serde_json::to_vec(c)?)
 }
 
 /// The best gait of a session, as written to `best.json`.
@@ -243,10 +326,19 @@ pub struct BestGait {
 
 /// Options that do not change the result.
 pub struct RunControl {
-    /// Stop (as if interrupted) after this many generations in this invocation; for tests.
+    /// Stop (as if interrupted) after this many generations in this invocation (over all runs); for tests.
     pub halt_after: Option<usize>,
     /// Show a progress bar (else one line per generation on stderr).
     pub progress: bool,
+    /// Runs in progress at once; `None` picks [`parallel_runs`] of the workers.
+    pub parallel_runs: Option<usize>,
+}
+
+/// Runs to keep in progress at once for `workers` evaluation workers and a population of `population`:
+/// one while the workers are at most half a generation (as many as one run keeps busy, with the
+/// generation's barrier), else enough for about two evaluations per worker at every moment.
+pub fn parallel_runs(workers: usize, population: usize) -> usize {
+    (2 * workers).div_ceil(population.max(1)).max(1)
 }
 
 /// Metrics of a chromosome as the report shows them.
@@ -265,7 +357,7 @@ pub fn gait_summary(ev: &GaitEvaluator, x: &[f64]) -> Result<GaitSummary> {
     })
 }
 
-fn header(s: &Settings, threads: usize) -> String {
+fn header(s: &Settings, workers: &str) -> String {
     let plant = match (s.rigid_abductors, s.per_leg_multibodies) {
         (false, false) => "",
         (true, false) => "; plant with rigid abductors",
@@ -278,7 +370,7 @@ fn header(s: &Settings, threads: usize) -> String {
     };
     format!(
         "FMU `{}`; methods {}; {} run(s) of population {} x {} generations; {} s evaluations; seed {}; \
-         seed gait {}{plant}{engine}; {} thread(s).",
+         seed gait {}{plant}{engine}; {workers}.",
         s.fmu.display(),
         s.methods_label(),
         s.runs,
@@ -287,18 +379,17 @@ fn header(s: &Settings, threads: usize) -> String {
         s.duration,
         s.ga.seed,
         if s.seed_gait { "yes" } else { "no" },
-        threads
     )
 }
 
-/// Writes every result file from the checkpoint.
-pub fn write_results(dir: &Path, ck: &Checkpoint, ev: &GaitEvaluator) -> Result<Option<BestGait>> {
+/// Writes every result file from the checkpoint; `workers` says how the work was spread ("2 thread(s)").
+pub fn write_results(dir: &Path, ck: &Checkpoint, workers: &str) -> Result<Option<BestGait>> {
     let runs = ck.all_runs();
     report::write_generations_csv(&dir.join("generations.csv"), &runs)?;
     let md = report::summary_markdown(
         &ck.finished,
         ck.hand_tuned.as_ref(),
-        &header(&ck.settings, ev.threads()),
+        &header(&ck.settings, workers),
     );
     fs::write(dir.join("summary.md"), md)?;
     report::fitness_svg(&dir.join("fitness.svg"), &runs)?;
@@ -335,8 +426,45 @@ pub fn write_results(dir: &Path, ck: &Checkpoint, ev: &GaitEvaluator) -> Result<
     Ok(Some(best))
 }
 
-/// Runs (or continues) the experiment of `ck` in `dir`.
-pub fn run(dir: &Path, mut ck: Checkpoint, ev: &GaitEvaluator, ctl: &RunControl) -> Result<bool> {
+/// What the run threads of a session share.
+struct Shared<'a> {
+    dir: &'a Path,
+    settings: Settings,
+    problem: GaitProblem,
+    hand: Vec<f64>,
+    ev: &'a GaitEvaluator,
+    workers: &'a dyn Workers,
+    ck: Mutex<Checkpoint>,
+    /// The runs still to start, in the session's order.
+    todo: Mutex<std::collections::VecDeque<(ConstraintHandling, usize)>>,
+    /// Generations started in this invocation (for `halt_after`).
+    started: AtomicUsize,
+    halt_after: Option<usize>,
+    /// Set when a run halts or fails: the others stop at their next generation.
+    stop: AtomicBool,
+    /// Rewrite generations.csv after every generation (one run at a time, as the files were always written).
+    csv_every_generation: bool,
+    pb: ProgressBar,
+}
+
+/// How a run thread ended.
+enum RunEnd {
+    Finished,
+    Halted,
+}
+
+/// Runs (or continues) the experiment of `ck` in `dir`: the GA evaluates through `workers` (this
+/// process's threads or MPI ranks), the hand-tuned gait and each run's best are simulated on `ev`.
+/// Up to [`RunControl::parallel_runs`] runs are in progress at once, each in its own thread; every run is
+/// deterministic on its own (its randomness is keyed by seed and run), so the result files do not depend
+/// on how many run at once. Returns false when halted.
+pub fn run(
+    dir: &Path,
+    mut ck: Checkpoint,
+    ev: &GaitEvaluator,
+    workers: &dyn Workers,
+    ctl: &RunControl,
+) -> Result<bool> {
     fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let s = ck.settings.clone();
     let problem = GaitProblem {
@@ -348,16 +476,19 @@ pub fn run(dir: &Path, mut ck: Checkpoint, ev: &GaitEvaluator, ctl: &RunControl)
         .iter()
         .map(|p| p.start.unwrap_or(0.5 * (p.min + p.max)))
         .collect();
+    ck.version = CHECKPOINT_VERSION;
+    ck.sort();
     if s.seed_gait && ck.hand_tuned.is_none() {
         ck.hand_tuned = Some(gait_summary(ev, &hand).context("simulating the hand-tuned gait")?);
-        ck.save(dir)?;
     }
+    // The settings may have changed (--runs, --fmu) and a version-1 checkpoint becomes version 2.
+    ck.save(dir)?;
     let total = (s.methods.len() * s.runs * s.ga.generations) as u64;
     let done_before = (ck.finished.len() * s.ga.generations) as u64
         + ck.current
-            .as_ref()
+            .iter()
             .map(|c| c.state.completed_generations as u64)
-            .unwrap_or(0);
+            .sum::<u64>();
     let pb = if ctl.progress {
         ProgressBar::new(total)
     } else {
@@ -371,125 +502,213 @@ pub fn run(dir: &Path, mut ck: Checkpoint, ev: &GaitEvaluator, ctl: &RunControl)
         .progress_chars("=> "),
     );
     pb.set_position(done_before);
-    let mut generations_this_call = 0usize;
-    let mut wrote_results = false;
-    for &method in &s.methods {
-        for run in 0..s.runs {
-            let name = method_name(method);
-            if ck.has_finished(method, run) {
-                continue;
-            }
-            let config = GaConfig {
-                method,
-                run: run as u64,
-                ..s.ga.clone()
-            };
-            let (mut ga, mut rows, mut elapsed) = match ck.current.take() {
-                Some(c) if c.method == method && c.run == run => (
-                    Ga::from_state(config, c.state, &problem, ev)?,
-                    c.rows,
-                    c.elapsed_s,
-                ),
-                Some(c) => bail!(
-                    "the checkpoint's run in progress ({} run {}) does not match the next run ({name} run {run})",
-                    method_name(c.method),
-                    c.run
-                ),
-                None => {
-                    let ga = Ga::new(config, &problem, ev)?;
-                    let ga = if s.seed_gait {
-                        ga.with_initial(vec![hand.clone()])?
-                    } else {
-                        ga
-                    };
-                    (ga, vec![], 0.0)
-                }
-            };
-            while !ga.is_done() {
-                if ctl.halt_after == Some(generations_this_call) {
-                    pb.abandon_with_message("halted");
-                    return Ok(false);
-                }
-                let t0 = Instant::now();
-                let sims0 = ev.simulations();
-                let st = ga.next_generation()?.clone();
-                let dt = t0.elapsed().as_secs_f64();
-                elapsed += dt;
-                generations_this_call += 1;
-                let row = GenerationRow {
-                    run,
-                    method: name.into(),
-                    generation: st.generation,
-                    best: st.best,
-                    mean: st.mean,
-                    worst: st.worst,
-                    feasible_share: st.feasible_share,
-                    simulations: st.evaluations_so_far,
-                    wall_time_s: elapsed,
-                };
-                let rate = (ev.simulations() - sims0) as f64 / dt.max(1e-9);
-                let msg = format!(
-                    "{name} run {}/{} gen {} | best {} mean {} | feasible {:.0}% | {:.1} sim/s",
-                    run + 1,
-                    s.runs,
-                    st.generation,
-                    st.best_so_far
-                        .map(|b| format!("{b:.4}"))
-                        .unwrap_or("-".into()),
-                    st.mean.map(|b| format!("{b:.4}")).unwrap_or("-".into()),
-                    100.0 * st.feasible_share,
-                    rate
-                );
-                for f in st.failures.iter().take(3) {
-                    pb.suspend(|| eprintln!("warning: evaluation failed: {}", f.message));
-                }
-                if pb.is_hidden() {
-                    eprintln!("{msg}");
-                }
-                pb.set_message(msg);
-                pb.inc(1);
-                rows.push(row);
-                ck.current = Some(CurrentRun {
-                    method,
-                    run,
-                    state: ga.state().clone(),
-                    rows: rows.clone(),
-                    elapsed_s: elapsed,
-                });
-                ck.save(dir)?;
-                report::write_generations_csv(&dir.join("generations.csv"), &ck.all_runs())?;
-            }
-            let result = ga.result();
-            let (best_params, best) = match &result.best {
-                Some(ind) => (
-                    Some(
-                        PARAMETERS
-                            .iter()
-                            .map(|n| n.to_string())
-                            .zip(ind.x.iter().copied())
-                            .collect(),
-                    ),
-                    Some(gait_summary(ev, &ind.x).context("re-simulating the best gait")?),
-                ),
-                None => (None, None),
-            };
-            ck.current = None;
-            ck.finished.push(RunSummary {
-                run,
-                method: name.into(),
-                rows,
-                best_params,
-                best,
-            });
-            ck.save(dir)?;
-            write_results(dir, &ck, ev)?;
-            wrote_results = true;
+    let todo: std::collections::VecDeque<_> = s
+        .methods
+        .iter()
+        .flat_map(|&m| (0..s.runs).map(move |r| (m, r)))
+        .filter(|&(m, r)| !ck.has_finished(m, r))
+        .collect();
+    let threads = ctl
+        .parallel_runs
+        .unwrap_or_else(|| parallel_runs(workers.workers(), s.ga.population))
+        .clamp(1, todo.len().max(1));
+    let nothing_to_do = todo.is_empty();
+    let shared = Shared {
+        dir,
+        settings: s,
+        problem,
+        hand,
+        ev,
+        workers,
+        ck: Mutex::new(ck),
+        todo: Mutex::new(todo),
+        started: AtomicUsize::new(0),
+        halt_after: ctl.halt_after,
+        stop: AtomicBool::new(false),
+        csv_every_generation: threads == 1,
+        pb,
+    };
+    let ends: Vec<Result<RunEnd>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..threads)
+            .map(|_| scope.spawn(|| run_thread(&shared)))
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
+            .collect()
+    });
+    let mut halted = false;
+    for end in ends {
+        match end? {
+            RunEnd::Finished => {}
+            RunEnd::Halted => halted = true,
         }
     }
-    pb.finish_and_clear();
-    if !wrote_results {
+    let ck = shared.ck.into_inner().expect("not poisoned");
+    if halted {
+        shared.pb.abandon_with_message("halted");
+        report::write_generations_csv(&dir.join("generations.csv"), &ck.all_runs())?;
+        return Ok(false);
+    }
+    shared.pb.finish_and_clear();
+    if nothing_to_do {
         // Resuming a finished session: nothing ran, so (re)write the files from the checkpoint.
-        write_results(dir, &ck, ev)?;
+        write_results(dir, &ck, &workers.describe())?;
     }
     Ok(true)
+}
+
+/// One thread of a session: takes the next run not started, runs it to the end, and so on.
+fn run_thread(sh: &Shared) -> Result<RunEnd> {
+    loop {
+        if sh.stop.load(Ordering::SeqCst) {
+            return Ok(RunEnd::Halted);
+        }
+        let Some((method, run)) = sh.todo.lock().expect("not poisoned").pop_front() else {
+            return Ok(RunEnd::Finished);
+        };
+        match run_one(sh, method, run) {
+            Ok(RunEnd::Finished) => {}
+            other => {
+                sh.stop.store(true, Ordering::SeqCst);
+                return other;
+            }
+        }
+    }
+}
+
+/// Runs (or continues) one run of the session and records it as finished.
+fn run_one(sh: &Shared, method: ConstraintHandling, run: usize) -> Result<RunEnd> {
+    let s = &sh.settings;
+    let name = method_name(method);
+    let config = GaConfig {
+        method,
+        run: run as u64,
+        ..s.ga.clone()
+    };
+    let resumed = {
+        let ck = sh.ck.lock().expect("not poisoned");
+        ck.current
+            .iter()
+            .find(|c| c.method == method && c.run == run)
+            .cloned()
+    };
+    let (mut ga, mut rows, mut elapsed) = match resumed {
+        Some(c) => (
+            Ga::from_state(config, c.state, &sh.problem, sh.workers)?,
+            c.rows,
+            c.elapsed_s,
+        ),
+        None => {
+            let ga = Ga::new(config, &sh.problem, sh.workers)?;
+            let ga = if s.seed_gait {
+                ga.with_initial(vec![sh.hand.clone()])?
+            } else {
+                ga
+            };
+            (ga, vec![], 0.0)
+        }
+    };
+    while !ga.is_done() {
+        if sh.stop.load(Ordering::SeqCst) {
+            return Ok(RunEnd::Halted);
+        }
+        if let Some(h) = sh.halt_after
+            && sh.started.fetch_add(1, Ordering::SeqCst) >= h
+        {
+            return Ok(RunEnd::Halted);
+        }
+        let t0 = Instant::now();
+        let sims0 = sh.workers.simulations();
+        let st = ga.next_generation()?.clone();
+        let dt = t0.elapsed().as_secs_f64();
+        elapsed += dt;
+        let row = GenerationRow {
+            run,
+            method: name.into(),
+            generation: st.generation,
+            best: st.best,
+            mean: st.mean,
+            worst: st.worst,
+            feasible_share: st.feasible_share,
+            simulations: st.evaluations_so_far,
+            wall_time_s: elapsed,
+        };
+        let rate = (sh.workers.simulations() - sims0) as f64 / dt.max(1e-9);
+        let msg = format!(
+            "{name} run {}/{} gen {} | best {} mean {} | feasible {:.0}% | {:.1} sim/s",
+            run + 1,
+            s.runs,
+            st.generation,
+            st.best_so_far
+                .map(|b| format!("{b:.4}"))
+                .unwrap_or("-".into()),
+            st.mean.map(|b| format!("{b:.4}")).unwrap_or("-".into()),
+            100.0 * st.feasible_share,
+            rate
+        );
+        for f in st.failures.iter().take(3) {
+            sh.pb
+                .suspend(|| eprintln!("warning: evaluation failed: {}", f.message));
+        }
+        if sh.pb.is_hidden() {
+            eprintln!("{msg}");
+        }
+        sh.pb.set_message(msg);
+        sh.pb.inc(1);
+        rows.push(row);
+        let current = CurrentRun {
+            method,
+            run,
+            state: ga.state().clone(),
+            rows: rows.clone(),
+            elapsed_s: elapsed,
+        };
+        // This run's own file: no other run waits for it.
+        save_run(sh.dir, &current)?;
+        let mut ck = sh.ck.lock().expect("not poisoned");
+        match ck
+            .current
+            .iter_mut()
+            .find(|c| c.method == method && c.run == run)
+        {
+            Some(c) => *c = current,
+            None => {
+                ck.current.push(current);
+                ck.sort();
+            }
+        }
+        if sh.csv_every_generation {
+            report::write_generations_csv(&sh.dir.join("generations.csv"), &ck.all_runs())?;
+        }
+    }
+    let result = ga.result();
+    let (best_params, best) = match &result.best {
+        Some(ind) => (
+            Some(
+                PARAMETERS
+                    .iter()
+                    .map(|n| n.to_string())
+                    .zip(ind.x.iter().copied())
+                    .collect(),
+            ),
+            Some(gait_summary(sh.ev, &ind.x).context("re-simulating the best gait")?),
+        ),
+        None => (None, None),
+    };
+    let mut ck = sh.ck.lock().expect("not poisoned");
+    ck.current.retain(|c| !(c.method == method && c.run == run));
+    ck.finished.push(RunSummary {
+        run,
+        method: name.into(),
+        rows,
+        best_params,
+        best,
+    });
+    ck.sort();
+    ck.save_main(sh.dir)?;
+    // Finished runs live in checkpoint.json; a run file left behind by a kill here is ignored on resume.
+    let _ = fs::remove_file(run_file(sh.dir, method, run));
+    write_results(sh.dir, &ck, &sh.workers.describe())?;
+    Ok(RunEnd::Finished)
 }

@@ -413,8 +413,8 @@ fn expected_resume_simulations(ck: &Checkpoint, final_rows: &[Vec<String>]) -> u
             .unwrap();
         let done = ck
             .current
-            .as_ref()
-            .filter(|c| optimizer::session::method_name(c.method) == method)
+            .iter()
+            .find(|c| optimizer::session::method_name(c.method) == method)
             .and_then(|c| c.rows.last())
             .map(|r| r.simulations)
             .unwrap_or(0);
@@ -467,7 +467,7 @@ fn halt_and_resume_twice_gives_the_uninterrupted_result() {
     );
     let ck = Checkpoint::load(&dir).unwrap();
     assert!(ck.finished.is_empty());
-    let cur = ck.current.as_ref().expect("a run in progress");
+    let cur = ck.current.first().expect("a run in progress");
     assert_eq!(cur.method, ConstraintHandling::Tournament);
     assert_eq!(cur.state.completed_generations, 2);
     assert!(ck.hand_tuned.is_some());
@@ -481,7 +481,7 @@ fn halt_and_resume_twice_gives_the_uninterrupted_result() {
     let ck = Checkpoint::load(&dir).unwrap();
     assert_eq!(ck.finished.len(), 1);
     assert_eq!(ck.finished[0].method, "tournament");
-    let cur = ck.current.as_ref().expect("a run in progress");
+    let cur = ck.current.first().expect("a run in progress");
     assert_eq!(cur.method, ConstraintHandling::Repair);
     assert_eq!(cur.state.completed_generations, 1);
 
@@ -517,7 +517,7 @@ fn killed_run_resumes_to_the_uninterrupted_result() {
         if let Ok(ck) = Checkpoint::load(&dir)
             && (ck
                 .current
-                .as_ref()
+                .first()
                 .is_some_and(|c| c.state.completed_generations >= 1)
                 || !ck.finished.is_empty())
         {
@@ -584,7 +584,7 @@ fn tournament_simulates_only_feasible_chromosomes() {
     ];
     optimizer_ok(&args);
     let ck = Checkpoint::load(&dir).unwrap();
-    let cur = ck.current.as_ref().expect("a run in progress");
+    let cur = ck.current.first().expect("a run in progress");
     let st = &cur.state;
     assert_eq!(st.completed_generations, 2);
     assert_eq!(st.history.len(), 2);
@@ -649,9 +649,8 @@ fn tournament_simulates_only_feasible_chromosomes() {
     );
 }
 
-/// `--resume DIR --runs N` adds runs to a finished session, and the result is the session that
-/// asked for N runs from the start; it refuses to lower the count or to reorder a session that is
-/// in the middle of a later method's run.
+/// `--resume DIR --runs N` adds runs to a finished session or one in the middle of a later method's
+/// run, and the result is the session that asked for N runs from the start; it refuses to lower the count.
 #[test]
 fn resume_with_more_runs_extends_a_finished_session() {
     let fmu = cpg_fmu();
@@ -666,15 +665,10 @@ fn resume_with_more_runs_extends_a_finished_session() {
     let ck = Checkpoint::load(&grown).unwrap();
     assert_eq!(ck.settings.runs, 2);
     assert_eq!(ck.finished.len(), 4);
-    // The same rows; the grown session lists them in the order the runs finished.
-    let sorted = |dir: &Path| {
-        let mut rows = csv_without_wall_time(dir);
-        rows.sort();
-        rows
-    };
+    // The same rows in the same order (method by method, run by run), whatever order the runs ran in.
     assert_eq!(
-        sorted(&fresh),
-        sorted(&grown),
+        csv_without_wall_time(&fresh),
+        csv_without_wall_time(&grown),
         "1 run grown to 2 differs from 2 runs from the start"
     );
     assert_eq!(
@@ -703,23 +697,26 @@ fn resume_with_more_runs_extends_a_finished_session() {
         text(&out.stderr)
     );
 
-    // In the middle of repair run 1 of 1: tournament run 2 would have to come first.
+    // In the middle of repair run 1 of 1: runs are independent, so the new tournament run 2 and repair
+    // run 2 join the repair run in progress, and the result is again the 2-run session.
     let mid = scratch("mid_repair");
     let m = mid.to_str().unwrap();
     optimizer_ok(&repro_args(fmu, m, &["--halt-after", "4"]));
     let ck = Checkpoint::load(&mid).unwrap();
     assert_eq!(
-        ck.current.as_ref().unwrap().method,
+        ck.current.first().unwrap().method,
         ConstraintHandling::Repair
     );
-    let out = optimizer(&["--resume", m, "--runs", "2"]);
-    assert!(!out.status.success());
-    let err = text(&out.stderr);
-    assert!(err.contains("finish it first"), "{err}");
+    optimizer_ok(&["--resume", m, "--runs", "2"]);
+    assert_eq!(Checkpoint::load(&mid).unwrap().settings.runs, 2);
     assert_eq!(
-        Checkpoint::load(&mid).unwrap().settings.runs,
-        1,
-        "checkpoint untouched"
+        csv_without_wall_time(&fresh),
+        csv_without_wall_time(&mid),
+        "1 run grown to 2 in the middle of the repair run differs from 2 runs from the start"
+    );
+    assert_eq!(
+        read_json(&fresh.join("best.json")),
+        read_json(&mid.join("best.json"))
     );
 }
 
@@ -746,7 +743,7 @@ fn tree_engine_session_keeps_its_engine_across_resume() {
         h,
         &["--engine", "tree", "--halt-after", "2"],
     ));
-    assert!(Checkpoint::load(&halted).unwrap().current.is_some());
+    assert!(!Checkpoint::load(&halted).unwrap().current.is_empty());
     optimizer_ok(&["--resume", h]);
     assert_eq!(
         csv_without_wall_time(&full),

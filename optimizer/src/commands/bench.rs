@@ -50,9 +50,11 @@ pub fn run(a: BenchArgs) -> Result<()> {
             dir.path(),
             ck,
             &ev,
+            &ev,
             &RunControl {
                 halt_after: None,
                 progress: false,
+                parallel_runs: None,
             },
         )?;
         let wall = t0.elapsed().as_secs_f64();

@@ -6,12 +6,9 @@ pub mod simulate;
 
 use std::path::Path;
 
-use anyhow::{Result, bail};
+use anyhow::Result;
 
-use optimizer::evaluate::GaitEvaluator;
-use optimizer::gait::Fitness;
-use sim::master::{MasterConfig, resolve_parameters};
-use sim::plant::PlantConfig;
+use optimizer::evaluate::{EvalSetup, GaitEvaluator};
 
 use crate::cli::PlantFlags;
 
@@ -23,23 +20,13 @@ pub fn evaluator(
     fixed: &[(String, f64)],
     flags: PlantFlags,
 ) -> Result<GaitEvaluator> {
-    if !fmu.exists() {
-        bail!(
-            "{} does not exist: build the CPG FMU with `cargo xtask fmu` (it writes target/fmu/cpg.fmu)",
-            fmu.display()
-        );
-    }
-    let master = MasterConfig {
+    EvalSetup {
+        fmu: fmu.to_path_buf(),
         duration,
-        ..MasterConfig::default()
-    };
-    let plant = PlantConfig {
+        fixed: fixed.to_vec(),
         rigid_abductors: flags.rigid_abductors,
         per_leg_multibodies: flags.per_leg_multibodies,
-        engine: flags.engine.to_sim(),
-        ..PlantConfig::default()
-    };
-    let ev = GaitEvaluator::new(fmu, plant, master, Fitness::default(), threads)?;
-    let fixed = resolve_parameters(ev.fmu().model_description(), fixed)?;
-    Ok(ev.with_fixed(fixed))
+        engine: flags.engine,
+    }
+    .build(threads)
 }

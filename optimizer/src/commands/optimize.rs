@@ -1,11 +1,12 @@
 //! `optimizer [--fmu FILE] ...`: a new or resumed optimization session.
 
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 
+use optimizer::evaluate::{GaitEvaluator, Workers};
 use optimizer::ga::{GaConfig, Survival};
 use optimizer::gait::PARAMETERS;
 use optimizer::session::{self, Checkpoint, RunControl, Settings};
@@ -15,6 +16,82 @@ use crate::cli::{OptimizeArgs, PlantFlags, SurvivalArg, parse_assignments};
 
 /// Runs the optimization described by the arguments (or continues `--resume DIR`).
 pub fn run(a: OptimizeArgs) -> Result<()> {
+    if a.parallel_runs == Some(0) {
+        bail!("--parallel-runs must be at least 1");
+    }
+    if a.mpi {
+        return run_mpi(a);
+    }
+    let (dir, ck, ev) = prepare(&a)?;
+    execute(&a, &dir, ck, &ev, &ev)
+}
+
+/// `--mpi` on a build without MPI.
+#[cfg(not(feature = "mpi"))]
+fn run_mpi(_: OptimizeArgs) -> Result<()> {
+    bail!(
+        "this optimizer was built without MPI, so --mpi is not available: rebuild it with \
+         `cargo build --release -p optimizer --features mpi` (needs Open MPI: `scripts/setup --yes` or \
+         `apt-get install libopenmpi-dev openmpi-bin`), then start it with \
+         `mpirun -n N target/release/optimizer --mpi ...`; or drop --mpi to run on this machine's threads"
+    )
+}
+
+/// `--mpi`: rank 0 leads the session, the other ranks evaluate.
+#[cfg(feature = "mpi")]
+fn run_mpi(a: OptimizeArgs) -> Result<()> {
+    use optimizer::evaluate::EvalSetup;
+    use optimizer::evaluate::mpi::{FaultLimits, Mpi};
+
+    if !(a.mpi_silence_limit.is_finite() && a.mpi_silence_limit > 0.0) {
+        bail!("--mpi-silence-limit must be a positive number of seconds");
+    }
+    let mpi = Mpi::init()?;
+    if mpi.size() == 1 {
+        eprintln!(
+            "note: --mpi with a single rank{}: running as a plain run on this process's threads. To spread \
+             the work, start it with `mpirun -n N {} --mpi ...` (or srun under Slurm; see docs/scaling.md)",
+            if Mpi::launched() {
+                ""
+            } else {
+                " (not started by mpirun)"
+            },
+            std::env::args()
+                .next()
+                .unwrap_or_else(|| "optimizer".into())
+        );
+        let (dir, ck, ev) = prepare(&a)?;
+        return execute(&a, &dir, ck, &ev, &ev);
+    }
+    if mpi.rank() != 0 {
+        return mpi.serve(a.threads);
+    }
+    let (dir, ck, ev) = match prepare(&a) {
+        Ok(p) => p,
+        Err(e) => {
+            mpi.stop_workers();
+            return Err(e);
+        }
+    };
+    let limits = FaultLimits {
+        silence: std::time::Duration::from_secs_f64(a.mpi_silence_limit),
+        ..FaultLimits::default()
+    };
+    let hint = format!(
+        "The checkpoint in {} holds every finished generation: continue with `optimizer --resume {}` \
+         (with or without mpirun, on any number of ranks)",
+        dir.display(),
+        dir.display()
+    );
+    let setup = EvalSetup::of(&ck.settings);
+    let root_threads = a.mpi_root_threads.unwrap_or(ev.threads());
+    mpi.lead(&setup, &ev, root_threads, limits, &hint, |workers| {
+        execute(&a, &dir, ck, &ev, workers)
+    })?
+}
+
+/// The session's folder and checkpoint (new, or read for `--resume`) and rank 0's evaluator.
+fn prepare(a: &OptimizeArgs) -> Result<(PathBuf, Checkpoint, GaitEvaluator)> {
     let (dir, ck) = if let Some(dir) = &a.resume {
         let mut ck = Checkpoint::load(dir)?;
         if let Some(f) = &a.fmu {
@@ -125,12 +202,23 @@ pub fn run(a: OptimizeArgs) -> Result<()> {
         }
         ck.settings.bounds = bounds;
     }
+    Ok((dir, ck, ev))
+}
+
+/// Runs the session on `workers` (this process's threads or MPI ranks) and reports.
+fn execute(
+    a: &OptimizeArgs,
+    dir: &Path,
+    ck: Checkpoint,
+    ev: &GaitEvaluator,
+    workers: &dyn Workers,
+) -> Result<()> {
     let s = &ck.settings;
     eprintln!(
-        "optimizing {} with {} on {} thread(s): {} run(s) x {} x {} generations, {} s evaluations -> {}",
+        "optimizing {} with {} on {}: {} run(s) x {} x {} generations, {} s evaluations -> {}",
         s.fmu.display(),
         s.methods_label(),
-        ev.threads(),
+        workers.describe(),
         s.runs,
         s.ga.population,
         s.ga.generations,
@@ -140,9 +228,10 @@ pub fn run(a: OptimizeArgs) -> Result<()> {
     let ctl = RunControl {
         halt_after: a.halt_after,
         progress: std::io::stderr().is_terminal(),
+        parallel_runs: a.parallel_runs,
     };
     let t0 = Instant::now();
-    if !session::run(&dir, ck, &ev, &ctl)? {
+    if !session::run(dir, ck, ev, workers, &ctl)? {
         eprintln!(
             "halted; continue with: optimizer --resume {}",
             dir.display()
@@ -154,7 +243,7 @@ pub fn run(a: OptimizeArgs) -> Result<()> {
     eprintln!(
         "done in {:.1} s ({} simulations); results in {}",
         t0.elapsed().as_secs_f64(),
-        ev.simulations(),
+        workers.simulations(),
         dir.display()
     );
     Ok(())

@@ -1,4 +1,4 @@
-//! The GA's evaluator for gaits: chromosomes in, fitness out, through the co-simulation master.
+//! The evaluator of this process: chromosomes in, fitness out, through the co-simulation master.
 //!
 //! Chromosomes are evaluated in parallel on a rayon pool; each worker owns one FMU instance and one plant
 //! (a [`CoSimulation`]) taken from a pool, so no URDF is re-read and no FMU re-instantiated per evaluation.
@@ -19,6 +19,8 @@ use sim::plant::{Plant, PlantConfig};
 
 use crate::ga::{EvalError, Evaluator};
 use crate::gait::{Fitness, FitnessInputs, PARAMETERS};
+
+use super::Workers;
 
 /// Evaluates gaits of one CPG FMU on the ERS-7 plant.
 pub struct GaitEvaluator {
@@ -169,6 +171,25 @@ impl GaitEvaluator {
         Ok(result?)
     }
 
+    /// The fitness of one chromosome on the calling thread (any thread: rayon's, or an MPI worker's). A failed
+    /// or panicking simulation fails only this chromosome.
+    pub fn evaluate_one(&self, x: &[f64]) -> Result<f64, EvalError> {
+        // A panic in one simulation (a bug in the plant, say) fails that chromosome, not the run.
+        let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.simulate(x)));
+        match run {
+            Ok(r) => r
+                .map(|m| self.fitness_of(&m))
+                .map_err(|e| EvalError::new(format!("{e:#}"))),
+            Err(p) => Err(EvalError::new(format!(
+                "internal error: the simulation of {x:?} panicked ({}); please report this bug",
+                p.downcast_ref::<&str>()
+                    .map(|s| s.to_string())
+                    .or_else(|| p.downcast_ref::<String>().cloned())
+                    .unwrap_or_default()
+            ))),
+        }
+    }
+
     /// The fitness of measured metrics.
     pub fn fitness_of(&self, m: &GaitMetrics) -> f64 {
         self.fitness.of(&fitness_inputs(m, self.master.duration))
@@ -187,26 +208,21 @@ pub fn fitness_inputs(m: &GaitMetrics, duration: f64) -> FitnessInputs {
 
 impl Evaluator for GaitEvaluator {
     fn evaluate(&self, batch: &[Vec<f64>]) -> Vec<Result<f64, EvalError>> {
-        self.pool.install(|| {
-            batch
-                .par_iter()
-                .map(|x| {
-                    // A panic in one simulation (a bug in the plant, say) fails that chromosome, not the run.
-                    let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.simulate(x)));
-                    match run {
-                        Ok(r) => r
-                            .map(|m| self.fitness_of(&m))
-                            .map_err(|e| EvalError::new(format!("{e:#}"))),
-                        Err(p) => Err(EvalError::new(format!(
-                            "internal error: the simulation of {x:?} panicked ({}); please report this bug",
-                            p.downcast_ref::<&str>()
-                                .map(|s| s.to_string())
-                                .or_else(|| p.downcast_ref::<String>().cloned())
-                                .unwrap_or_default()
-                        ))),
-                    }
-                })
-                .collect()
-        })
+        self.pool
+            .install(|| batch.par_iter().map(|x| self.evaluate_one(x)).collect())
+    }
+}
+
+impl Workers for GaitEvaluator {
+    fn workers(&self) -> usize {
+        self.threads()
+    }
+
+    fn simulations(&self) -> u64 {
+        GaitEvaluator::simulations(self)
+    }
+
+    fn describe(&self) -> String {
+        format!("{} thread(s)", self.threads())
     }
 }
