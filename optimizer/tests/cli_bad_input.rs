@@ -376,3 +376,44 @@ fn out_onto_an_existing_session() {
         "the session was touched"
     );
 }
+
+/// `--mpi` on a build without the `mpi` feature says how to get one, and nothing runs.
+#[cfg(not(feature = "mpi"))]
+#[test]
+fn mpi_flag_on_a_build_without_mpi_says_how_to_build_one() {
+    let fmu = cpg_fmu();
+    let t = tmp();
+    let out = t.path().join("session");
+    let e = fails(
+        &[
+            "--fmu",
+            fmu.to_str().unwrap(),
+            "--mpi",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        1,
+    );
+    assert_mentions(
+        &e,
+        &[
+            "built without MPI",
+            "--features mpi",
+            "libopenmpi-dev openmpi-bin",
+            "mpirun -n N",
+            "drop --mpi",
+        ],
+    );
+    assert!(!out.exists(), "a session was started");
+}
+
+/// Options that only make sense with `--mpi`, and `--parallel-runs 0`, are refused.
+#[test]
+fn mpi_options_without_mpi_and_zero_parallel_runs() {
+    let fmu = cpg_fmu();
+    let fmu = fmu.to_str().unwrap();
+    let e = fails(&["--fmu", fmu, "--mpi-root-threads", "2"], 2);
+    assert_mentions(&e, &["--mpi-root-threads", "--mpi"]);
+    let e = fails(&["--fmu", fmu, "--parallel-runs", "0"], 1);
+    assert_mentions(&e, &["--parallel-runs must be at least 1"]);
+}

@@ -51,7 +51,7 @@ fn run_mpi(a: OptimizeArgs) -> Result<()> {
         eprintln!(
             "note: --mpi with a single rank{}: running as a plain run on this process's threads. To spread \
              the work, start it with `mpirun -n N {} --mpi ...` (or srun under Slurm; see docs/scaling.md)",
-            if Mpi::launched() {
+            if mpi.launched() {
                 ""
             } else {
                 " (not started by mpirun)"

@@ -63,6 +63,7 @@ const POLL: Duration = Duration::from_micros(100);
 /// MPI, initialized for this process (finalized when dropped).
 pub struct Mpi {
     link: Link,
+    launched: bool,
     // Declared after `link`: MPI_Finalize runs when this is dropped, after the communicator.
     _universe: mpi::environment::Universe,
 }
@@ -70,6 +71,15 @@ pub struct Mpi {
 impl Mpi {
     /// Initializes MPI (as a singleton of one rank when not started by a launcher).
     pub fn init() -> Result<Mpi> {
+        // Before MPI_Init, which sets some of these variables in a singleton too.
+        let launched = [
+            "OMPI_COMM_WORLD_SIZE",
+            "PMI_SIZE",
+            "PMIX_RANK",
+            "SLURM_STEP_ID",
+        ]
+        .iter()
+        .any(|v| std::env::var_os(v).is_some());
         let Some((universe, _threading)) = mpi::initialize_with_threading(Threading::Funneled)
         else {
             bail!("MPI was already initialized in this process");
@@ -77,6 +87,7 @@ impl Mpi {
         let world = universe.world();
         Ok(Mpi {
             link: Link::new(world),
+            launched,
             _universe: universe,
         })
     }
@@ -92,15 +103,8 @@ impl Mpi {
     }
 
     /// Whether a launcher (mpirun, mpiexec, srun) started this process.
-    pub fn launched() -> bool {
-        [
-            "OMPI_COMM_WORLD_SIZE",
-            "PMI_SIZE",
-            "PMIX_RANK",
-            "SLURM_STEP_ID",
-        ]
-        .iter()
-        .any(|v| std::env::var_os(v).is_some())
+    pub fn launched(&self) -> bool {
+        self.launched
     }
 
     /// Rank 0, when it cannot start a session (bad arguments, say): tells the worker ranks to finish.
