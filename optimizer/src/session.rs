@@ -13,7 +13,7 @@
 use std::fs;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
@@ -21,7 +21,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 
 use crate::evaluate::{GaitEvaluator, Workers, fitness_inputs};
-use crate::ga::{ConstraintHandling, Ga, GaConfig, GaState};
+use crate::ga::{ConstraintHandling, EvalError, Evaluator, Ga, GaConfig, GaState};
 use crate::gait::{GaitProblem, PARAMETERS};
 use crate::report::{self, GaitSummary, GenerationRow, RunSummary};
 
@@ -445,6 +445,33 @@ struct Shared<'a> {
     /// Rewrite generations.csv after every generation (one run at a time, as the files were always written).
     csv_every_generation: bool,
     pb: ProgressBar,
+    serial: Mutex<SerialTime>,
+}
+
+/// Rank 0's own work between evaluations, summed over the generations of this invocation.
+#[derive(Default)]
+struct SerialTime {
+    generations: u64,
+    /// In the GA: breeding, constraints, survival, statistics.
+    ga_s: f64,
+    /// Writing the run's checkpoint file (and generations.csv when one run is in progress).
+    files_s: f64,
+}
+
+/// The session's evaluator, timing the evaluations of one run.
+struct Timed<'a> {
+    inner: &'a dyn Workers,
+    nanos: AtomicU64,
+}
+
+impl Evaluator for Timed<'_> {
+    fn evaluate(&self, batch: &[Vec<f64>]) -> Vec<Result<f64, EvalError>> {
+        let t0 = Instant::now();
+        let out = self.inner.evaluate(batch);
+        self.nanos
+            .fetch_add(t0.elapsed().as_nanos() as u64, Ordering::Relaxed);
+        out
+    }
 }
 
 /// How a run thread ended.
@@ -527,6 +554,7 @@ pub fn run(
         stop: AtomicBool::new(false),
         csv_every_generation: threads == 1,
         pb,
+        serial: Mutex::new(SerialTime::default()),
     };
     let ends: Vec<Result<RunEnd>> = std::thread::scope(|scope| {
         let handles: Vec<_> = (0..threads)
@@ -551,6 +579,17 @@ pub fn run(
         return Ok(false);
     }
     shared.pb.finish_and_clear();
+    let serial = shared.serial.lock().expect("not poisoned");
+    if serial.generations > 0 {
+        let n = serial.generations as f64;
+        eprintln!(
+            "serial work per generation: {:.2} ms in the GA, {:.2} ms writing the checkpoint (mean of {} generations, {} run(s) at once)",
+            1e3 * serial.ga_s / n,
+            1e3 * serial.files_s / n,
+            serial.generations,
+            threads
+        );
+    }
     if nothing_to_do {
         // Resuming a finished session: nothing ran, so (re)write the files from the checkpoint.
         write_results(dir, &ck, &workers.describe())?;
@@ -593,14 +632,18 @@ fn run_one(sh: &Shared, method: ConstraintHandling, run: usize) -> Result<RunEnd
             .find(|c| c.method == method && c.run == run)
             .cloned()
     };
+    let timed = Timed {
+        inner: sh.workers,
+        nanos: AtomicU64::new(0),
+    };
     let (mut ga, mut rows, mut elapsed) = match resumed {
         Some(c) => (
-            Ga::from_state(config, c.state, &sh.problem, sh.workers)?,
+            Ga::from_state(config, c.state, &sh.problem, &timed)?,
             c.rows,
             c.elapsed_s,
         ),
         None => {
-            let ga = Ga::new(config, &sh.problem, sh.workers)?;
+            let ga = Ga::new(config, &sh.problem, &timed)?;
             let ga = if s.seed_gait {
                 ga.with_initial(vec![sh.hand.clone()])?
             } else {
@@ -622,6 +665,7 @@ fn run_one(sh: &Shared, method: ConstraintHandling, run: usize) -> Result<RunEnd
         let sims0 = sh.workers.simulations();
         let st = ga.next_generation()?.clone();
         let dt = t0.elapsed().as_secs_f64();
+        let eval_s = timed.nanos.swap(0, Ordering::Relaxed) as f64 * 1e-9;
         elapsed += dt;
         let row = GenerationRow {
             run,
@@ -664,6 +708,7 @@ fn run_one(sh: &Shared, method: ConstraintHandling, run: usize) -> Result<RunEnd
             rows: rows.clone(),
             elapsed_s: elapsed,
         };
+        let t_files = Instant::now();
         // This run's own file: no other run waits for it.
         save_run(sh.dir, &current)?;
         let mut ck = sh.ck.lock().expect("not poisoned");
@@ -681,6 +726,11 @@ fn run_one(sh: &Shared, method: ConstraintHandling, run: usize) -> Result<RunEnd
         if sh.csv_every_generation {
             report::write_generations_csv(&sh.dir.join("generations.csv"), &ck.all_runs())?;
         }
+        drop(ck);
+        let mut serial = sh.serial.lock().expect("not poisoned");
+        serial.generations += 1;
+        serial.ga_s += (dt - eval_s).max(0.0);
+        serial.files_s += t_files.elapsed().as_secs_f64();
     }
     let result = ga.result();
     let (best_params, best) = match &result.best {

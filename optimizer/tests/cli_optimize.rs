@@ -756,3 +756,34 @@ fn tree_engine_session_keeps_its_engine_across_resume() {
         "the tree engine gave Rapier's result"
     );
 }
+
+/// A checkpoint of format version 1 (one run in progress, kept inside `checkpoint.json` as `current`)
+/// is still read, and resumes to the uninterrupted result.
+#[test]
+fn version_1_checkpoint_resumes_to_the_uninterrupted_result() {
+    let fmu = cpg_fmu();
+    let dir = scratch("version_1");
+    let d = dir.to_str().unwrap();
+    optimizer_ok(&repro_args(
+        fmu.to_str().unwrap(),
+        d,
+        &["--halt-after", "2"],
+    ));
+    // Rewrite the version-2 checkpoint as version 1 wrote it.
+    let run = dir.join("runs").join("tournament-0.json");
+    let current = read_json(&run);
+    let mut ck = read_json(&dir.join("checkpoint.json"));
+    assert_eq!(ck["version"], 2);
+    assert!(ck.get("current").is_none(), "version 2 keeps runs in runs/");
+    ck["version"] = 1.into();
+    ck["current"] = current;
+    std::fs::write(dir.join("checkpoint.json"), ck.to_string()).unwrap();
+    std::fs::remove_dir_all(dir.join("runs")).unwrap();
+    let loaded = Checkpoint::load(&dir).unwrap();
+    assert_eq!(loaded.current.len(), 1);
+    assert_eq!(loaded.current[0].state.completed_generations, 2);
+
+    optimizer_ok(&["--resume", d]);
+    assert_same_result(&dir, "resumed from a version-1 checkpoint");
+    assert_eq!(read_json(&dir.join("checkpoint.json"))["version"], 2);
+}
