@@ -10,6 +10,7 @@ What it models (the optimizer's real scheduling, see optimizer/src/session.rs an
 - one FIFO queue on rank 0; a free worker takes the oldest task (pull-based), and holds it for the
   evaluation's time plus m seconds of messaging; rank 0's main thread hands out at most one task every d
   seconds (it serves every message of the job);
+- efficiency = T_plain(1) / (P T(P)), T_plain(1) the same study without MPI (no messaging) on one core;
 - evaluation times: a share `full` of the evaluations simulate the whole duration (t_max seconds), the rest
   fall and end early, uniformly between 10 % and 100 % of t_max; `full` is set so that the mean is t_mean.
 
@@ -104,8 +105,9 @@ def main():
     p.add_argument("--cores", type=int, nargs="*", default=[2, 64, 256, 1024])
     a = p.parse_args()
     args = (a.runs, a.generations, a.evals, a.population, a.t_mean, a.t_max, a.serial, a.msg, a.dispatch)
-    t1, work = simulate(1, *args)
-    print(f"one core: {t1:.0f} s ({t1 / 3600:.2f} h); evaluation work {work:.0f} s")
+    # The reference: the plain run (no MPI, so no messaging) on one core.
+    t1, work = simulate(1, *args[:-2], 0.0, 0.0)
+    print(f"plain run on one core: {t1:.0f} s ({t1 / 3600:.2f} h); evaluation work {work:.0f} s")
     print("| cores | runs at once | wall time (s) | efficiency |")
     print("|---|---|---|---|")
     for P in a.cores:

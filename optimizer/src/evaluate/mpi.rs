@@ -57,8 +57,13 @@ impl Default for FaultLimits {
 
 /// How often a worker rank says it is alive when it has nothing else to say.
 const ALIVE_EVERY: Duration = Duration::from_secs(1);
-/// Sleep of an idle polling loop (rank 0's main thread, a worker's main thread).
-const POLL: Duration = Duration::from_micros(100);
+/// Sleeps of an idle polling loop (rank 0's main thread, a worker's main thread): from the shortest after
+/// a message, doubling while nothing happens, up to the longest. Short enough to add well under 1 % to a
+/// 30-60 ms evaluation, long enough that idle loops cost about 1 % of a core.
+const POLL_MIN: Duration = Duration::from_micros(50);
+const POLL_MAX: Duration = Duration::from_millis(1);
+/// Rank 0 serves every message of the job: its loop backs off only to this.
+const POLL_MAX_ROOT: Duration = Duration::from_micros(200);
 
 /// MPI, initialized for this process (finalized when dropped).
 pub struct Mpi {
@@ -177,22 +182,35 @@ impl Mpi {
             },
         );
         let mut last_sent = Instant::now();
+        // Tasks on this rank's threads. Rank 0 sends a task only for a free thread, and stop only when no
+        // task is out, so while every thread is busy nothing can arrive: wait for a result then.
+        let mut running = 0usize;
+        let mut idle = POLL_MIN;
         'serve: loop {
             while let Some((from, m)) = self.link.try_recv() {
                 match m? {
                     Msg::Task { id, x } if from == 0 => {
                         task_tx.send((id, x)).expect("worker threads run");
+                        running += 1;
                     }
                     Msg::Stop if from == 0 => break 'serve,
                     m => bail!("rank {from} sent an unexpected {m:?}"),
                 }
             }
-            match done_rx.recv_timeout(POLL) {
+            let wait = if running >= slots {
+                ALIVE_EVERY.saturating_sub(last_sent.elapsed())
+            } else {
+                idle
+            };
+            match done_rx.recv_timeout(wait) {
                 Ok(done) => {
                     self.link.send(0, &done);
                     last_sent = Instant::now();
+                    running = running.saturating_sub(1);
+                    // The next task comes right back.
+                    idle = POLL_MIN;
                 }
-                Err(mpsc::RecvTimeoutError::Timeout) => {}
+                Err(mpsc::RecvTimeoutError::Timeout) => idle = (idle * 2).min(POLL_MAX),
                 Err(mpsc::RecvTimeoutError::Disconnected) => {
                     bail!("the evaluation threads of this rank ended")
                 }
@@ -337,6 +355,7 @@ impl Mpi {
         let mut stats = FeedStats::default();
         let mut longest_eval = 0.0f64;
         let mut next_id = 0u64;
+        let mut idle = POLL_MIN;
         while !done.load(Ordering::SeqCst) {
             let mut busy = false;
             while let Some((from, m)) = self.link.try_recv() {
@@ -432,8 +451,11 @@ impl Mpi {
                 eprintln!("error: {what}. {hint}");
                 std::process::exit(143);
             }
-            if !busy {
-                std::thread::sleep(POLL);
+            if busy {
+                idle = POLL_MIN;
+            } else {
+                std::thread::sleep(idle);
+                idle = (idle * 2).min(POLL_MAX_ROOT);
             }
         }
         stats
