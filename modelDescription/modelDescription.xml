@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="cpg" guid="{e2c6cc8c-c917-f509-7854-56504bc74e46}" description="Central Pattern Generator for a quadruped crawl: four coupled Hopf oscillators driving the hips and knees of a Sony AIBO ERS-7" author="gaitfmu" version="0.1.0" generationTool="gaitfmu cpg_fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="cpg" guid="{2bb758d3-0133-0560-e953-75fbebe91530}" description="Central Pattern Generator for a quadruped crawl: four coupled Hopf oscillators driving the hips and knees of a Sony AIBO ERS-7" author="gaitfmu" version="0.1.0" generationTool="gaitfmu cpg_fmu 0.1.0" variableNamingConvention="flat" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="cpg" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="deg">
@@ -9,7 +9,7 @@
       <BaseUnit rad="2" factor="0.00030461741978670857"/>
     </Unit>
     <Unit name="rad/s">
-      <BaseUnit rad="1" s="-1"/>
+      <BaseUnit s="-1" rad="1"/>
     </Unit>
     <Unit name="1/s">
       <BaseUnit s="-1"/>
@@ -78,57 +78,60 @@
       <Real unit="s" start="0.001" min="0.000001" max="0.1"/>
     </ScalarVariable>
     <!-- index 14 -->
+    <ScalarVariable name="max_internal_steps" valueReference="13" description="Largest number of internal steps one fmi2DoStep may take; a longer step is refused with an error instead of blocking the master" causality="parameter" variability="fixed" initial="exact">
+      <Real start="10000000" min="1" max="1000000000000"/>
+    </ScalarVariable>
+    <!-- index 15 -->
     <ScalarVariable name="hip_FL" valueReference="20" description="Fore left hip (J1) set point" causality="output" variability="continuous" initial="calculated">
       <Real unit="deg"/>
     </ScalarVariable>
-    <!-- index 15 -->
+    <!-- index 16 -->
     <ScalarVariable name="hip_FR" valueReference="21" description="Fore right hip (J1) set point" causality="output" variability="continuous" initial="calculated">
       <Real unit="deg"/>
     </ScalarVariable>
-    <!-- index 16 -->
+    <!-- index 17 -->
     <ScalarVariable name="hip_HL" valueReference="22" description="Hind left hip (J1) set point" causality="output" variability="continuous" initial="calculated">
       <Real unit="deg"/>
     </ScalarVariable>
-    <!-- index 17 -->
+    <!-- index 18 -->
     <ScalarVariable name="hip_HR" valueReference="23" description="Hind right hip (J1) set point" causality="output" variability="continuous" initial="calculated">
       <Real unit="deg"/>
     </ScalarVariable>
-    <!-- index 18 -->
+    <!-- index 19 -->
     <ScalarVariable name="knee_FL" valueReference="24" description="Fore left knee (J3) set point" causality="output" variability="continuous" initial="calculated">
       <Real unit="deg"/>
     </ScalarVariable>
-    <!-- index 19 -->
+    <!-- index 20 -->
     <ScalarVariable name="knee_FR" valueReference="25" description="Fore right knee (J3) set point" causality="output" variability="continuous" initial="calculated">
       <Real unit="deg"/>
     </ScalarVariable>
-    <!-- index 20 -->
+    <!-- index 21 -->
     <ScalarVariable name="knee_HL" valueReference="26" description="Hind left knee (J3) set point" causality="output" variability="continuous" initial="calculated">
       <Real unit="deg"/>
     </ScalarVariable>
-    <!-- index 21 -->
+    <!-- index 22 -->
     <ScalarVariable name="knee_HR" valueReference="27" description="Hind right knee (J3) set point" causality="output" variability="continuous" initial="calculated">
       <Real unit="deg"/>
     </ScalarVariable>
-    <!-- index 22 -->
+    <!-- index 23 -->
     <ScalarVariable name="stance_FL" valueReference="30" description="Fore left leg in stance" causality="output" variability="discrete" initial="calculated">
       <Boolean/>
     </ScalarVariable>
-    <!-- index 23 -->
+    <!-- index 24 -->
     <ScalarVariable name="stance_FR" valueReference="31" description="Fore right leg in stance" causality="output" variability="discrete" initial="calculated">
       <Boolean/>
     </ScalarVariable>
-    <!-- index 24 -->
+    <!-- index 25 -->
     <ScalarVariable name="stance_HL" valueReference="32" description="Hind left leg in stance" causality="output" variability="discrete" initial="calculated">
       <Boolean/>
     </ScalarVariable>
-    <!-- index 25 -->
+    <!-- index 26 -->
     <ScalarVariable name="stance_HR" valueReference="33" description="Hind right leg in stance" causality="output" variability="discrete" initial="calculated">
       <Boolean/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
     <Outputs>
-      <Unknown index="14"/>
       <Unknown index="15"/>
       <Unknown index="16"/>
       <Unknown index="17"/>
@@ -140,9 +143,9 @@
       <Unknown index="23"/>
       <Unknown index="24"/>
       <Unknown index="25"/>
+      <Unknown index="26"/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="14"/>
       <Unknown index="15"/>
       <Unknown index="16"/>
       <Unknown index="17"/>
@@ -154,6 +157,7 @@
       <Unknown index="23"/>
       <Unknown index="24"/>
       <Unknown index="25"/>
+      <Unknown index="26"/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

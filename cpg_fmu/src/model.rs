@@ -1,41 +1,18 @@
-//! The CPG as an FMU model: values addressed by value reference, the step, snapshots.
+//! The CPG as an FMU model: values addressed by variable, the step, states.
 //!
 //! This is the only file that knows both the variable table and the oscillators; the FMI glue
-//! ([`crate::instance`], [`crate::fmi2`]) talks to it through the [`Model`] trait and knows nothing of Hopf.
+//! ([`fmi_export`]) talks to it through the [`Model`] trait, has checked every value against the table before
+//! it arrives here, and knows nothing of Hopf.
+
+use std::path::Path;
 
 use crate::cpg::{Cpg, CpgOutputs, N_LEGS};
-use crate::model_description;
+use crate::model_description::INFO;
 use crate::variables::{
-    self, Kind, N_PARAMS, Quantity, VarType, params_from_values, start_values,
+    N_PARAMS, Quantity, Variable, max_internal_steps_from_values, params_from_values, start_values,
     step_size_from_values,
 };
-
-/// What the FMI glue needs from a model.
-pub trait Model: Clone + Send {
-    /// The GUID the model description carries.
-    fn guid() -> String;
-    /// The model at its start values.
-    fn new() -> Self;
-    /// The value reference of a Real parameter by name.
-    fn parameter_vr(name: &str) -> Option<u32>;
-    /// Sets a Real. `initializing` is true before `fmi2ExitInitializationMode`, when fixed parameters may
-    /// change too. Errors are messages naming the variable.
-    fn set_real(&mut self, vr: u32, value: f64, initializing: bool) -> Result<(), String>;
-    /// Reads a Real.
-    fn get_real(&self, vr: u32) -> Result<f64, String>;
-    /// Sets a Boolean.
-    fn set_boolean(&mut self, vr: u32, value: bool, initializing: bool) -> Result<(), String>;
-    /// Reads a Boolean.
-    fn get_boolean(&self, vr: u32) -> Result<bool, String>;
-    /// Called at `fmi2ExitInitializationMode`: the parameters are final, compute the initial outputs.
-    fn initialize(&mut self) -> Result<(), String>;
-    /// Advances the model by `h` seconds (subdividing internally as it needs).
-    fn do_step(&mut self, h: f64) -> Result<(), String>;
-    /// A byte snapshot of the complete model (parameters and state).
-    fn serialize(&self) -> Vec<u8>;
-    /// Restores a snapshot made by [`Model::serialize`].
-    fn deserialize(bytes: &[u8]) -> Result<Self, String>;
-}
+use fmi_export::{Model, ModelInfo};
 
 /// The CPG network behind the FMU's value references.
 #[derive(Debug, Clone, PartialEq)]
@@ -59,6 +36,11 @@ impl CpgModel {
     fn step_size(&self) -> f64 {
         step_size_from_values(&self.values)
     }
+
+    /// The bound on internal steps per `fmi2DoStep`.
+    pub fn max_internal_steps(&self) -> f64 {
+        max_internal_steps_from_values(&self.values)
+    }
 }
 
 fn check_finite(outputs: &CpgOutputs) -> Result<(), String> {
@@ -73,19 +55,9 @@ fn check_finite(outputs: &CpgOutputs) -> Result<(), String> {
     Ok(())
 }
 
-impl Model for CpgModel {
-    fn guid() -> String {
-        model_description::guid()
-    }
-
-    fn parameter_vr(name: &str) -> Option<u32> {
-        variables::VARIABLES
-            .iter()
-            .find(|v| v.name == name && v.kind != Kind::Output && v.ty == VarType::Real)
-            .map(|v| v.vr)
-    }
-
-    fn new() -> Self {
+impl CpgModel {
+    /// The model at its compiled start values.
+    pub fn at_start() -> Self {
         let values = start_values();
         let cpg = Cpg::new(params_from_values(&values));
         let outputs = cpg.outputs();
@@ -95,37 +67,24 @@ impl Model for CpgModel {
             outputs,
         }
     }
+}
 
-    fn set_real(&mut self, vr: u32, value: f64, initializing: bool) -> Result<(), String> {
-        let var = variables::lookup(vr, VarType::Real)
-            .ok_or_else(|| format!("there is no Real variable with value reference {vr}"))?;
-        match var.kind {
-            Kind::Output => {
-                return Err(format!(
-                    "{} is an output: it cannot be set (only parameters can)",
-                    var.name
-                ));
-            }
-            Kind::Fixed if !initializing => {
-                return Err(format!(
-                    "{} is a fixed parameter: set it before fmi2ExitInitializationMode",
-                    var.name
-                ));
-            }
-            _ => {}
-        }
-        let (min, max) = (
-            var.min.unwrap_or(f64::NEG_INFINITY),
-            var.max.unwrap_or(f64::INFINITY),
-        );
-        if !(value >= min && value <= max) {
-            return Err(format!(
-                "{} = {value} is outside its range [{min}, {max}]{}",
-                var.name,
-                var.unit.map(|u| format!(" {u}")).unwrap_or_default()
-            ));
-        }
-        self.values[vr as usize] = value;
+impl Model for CpgModel {
+    type Quantity = Quantity;
+    type State = CpgModel;
+    const INFO: ModelInfo<Quantity> = INFO;
+
+    fn new(_resources: Option<&Path>) -> Result<Self, String> {
+        Ok(Self::at_start())
+    }
+
+    fn reset(&mut self) -> Result<(), String> {
+        *self = Self::at_start();
+        Ok(())
+    }
+
+    fn set_real(&mut self, var: &Variable, value: f64, initializing: bool) -> Result<(), String> {
+        self.values[var.vr as usize] = value;
         if !initializing {
             // A tunable parameter changed while stepping: the network moves on to the new cycle.
             let p = params_from_values(&self.values);
@@ -136,37 +95,28 @@ impl Model for CpgModel {
         Ok(())
     }
 
-    fn get_real(&self, vr: u32) -> Result<f64, String> {
-        let var = variables::lookup(vr, VarType::Real)
-            .ok_or_else(|| format!("there is no Real variable with value reference {vr}"))?;
-        Ok(match var.quantity {
-            Quantity::Param(_) => self.values[vr as usize],
+    fn get_real(&self, var: &Variable) -> f64 {
+        match var.quantity {
+            Quantity::Param(_) => self.values[var.vr as usize],
             Quantity::Hip(leg) => self.outputs.hip[leg],
             Quantity::Knee(leg) => self.outputs.knee[leg],
-            Quantity::Stance(_) => unreachable!("stance flags are Booleans"),
-        })
-    }
-
-    fn set_boolean(&mut self, vr: u32, _value: bool, _initializing: bool) -> Result<(), String> {
-        match variables::lookup(vr, VarType::Boolean) {
-            Some(var) => Err(format!("{} is an output: it cannot be set", var.name)),
-            None => Err(format!(
-                "there is no Boolean variable with value reference {vr}"
-            )),
+            Quantity::Stance(_) => f64::NAN,
         }
     }
 
-    fn get_boolean(&self, vr: u32) -> Result<bool, String> {
-        match variables::lookup(vr, VarType::Boolean).map(|v| v.quantity) {
-            Some(Quantity::Stance(leg)) => Ok(self.outputs.stance[leg]),
-            _ => Err(format!(
-                "there is no Boolean variable with value reference {vr}"
-            )),
+    fn get_boolean(&self, var: &Variable) -> bool {
+        match var.quantity {
+            Quantity::Stance(leg) => self.outputs.stance[leg],
+            _ => false,
         }
     }
 
     fn initialize(&mut self) -> Result<(), String> {
         self.rebuild()
+    }
+
+    fn internal_steps(&self, h: f64) -> f64 {
+        (h / self.step_size()).ceil()
     }
 
     fn do_step(&mut self, h: f64) -> Result<(), String> {
@@ -191,17 +141,24 @@ impl Model for CpgModel {
         check_finite(&self.outputs)
     }
 
-    fn serialize(&self) -> Vec<u8> {
-        let (state, time) = self.cpg.state();
-        let mut out = Vec::with_capacity(8 + 8 * (N_PARAMS + state.len() + 1));
-        out.extend_from_slice(SNAPSHOT_MAGIC);
-        for v in self.values.iter().chain(state.iter()).chain([time].iter()) {
-            out.extend_from_slice(&v.to_le_bytes());
-        }
-        out
+    fn get_state(&self) -> Result<CpgModel, String> {
+        Ok(self.clone())
     }
 
-    fn deserialize(bytes: &[u8]) -> Result<Self, String> {
+    fn set_state(&mut self, state: &CpgModel) -> Result<(), String> {
+        *self = state.clone();
+        Ok(())
+    }
+
+    fn serialize_state(state: &CpgModel, out: &mut Vec<u8>) {
+        let (osc, time) = state.cpg.state();
+        out.extend_from_slice(SNAPSHOT_MAGIC);
+        for v in state.values.iter().chain(osc.iter()).chain([time].iter()) {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+
+    fn deserialize_state(bytes: &[u8]) -> Result<CpgModel, String> {
         let n = N_PARAMS + 2 * N_LEGS + 1;
         if bytes.len() != 8 + 8 * n || &bytes[..8] != SNAPSHOT_MAGIC {
             return Err(format!(
@@ -218,38 +175,49 @@ impl Model for CpgModel {
         for v in values.iter_mut() {
             *v = floats.next().unwrap_or(f64::NAN);
         }
-        let mut state = [0.0; 2 * N_LEGS];
-        for v in state.iter_mut() {
+        let mut osc = [0.0; 2 * N_LEGS];
+        for v in osc.iter_mut() {
             *v = floats.next().unwrap_or(f64::NAN);
         }
         let time = floats.next().unwrap_or(f64::NAN);
+        if !osc.iter().chain([time].iter()).all(|v| v.is_finite()) {
+            return Err("serialized FMU state has a non-finite oscillator state".into());
+        }
+        // Every parameter within its declared range (step_size > 0 among them), like fmi2SetReal input.
+        let mut m = CpgModel {
+            values,
+            ..Self::at_start()
+        };
+        fmi_export::check_values(&m)?;
         let p = params_from_values(&values);
         p.validate()?;
-        let mut cpg = Cpg::new(p);
-        cpg.set_state(&state, time);
-        let outputs = cpg.outputs();
-        Ok(CpgModel {
-            values,
-            cpg,
-            outputs,
-        })
+        m.cpg = Cpg::new(p);
+        m.cpg.set_state(&osc, time);
+        m.outputs = m.cpg.outputs();
+        check_finite(&m.outputs)?;
+        Ok(m)
     }
 }
 
 impl Default for CpgModel {
     fn default() -> Self {
-        <CpgModel as Model>::new()
+        Self::at_start()
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::variables::VARIABLES;
+
+    fn var(name: &str) -> &'static Variable {
+        VARIABLES.iter().find(|v| v.name == name).unwrap()
+    }
 
     #[test]
     fn ten_millisecond_steps_equal_ten_one_millisecond_steps() {
-        let mut a = CpgModel::new();
-        let mut b = CpgModel::new();
+        let mut a = CpgModel::at_start();
+        let mut b = CpgModel::at_start();
         a.initialize().unwrap();
         b.initialize().unwrap();
         for _ in 0..100 {
@@ -258,30 +226,51 @@ mod tests {
                 b.do_step(0.001).unwrap();
             }
         }
-        assert_eq!(a.get_real(20).unwrap(), b.get_real(20).unwrap());
+        assert_eq!(a.get_real(var("hip_FL")), b.get_real(var("hip_FL")));
     }
 
     #[test]
     fn range_and_causality_errors_name_the_variable() {
-        let mut m = CpgModel::new();
-        let e = m.set_real(0, 5000.0, true).unwrap_err();
+        use fmi_export::variables::check_set;
+        let e = check_set(var("muFL"), 5000.0, true).unwrap_err();
         assert!(e.contains("muFL") && e.contains("3600"), "{e}");
-        let e = m.set_real(20, 1.0, true).unwrap_err();
+        let e = check_set(var("hip_FL"), 1.0, true).unwrap_err();
         assert!(e.contains("hip_FL") && e.contains("output"), "{e}");
-        let e = m.set_real(7, 0.6, false).unwrap_err();
+        let e = check_set(var("duty_factor"), 0.6, false).unwrap_err();
         assert!(e.contains("duty_factor") && e.contains("fixed"), "{e}");
-        assert!(m.set_real(999, 1.0, true).unwrap_err().contains("999"));
-        assert!(m.set_real(0, f64::NAN, true).is_err());
+        assert!(check_set(var("muFL"), f64::NAN, true).is_err());
     }
 
     #[test]
     fn snapshot_round_trip() {
-        let mut m = CpgModel::new();
+        let mut m = CpgModel::at_start();
         m.initialize().unwrap();
         m.do_step(0.5).unwrap();
-        let bytes = m.serialize();
-        let back = CpgModel::deserialize(&bytes).unwrap();
+        let mut bytes = vec![];
+        CpgModel::serialize_state(&m, &mut bytes);
+        let back = CpgModel::deserialize_state(&bytes).unwrap();
         assert_eq!(back, m);
-        assert!(CpgModel::deserialize(&bytes[1..]).is_err());
+        assert!(CpgModel::deserialize_state(&bytes[1..]).is_err());
+    }
+
+    #[test]
+    fn a_state_with_a_parameter_out_of_range_is_refused() {
+        let m = CpgModel::at_start();
+        let mut bytes = vec![];
+        CpgModel::serialize_state(&m, &mut bytes);
+        // step_size (value reference 12) = 0 would make every later fmi2DoStep loop forever.
+        let at = 8 + 8 * 12;
+        bytes[at..at + 8].copy_from_slice(&0.0f64.to_le_bytes());
+        let e = CpgModel::deserialize_state(&bytes).unwrap_err();
+        assert!(e.contains("step_size"), "{e}");
+        // muFL = 2.2e-308, below its minimum 1e-4.
+        CpgModel::serialize_state(&m, &mut bytes);
+        let mut b2 = bytes[bytes.len() / 2..].to_vec();
+        b2.clear();
+        let mut fresh = vec![];
+        CpgModel::serialize_state(&m, &mut fresh);
+        fresh[8..16].copy_from_slice(&2.2e-308f64.to_le_bytes());
+        let e = CpgModel::deserialize_state(&fresh).unwrap_err();
+        assert!(e.contains("muFL"), "{e}");
     }
 }

@@ -5,27 +5,7 @@
 //! `cargo xtask fmu`, which rewrites `modelDescription/modelDescription.xml` (a test fails until you do).
 
 use crate::cpg::CpgParams;
-
-/// FMI type of a variable.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum VarType {
-    /// `fmi2Real`.
-    Real,
-    /// `fmi2Boolean`.
-    Boolean,
-}
-
-/// Role of a variable (FMI causality plus variability).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Kind {
-    /// A parameter the master may change between communication steps (`causality="parameter"
-    /// variability="tunable"`): the seven optimised gait parameters.
-    Tunable,
-    /// A parameter fixed after initialisation (`causality="parameter" variability="fixed"`).
-    Fixed,
-    /// A computed output (`causality="output" variability="continuous"` or `"discrete"` for Booleans).
-    Output,
-}
+pub use fmi_export::{Kind, UnitDef, VarType};
 
 /// Which quantity a variable is, so the binary can map value references to the model.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -58,82 +38,35 @@ pub enum Param {
     KneeSwingLift,
     /// Internal Euler step (s); not part of [`CpgParams`].
     StepSize,
+    /// Bound on the internal steps of one `fmi2DoStep` (the export layer enforces it).
+    MaxInternalSteps,
 }
 
 /// One row of the variable table.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Variable {
-    /// Name in `modelDescription.xml`.
-    pub name: &'static str,
-    /// Value reference (unique across types).
-    pub vr: u32,
-    /// FMI type.
-    pub ty: VarType,
-    /// Role.
-    pub kind: Kind,
-    /// What it is.
-    pub quantity: Quantity,
-    /// Declared unit (a name from [`UNITS`]), if any.
-    pub unit: Option<&'static str>,
-    /// Start value for parameters (for Booleans: 0 or 1).
-    pub start: Option<f64>,
-    /// Lower bound for parameters.
-    pub min: Option<f64>,
-    /// Upper bound for parameters.
-    pub max: Option<f64>,
-    /// Human-readable description.
-    pub description: &'static str,
-}
+pub type Variable = fmi_export::Variable<Quantity>;
 
-/// A unit definition: name, exponents of (rad, s) and factor to the SI base unit.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct UnitDef {
-    /// Unit name as used in `unit="..."`.
-    pub name: &'static str,
-    /// Exponent of rad in the base unit.
-    pub rad: i32,
-    /// Exponent of s in the base unit.
-    pub s: i32,
-    /// `value_in_base = factor * value`.
-    pub factor: f64,
-}
+const RAD: [i32; 8] = [0, 0, 0, 0, 0, 0, 0, 1];
+const RAD2: [i32; 8] = [0, 0, 0, 0, 0, 0, 0, 2];
+const RAD_PER_S: [i32; 8] = [0, 0, -1, 0, 0, 0, 0, 1];
+const PER_S: [i32; 8] = [0, 0, -1, 0, 0, 0, 0, 0];
+const S: [i32; 8] = [0, 0, 1, 0, 0, 0, 0, 0];
+const DEG: f64 = std::f64::consts::PI / 180.0;
 
 /// Every unit the variables use.
 pub const UNITS: &[UnitDef] = &[
-    UnitDef {
-        name: "deg",
-        rad: 1,
-        s: 0,
-        factor: std::f64::consts::PI / 180.0,
-    },
-    UnitDef {
-        name: "deg2",
-        rad: 2,
-        s: 0,
-        factor: (std::f64::consts::PI / 180.0) * (std::f64::consts::PI / 180.0),
-    },
-    UnitDef {
-        name: "rad/s",
-        rad: 1,
-        s: -1,
-        factor: 1.0,
-    },
-    UnitDef {
-        name: "1/s",
-        rad: 0,
-        s: -1,
-        factor: 1.0,
-    },
-    UnitDef {
-        name: "s",
-        rad: 0,
-        s: 1,
-        factor: 1.0,
-    },
+    UnitDef::new("deg", RAD, DEG),
+    UnitDef::new("deg2", RAD2, DEG * DEG),
+    UnitDef::new("rad/s", RAD_PER_S, 1.0),
+    UnitDef::new("1/s", PER_S, 1.0),
+    UnitDef::new("s", S, 1.0),
 ];
 
 /// The default internal Euler step (s).
 pub const DEFAULT_STEP_SIZE: f64 = 1e-3;
+
+/// The default bound on internal steps per `fmi2DoStep`: 1e7 Euler steps take about a second here, and are
+/// 10,000 s of simulated time at the default step (so no sane master meets it).
+pub const DEFAULT_MAX_INTERNAL_STEPS: f64 = 1e7;
 
 #[allow(clippy::too_many_arguments)]
 const fn param(
@@ -216,6 +149,8 @@ pub const VARIABLES: &[Variable] = &[
         "Extra knee flexion at mid-swing"),
     param("step_size", 12, Kind::Fixed, Param::StepSize, Some("s"), DEFAULT_STEP_SIZE, 1e-6, 0.1,
         "Internal explicit Euler step; doStep subdivides each communication step into steps of this size"),
+    param("max_internal_steps", 13, Kind::Fixed, Param::MaxInternalSteps, None, DEFAULT_MAX_INTERNAL_STEPS, 1.0, 1e12,
+        "Largest number of internal steps one fmi2DoStep may take; a longer step is refused with an error instead of blocking the master"),
     // Outputs: joint set points in the ERS-7 joint convention.
     output("hip_FL", 20, VarType::Real, Quantity::Hip(0), Some("deg"), "Fore left hip (J1) set point"),
     output("hip_FR", 21, VarType::Real, Quantity::Hip(1), Some("deg"), "Fore right hip (J1) set point"),
@@ -232,12 +167,7 @@ pub const VARIABLES: &[Variable] = &[
 ];
 
 /// Number of settable real parameters (value references 0..N_PARAMS).
-pub const N_PARAMS: usize = 13;
-
-/// The variable with this value reference and type.
-pub fn lookup(vr: u32, ty: VarType) -> Option<&'static Variable> {
-    VARIABLES.iter().find(|v| v.vr == vr && v.ty == ty)
-}
+pub const N_PARAMS: usize = 14;
 
 /// The parameter values of the start values, indexed by value reference.
 pub fn start_values() -> [f64; N_PARAMS] {
@@ -276,6 +206,11 @@ pub fn params_from_values(values: &[f64; N_PARAMS]) -> CpgParams {
 /// The internal step size from parameter values indexed by value reference.
 pub fn step_size_from_values(values: &[f64; N_PARAMS]) -> f64 {
     values[12]
+}
+
+/// The bound on internal steps per `fmi2DoStep` from parameter values indexed by value reference.
+pub fn max_internal_steps_from_values(values: &[f64; N_PARAMS]) -> f64 {
+    values[13]
 }
 
 #[cfg(test)]

@@ -150,17 +150,6 @@ mod tests {
     }
 
     #[test]
-    fn starts_of_the_generated_description_are_the_table_start_values() {
-        let starts = real_parameter_starts(&crate::model_description::xml()).unwrap();
-        let table: Vec<(u32, f64)> = crate::variables::VARIABLES
-            .iter()
-            .filter(|v| v.kind != crate::variables::Kind::Output)
-            .map(|v| (v.vr, v.start.unwrap()))
-            .collect();
-        assert_eq!(starts, table);
-    }
-
-    #[test]
     fn start_values_txt() {
         let v = parse_start_values_txt("# best gait\nmuFL = 900\n\n omega_sw=8 # fast\n").unwrap();
         assert_eq!(
