@@ -667,6 +667,9 @@ impl<M: Model, L: Logger> Instance<M, L> {
                  fmi2SetupExperiment"
             ));
         }
+        if let Err(e) = self.model.check_step(h) {
+            return self.error(&format!("fmi2DoStep: {e}"));
+        }
         let needed = self.model.internal_steps(h);
         let limit = self.max_internal_steps();
         if needed.is_nan() || needed > limit {

@@ -83,6 +83,14 @@ pub trait Model: Send + Sized + 'static {
     /// infinite; never loops.
     fn internal_steps(&self, h: f64) -> f64;
 
+    /// Checks a communication step before it is taken (e.g. a model with a fixed internal step refuses one
+    /// that is not a multiple of it). An error is returned to the master as `fmi2Error` and leaves the
+    /// instance as it was.
+    fn check_step(&self, h: f64) -> Result<(), String> {
+        let _ = h;
+        Ok(())
+    }
+
     /// Advances the model by `h` seconds. An error moves the instance to "step failed".
     fn do_step(&mut self, h: f64) -> Result<(), String>;
 

@@ -210,6 +210,9 @@ pub fn check_set<Q>(var: &Variable<Q>, value: f64, initializing: bool) -> Result
         }
         _ => {}
     }
+    if !value.is_finite() {
+        return Err(format!("{} = {value} is not a finite number", var.name));
+    }
     let (min, max) = var.range();
     if !(value >= min && value <= max) {
         return Err(format!(

@@ -1,7 +1,7 @@
 //! Project tasks, run as `cargo xtask <task>`:
 //!
-//! - `fmu`: regenerate `modelDescription/modelDescription.xml` from the variable table, build the CPG in
-//!   release and write `target/fmu/cpg.fmu`;
+//! - `fmu`: regenerate `modelDescription/modelDescription.xml` from the CPG's variable table, build the CPG
+//!   and the plant in release and write `target/fmu/cpg.fmu` and `target/fmu/ers7.fmu`;
 //! - `model-description`: only regenerate `modelDescription/modelDescription.xml`.
 
 use anyhow::{Context, Result, bail};
@@ -29,9 +29,10 @@ fn write_model_description(root: &Path) -> Result<String> {
     Ok(xml)
 }
 
-fn documentation() -> String {
+/// One row per variable of a table, for the FMU's `documentation/index.html`.
+fn variable_rows<Q>(vars: &[fmi_export::Variable<Q>]) -> String {
     let mut rows = String::new();
-    for v in cpg::variables::VARIABLES {
+    for v in vars {
         let range = match (v.min, v.max) {
             (Some(a), Some(b)) => format!("[{a}, {b}]"),
             _ => String::new(),
@@ -45,50 +46,78 @@ fn documentation() -> String {
             v.description
         ));
     }
+    rows
+}
+
+fn documentation(title: &str, intro: &str, rows: &str) -> String {
     format!(
         r#"<!DOCTYPE html>
-<html><head><meta charset="utf-8"><title>cpg.fmu</title></head>
+<html><head><meta charset="utf-8"><title>{title}</title></head>
 <body>
-<h1>cpg.fmu: a Central Pattern Generator for a quadruped crawl</h1>
-<p>Four coupled Hopf oscillators, one per hip (FL, FR, HL, HR), generate a crawl gait with lift-off order
-FL, HR, FR, HL and duty factor <code>duty_factor</code>. Each hip oscillates around its offset O with amplitude
-sqrt(mu) and period 4&pi;/omega_sw (at duty factor 0.75); stance (the slow half, <code>stance_XX</code> true)
-sweeps the paw backward. Knees are held at their stance angle K in stance and flexed by
-<code>knee_swing_lift</code> at mid-swing. Outputs are joint set points of the Sony AIBO ERS-7 in degrees
-(fore J1 positive swings the paw forward, hind J1 positive swings it backward).</p>
-<p>FMI 2.0 Co-Simulation; any communication step is accepted and subdivided into explicit Euler steps of
-<code>step_size</code> (default 1 ms). The default experiment runs 12 s at 1 ms.</p>
+<h1>{title}</h1>
+{intro}
 <table border="1" cellspacing="0" cellpadding="3">
 <tr><th>name</th><th>kind</th><th>unit</th><th>start</th><th>range</th><th>description</th></tr>
 {rows}</table>
-<p>Built by gaitfmu cpg_fmu {}.</p>
+<p>Built by gaitfmu {}.</p>
 </body></html>
 "#,
         env!("CARGO_PKG_VERSION")
     )
 }
 
-fn fmu() -> Result<()> {
-    let root = root();
-    let xml = write_model_description(&root)?;
+const CPG_INTRO: &str = r#"<p>Four coupled Hopf oscillators, one per hip (FL, FR, HL, HR), generate a crawl gait with lift-off order
+FL, HR, FR, HL and duty factor <code>duty_factor</code>. Each hip oscillates around its offset O with amplitude
+sqrt(mu) and period 4&pi;/omega_sw (at duty factor 0.75); stance (the slow half, <code>stance_XX</code> true)
+sweeps the paw backward. Knees are held at their stance angle K in stance and flexed by
+<code>knee_swing_lift</code> at mid-swing. Outputs are joint set points of the Sony AIBO ERS-7 in degrees
+(fore J1 positive swings the paw forward, hind J1 positive swings it backward).</p>
+<p>FMI 2.0 Co-Simulation; any communication step is accepted and subdivided into explicit Euler steps of
+<code>step_size</code> (default 1 ms). The default experiment runs 12 s at 1 ms.</p>"#;
+
+const ERS7_INTRO: &str = r#"<p>The Sony AIBO ERS-7 (URDF in <code>resources/ers7.urdf</code>, 1.63 kg, 12 servoed joints) standing on
+flat ground, simulated by gaitfmu's plant: the Rapier multibody engine or gaitfmu's tree engine
+(<code>engine</code>), PD position servos with the ERS-7's torque and speed limits. Inputs are the hip (J1) and
+knee (J3) set points in degrees, named like the outputs of <code>cpg.fmu</code> so the two wire by name; the
+abductors (J2) are held at 0. Outputs are the trunk pose, the centre of mass, the paw contacts, the joint
+angles, and the running gait metrics since t = 0 (sampled every 30 ms; frozen at a fall): their values at the
+stop time are the evaluation gaitfmu's optimizer scores.</p>
+<p>FMI 2.0 Co-Simulation; a communication step must be a whole number of physics steps
+(<code>step_size</code>, default 1 ms). The default experiment runs 12 s at 1 ms.</p>"#;
+
+/// What goes into one FMU archive.
+struct FmuPackage<'a> {
+    /// Cargo package to build.
+    package: &'a str,
+    /// Its cdylib's file stem (`lib<stem>.so`).
+    lib: &'a str,
+    /// The model identifier (the binary's name in the FMU).
+    identifier: &'a str,
+    xml: String,
+    docs: String,
+    /// Files under `resources/`.
+    resources: Vec<(&'a str, Vec<u8>)>,
+}
+
+fn package(root: &Path, p: FmuPackage) -> Result<PathBuf> {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let status = Command::new(cargo)
-        .current_dir(&root)
-        .args(["build", "--release", "-p", "cpg_fmu", "--lib"])
+        .current_dir(root)
+        .args(["build", "--release", "-p", p.package, "--lib"])
         .status()
         .context("running cargo build")?;
     if !status.success() {
-        bail!("cargo build --release -p cpg_fmu failed");
+        bail!("cargo build --release -p {} failed", p.package);
     }
     let target = std::env::var_os("CARGO_TARGET_DIR")
         .map(PathBuf::from)
         .unwrap_or_else(|| root.join("target"));
-    let so = target.join("release/libcpg.so");
+    let so = target.join(format!("release/lib{}.so", p.lib));
     let binary = fs::read(&so).with_context(|| format!("reading {}", so.display()))?;
     let out_dir = target.join("fmu");
     fs::create_dir_all(&out_dir)?;
-    let out = out_dir.join("cpg.fmu");
-    let tmp = out_dir.join("cpg.fmu.partial");
+    let out = out_dir.join(format!("{}.fmu", p.identifier));
+    let tmp = out_dir.join(format!("{}.fmu.partial", p.identifier));
     {
         let file = fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
         let mut zip = zip::ZipWriter::new(file);
@@ -97,24 +126,62 @@ fn fmu() -> Result<()> {
             .unix_permissions(0o644);
         let exe = opts.unix_permissions(0o755);
         zip.start_file("modelDescription.xml", opts)?;
-        zip.write_all(xml.as_bytes())?;
+        zip.write_all(p.xml.as_bytes())?;
         zip.add_directory("binaries/", opts)?;
         zip.add_directory("binaries/linux64/", opts)?;
-        zip.start_file(
-            format!(
-                "binaries/linux64/{}.so",
-                cpg::model_description::MODEL_IDENTIFIER
-            ),
-            exe,
-        )?;
+        zip.start_file(format!("binaries/linux64/{}.so", p.identifier), exe)?;
         zip.write_all(&binary)?;
         zip.add_directory("documentation/", opts)?;
         zip.start_file("documentation/index.html", opts)?;
-        zip.write_all(documentation().as_bytes())?;
+        zip.write_all(p.docs.as_bytes())?;
+        if !p.resources.is_empty() {
+            zip.add_directory("resources/", opts)?;
+            for (name, bytes) in &p.resources {
+                zip.start_file(format!("resources/{name}"), opts)?;
+                zip.write_all(bytes)?;
+            }
+        }
         zip.finish()?;
     }
     fs::rename(&tmp, &out)?;
     eprintln!("wrote {}", out.display());
+    Ok(out)
+}
+
+fn fmu() -> Result<()> {
+    let root = root();
+    let xml = write_model_description(&root)?;
+    package(
+        &root,
+        FmuPackage {
+            package: "cpg_fmu",
+            lib: "cpg",
+            identifier: cpg::model_description::MODEL_IDENTIFIER,
+            xml,
+            docs: documentation(
+                "cpg.fmu: a Central Pattern Generator for a quadruped crawl",
+                CPG_INTRO,
+                &variable_rows(cpg::variables::VARIABLES),
+            ),
+            resources: vec![],
+        },
+    )?;
+    let urdf = fs::read(root.join("models/ers7.urdf")).context("reading models/ers7.urdf")?;
+    package(
+        &root,
+        FmuPackage {
+            package: "plant_fmu",
+            lib: "ers7",
+            identifier: ers7::variables::INFO.model_identifier,
+            xml: fmi_export::model_description::xml(&ers7::variables::INFO),
+            docs: documentation(
+                "ers7.fmu: the Sony AIBO ERS-7 on flat ground, with gait metrics",
+                ERS7_INTRO,
+                &variable_rows(ers7::variables::VARIABLES),
+            ),
+            resources: vec![("ers7.urdf", urdf)],
+        },
+    )?;
     Ok(())
 }
 
@@ -125,7 +192,7 @@ fn main() -> Result<()> {
         "model-description" => write_model_description(&root()).map(|_| ()),
         _ => {
             eprintln!(
-                "usage: cargo xtask <task>\n\n  fmu                 build target/fmu/cpg.fmu (release) and refresh modelDescription/\n  model-description   only refresh modelDescription/modelDescription.xml"
+                "usage: cargo xtask <task>\n\n  fmu                 build target/fmu/cpg.fmu and target/fmu/ers7.fmu (release), refresh modelDescription/\n  model-description   only refresh modelDescription/modelDescription.xml"
             );
             std::process::exit(2)
         }
