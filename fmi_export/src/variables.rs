@@ -210,13 +210,15 @@ pub fn check_set<Q>(var: &Variable<Q>, value: f64, initializing: bool) -> Result
         }
         _ => {}
     }
-    if !value.is_finite() {
-        return Err(format!("{} = {value} is not a finite number", var.name));
-    }
     let (min, max) = var.range();
-    if !(value >= min && value <= max) {
+    if !(value.is_finite() && value >= min && value <= max) {
+        let what = if value.is_finite() {
+            ""
+        } else {
+            "not a finite number, "
+        };
         return Err(format!(
-            "{} = {value} is outside its range [{min}, {max}]{}",
+            "{} = {value} is {what}outside its range [{min}, {max}]{}",
             var.name,
             var.unit.map(|u| format!(" {u}")).unwrap_or_default()
         ));
