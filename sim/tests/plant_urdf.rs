@@ -2,7 +2,7 @@
 
 use std::path::PathBuf;
 
-use sim::plant::{JointTargets, Plant, PlantConfig, PlantError};
+use sim::plant::{ERS7_URDF, JointTargets, Plant, PlantConfig, PlantError, UrdfSource};
 
 fn urdf_path() -> PathBuf {
     PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../models/ers7.urdf"))
@@ -67,7 +67,7 @@ fn plant_reads_limits_and_mass() {
 #[test]
 fn missing_urdf_is_a_read_error() {
     let cfg = PlantConfig {
-        urdf_path: PathBuf::from("/nonexistent/ers7.urdf"),
+        urdf: UrdfSource::File(PathBuf::from("/nonexistent/ers7.urdf")),
         ..Default::default()
     };
     let e = Plant::new(cfg).err().expect("must fail");
@@ -100,6 +100,40 @@ fn renamed_joint_is_reported_by_name() {
         other => panic!("wrong error: {other}"),
     }
     assert!(e.to_string().contains("HR_J3"));
+}
+
+#[test]
+fn the_built_in_urdf_is_models_ers7_urdf() {
+    // The default plant needs no file: it uses the copy built into the library, which must be the
+    // file in models/ (include_str! rebuilds when it changes).
+    assert_eq!(ERS7_URDF, urdf_text());
+    assert_eq!(PlantConfig::default().urdf, UrdfSource::Ers7);
+}
+
+#[test]
+fn a_leg_that_is_not_a_chain_is_reported() {
+    // HR_J3 hung from the shoulder instead of the upper leg: same joint names, wrong structure.
+    let text = urdf_text().replacen(
+        "<parent link=\"HR_upper\"/>",
+        "<parent link=\"HR_shoulder\"/>",
+        1,
+    );
+    assert_ne!(text, urdf_text());
+    let e = Plant::from_urdf_str(PlantConfig::default(), &text)
+        .err()
+        .expect("must fail");
+    match &e {
+        PlantError::WrongLegChain {
+            joint,
+            expected,
+            found,
+            ..
+        } => assert_eq!(
+            (joint.as_str(), expected.as_str(), found.as_str()),
+            ("HR_J3", "HR_upper", "HR_shoulder")
+        ),
+        other => panic!("wrong error: {other}"),
+    }
 }
 
 #[test]

@@ -30,10 +30,67 @@ mod rapier_engine;
 pub mod tree;
 mod tree_engine;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use model::RobotSpec;
 pub use tree::TreeConfig;
+
+/// The ERS-7 model, `models/ers7.urdf`, built into the library, so a binary needs no file at run
+/// time and runs from anywhere ([`UrdfSource::Ers7`], the default).
+pub const ERS7_URDF: &str = include_str!("../../../models/ers7.urdf");
+
+/// Where the plant's robot description comes from.
+#[derive(Clone, PartialEq)]
+pub enum UrdfSource {
+    /// The built-in ERS-7 model ([`ERS7_URDF`]). The default.
+    Ers7,
+    /// A URDF file, read by [`Plant::new`].
+    File(PathBuf),
+    /// URDF text already read (e.g. stored in an optimizer session); `label` names it in
+    /// messages (the file it came from).
+    Text {
+        /// What to call the text in messages, usually the file it was read from.
+        label: PathBuf,
+        /// The URDF XML.
+        text: Arc<str>,
+    },
+}
+
+impl UrdfSource {
+    /// The name messages use for this description: the file, or `models/ers7.urdf (built in)`.
+    pub fn label(&self) -> &Path {
+        match self {
+            UrdfSource::Ers7 => Path::new("models/ers7.urdf (built in)"),
+            UrdfSource::File(p) => p,
+            UrdfSource::Text { label, .. } => label,
+        }
+    }
+
+    /// Reads (if a file) and checks the description.
+    pub fn load(&self) -> Result<RobotSpec, PlantError> {
+        match self {
+            UrdfSource::Ers7 => model::parse(ERS7_URDF, self.label()),
+            UrdfSource::File(p) => model::load(p),
+            UrdfSource::Text { label, text } => model::parse(text, label),
+        }
+    }
+}
+
+impl std::fmt::Debug for UrdfSource {
+    // Not the text itself: a URDF is kilobytes long.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            UrdfSource::Ers7 => write!(f, "Ers7"),
+            UrdfSource::File(p) => f.debug_tuple("File").field(p).finish(),
+            UrdfSource::Text { label, text } => f
+                .debug_struct("Text")
+                .field("label", label)
+                .field("bytes", &text.len())
+                .finish(),
+        }
+    }
+}
 
 /// Leg order everywhere: FL, FR, HL, HR.
 pub const LEGS: [&str; 4] = ["FL", "FR", "HL", "HR"];
@@ -46,7 +103,7 @@ pub const STANDARD_GRAVITY: f64 = 9.80665;
 pub enum PlantError {
     /// The URDF file could not be read.
     #[error(
-        "cannot read the URDF file {path}: {source}; check PlantConfig::urdf_path (the ERS-7 model is models/ers7.urdf)"
+        "cannot read the URDF file {path}: {source}; check the path (the built-in ERS-7 model needs no file)"
     )]
     UrdfRead {
         /// The path that was tried.
@@ -137,6 +194,20 @@ pub enum PlantError {
         joint: String,
         /// The values found.
         detail: String,
+    },
+    /// A leg's joints are not the chain trunk -> J1 -> J2 -> J3.
+    #[error(
+        "in the URDF file {path}, joint `{joint}` has parent link `{found}`, but a leg must be the chain trunk -J1-> shoulder -J2-> upper leg -J3-> lower leg, so its parent must be `{expected}`"
+    )]
+    WrongLegChain {
+        /// The file.
+        path: PathBuf,
+        /// The joint.
+        joint: String,
+        /// The parent link the chain needs.
+        expected: String,
+        /// The parent link found.
+        found: String,
     },
     /// The lower-leg link has no (single) paw sphere.
     #[error(
@@ -277,9 +348,9 @@ pub struct PlantConfig {
     pub engine: Engine,
     /// Settings of [`Engine::Tree`] (ignored by Rapier).
     pub tree: TreeConfig,
-    /// Path of the URDF. Default: `models/ers7.urdf` next to the `sim` crate (absolute, from
-    /// the crate's build location).
-    pub urdf_path: PathBuf,
+    /// The robot description. Default [`UrdfSource::Ers7`], the built-in `models/ers7.urdf`.
+    /// Another URDF must have the same leg structure (see [`model`]).
+    pub urdf: UrdfSource,
     /// Time step (s). Default 0.001.
     pub dt: f64,
     /// Rapier solver iterations per step (each is a substep). Default 1: the cost is linear in
@@ -363,7 +434,7 @@ impl Default for PlantConfig {
         Self {
             engine: Engine::Rapier,
             tree: TreeConfig::default(),
-            urdf_path: PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../models/ers7.urdf")),
+            urdf: UrdfSource::Ers7,
             dt: 0.001,
             solver_iterations: 1,
             pgs_iterations: 2,
@@ -553,16 +624,18 @@ impl Plant {
     /// Parses the URDF, builds the engine's world and puts the robot in its initial pose.
     pub fn new(cfg: PlantConfig) -> Result<Plant, PlantError> {
         cfg.validate()?;
-        let spec = model::load(&cfg.urdf_path)?;
+        let spec = cfg.urdf.load()?;
         Self::from_spec(cfg, spec)
     }
 
-    /// Like [`Plant::new`] but from URDF text (`cfg.urdf_path` is only used in messages, and
-    /// as the mesh directory, which this model does not use).
-    pub fn from_urdf_str(cfg: PlantConfig, urdf: &str) -> Result<Plant, PlantError> {
-        cfg.validate()?;
-        let spec = model::parse(urdf, &cfg.urdf_path)?;
-        Self::from_spec(cfg, spec)
+    /// Like [`Plant::new`] but from URDF text (`cfg.urdf` is ignored; messages call the text
+    /// `<urdf text>`).
+    pub fn from_urdf_str(mut cfg: PlantConfig, urdf: &str) -> Result<Plant, PlantError> {
+        cfg.urdf = UrdfSource::Text {
+            label: PathBuf::from("<urdf text>"),
+            text: urdf.into(),
+        };
+        Self::new(cfg)
     }
 
     fn from_spec(cfg: PlantConfig, spec: RobotSpec) -> Result<Plant, PlantError> {

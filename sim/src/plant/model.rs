@@ -173,6 +173,23 @@ fn check(robot: Robot, path: PathBuf) -> Result<RobotSpec, PlantError> {
                 child: j.child.link.clone(),
             });
         }
+        // The leg is a chain: trunk -J1-> shoulder -J2-> upper leg -J3-> lower leg (with the paw).
+        for (k, spec) in specs.iter().enumerate() {
+            let expected = if k == 0 {
+                TRUNK_LINK.to_string()
+            } else {
+                specs[k - 1].child.clone()
+            };
+            let found = &robot.joints[spec.urdf_index].parent.link;
+            if *found != expected {
+                return Err(PlantError::WrongLegChain {
+                    path,
+                    joint: spec.name.clone(),
+                    expected,
+                    found: found.clone(),
+                });
+            }
+        }
         let j3_child = specs[2].child.clone();
         let link = robot
             .links

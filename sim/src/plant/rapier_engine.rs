@@ -96,7 +96,8 @@ impl RapierEngine {
             ..Default::default()
         };
         let mesh_dir = cfg
-            .urdf_path
+            .urdf
+            .label()
             .parent()
             .map(|p| p.to_path_buf())
             .unwrap_or_default();
