@@ -3,10 +3,11 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
 use optimizer::ga::ConstraintHandling;
+use optimizer::gait::Fitness;
 use optimizer::session::PlantEngine;
 
 #[derive(Parser, Debug)]
@@ -19,7 +20,8 @@ parameters muFL, OFL, muHL, OHL, omega_sw, KFL, KHL of an FMI 2.0 Co-Simulation 
 co-simulated with a model of the ERS-7 (Rapier, or with --engine tree our faster tree simulator) at 1 ms and scored by velocity, vibration and stability margin. \
 Constraints on the posture are handled by repair or by Deb's tournament rules.\n\nExample: optimizer --fmu \
 target/fmu/cpg.fmu --method both --runs 30 --seed-gait",
-    args_conflicts_with_subcommands = true
+    args_conflicts_with_subcommands = true,
+    allow_negative_numbers = true
 )]
 pub struct Cli {
     #[command(subcommand)]
@@ -31,8 +33,10 @@ pub struct Cli {
 #[derive(Subcommand, Debug)]
 pub enum Command {
     /// Simulate one gait and print its metrics (optionally write the trajectory).
+    #[command(allow_negative_numbers = true)]
     Simulate(SimulateArgs),
     /// Time one GA run per method and print the wall times.
+    #[command(allow_negative_numbers = true)]
     Bench(BenchArgs),
 }
 
@@ -126,6 +130,8 @@ pub struct OptimizeArgs {
     pub survival: SurvivalArg,
     #[command(flatten)]
     pub plant: PlantFlags,
+    #[command(flatten)]
+    pub fitness: FitnessFlags,
     /// For tests: stop as if interrupted after this many generations.
     #[arg(long, hide = true)]
     pub halt_after: Option<usize>,
@@ -145,11 +151,15 @@ pub struct SimulateArgs {
     /// Simulated seconds.
     #[arg(long, default_value_t = 12.0)]
     pub duration: f64,
-    /// Write the trajectory (every 1 ms step) to this CSV file.
+    /// Write the trajectory (every 1 ms step) to this CSV file: time, joint targets and angles (deg), trunk
+    /// pose, centre of mass and paw positions (m), paw contacts; the columns are explained in the file's
+    /// first lines (starting with #) and in the README.
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
     #[command(flatten)]
     pub plant: PlantFlags,
+    #[command(flatten)]
+    pub fitness: FitnessFlags,
 }
 
 #[derive(Args, Debug)]
@@ -177,12 +187,19 @@ pub struct BenchArgs {
     pub seed: u64,
     #[command(flatten)]
     pub plant: PlantFlags,
+    #[command(flatten)]
+    pub fitness: FitnessFlags,
 }
 
-/// Plant options shared by optimize, simulate and bench (both make a step cheaper; see
+/// Plant options shared by optimize, simulate and bench (the two variants make a step cheaper; see
 /// sim/benches/README.md).
-#[derive(Args, Debug, Clone, Copy)]
+#[derive(Args, Debug, Clone)]
 pub struct PlantFlags {
+    /// The robot: a URDF with the ERS-7's leg structure (joints FL_J1..HR_J3, a paw sphere on each
+    /// lower leg; see the README). Default: the ERS-7 model built into this binary (models/ers7.urdf).
+    /// Kept in the session, so --resume needs no file.
+    #[arg(long, value_name = "FILE")]
+    pub urdf: Option<PathBuf>,
     /// Faster plant: abductors (J2) rigid at 0 instead of servoed (they are held at 0 in this gait anyway).
     #[arg(long)]
     pub rigid_abductors: bool,
@@ -192,6 +209,97 @@ pub struct PlantFlags {
     /// Physics engine: rapier (Rapier multibody) or tree (our reduced-coordinate simulator, several times faster; see models/README.md).
     #[arg(long, value_enum, default_value_t = PlantEngine::Rapier)]
     pub engine: PlantEngine,
+}
+
+/// The fitness weights (`f = vibration weight x vibration + velocity weight / v + backward slope x (m/s
+/// below the velocity floor) + WSM weight x exp(-WSM / WSM max) + a fall penalty`); each defaults to the
+/// value that reproduces the paper's Table 3.
+#[derive(Args, Debug, Clone, Default)]
+#[command(
+    next_help_heading = "Fitness (lower is better; kept in the session, shown in summary.md)"
+)]
+pub struct FitnessFlags {
+    /// Weight of the vibration (1/g) [default: 0.63].
+    #[arg(long, value_name = "W")]
+    pub vibration_weight: Option<f64>,
+    /// Velocity term numerator: the term is this / v (m/s) [default: 0.0115].
+    #[arg(long, value_name = "W")]
+    pub velocity_weight: Option<f64>,
+    /// Weight of the stability term exp(-WSM / --wsm-max) [default: 0.1].
+    #[arg(long, value_name = "W")]
+    pub wsm_weight: Option<f64>,
+    /// WSM scale of the stability term (mm) [default: 25].
+    #[arg(long, value_name = "MM")]
+    pub wsm_max: Option<f64>,
+    /// Velocities below this (m/s) count as this in the velocity term [default: 0.002].
+    #[arg(long, value_name = "M_PER_S")]
+    pub velocity_floor: Option<f64>,
+    /// Fitness added per m/s below the velocity floor, so walking backward scores worse than standing
+    /// [default: 50].
+    #[arg(long, value_name = "W")]
+    pub backward_slope: Option<f64>,
+    /// Added (times 1 + the share of the evaluation missed) when the robot falls [default: 20].
+    #[arg(long, value_name = "W")]
+    pub fall_penalty: Option<f64>,
+}
+
+impl FitnessFlags {
+    /// Whether any weight was given.
+    pub fn any(&self) -> bool {
+        self.list().iter().any(|(_, v)| v.is_some())
+    }
+
+    fn list(&self) -> [(&'static str, Option<f64>); 7] {
+        [
+            ("--vibration-weight", self.vibration_weight),
+            ("--velocity-weight", self.velocity_weight),
+            ("--wsm-weight", self.wsm_weight),
+            ("--wsm-max", self.wsm_max),
+            ("--velocity-floor", self.velocity_floor),
+            ("--backward-slope", self.backward_slope),
+            ("--fall-penalty", self.fall_penalty),
+        ]
+    }
+
+    /// The default fitness with the given weights, checked.
+    pub fn fitness(&self) -> Result<Fitness> {
+        for (flag, v) in self.list() {
+            if let Some(v) = v {
+                let positive = matches!(flag, "--wsm-max" | "--velocity-floor");
+                if !v.is_finite() || v < 0.0 || (positive && v == 0.0) {
+                    bail!(
+                        "{flag} {v}: must be a finite number {} (a negative weight would reward what the term penalises)",
+                        if positive { "above 0" } else { "of at least 0" }
+                    );
+                }
+            }
+        }
+        let d = Fitness::default();
+        Ok(Fitness {
+            vibration_weight: self.vibration_weight.unwrap_or(d.vibration_weight),
+            velocity_weight: self.velocity_weight.unwrap_or(d.velocity_weight),
+            wsm_weight: self.wsm_weight.unwrap_or(d.wsm_weight),
+            wsm_max: self.wsm_max.unwrap_or(d.wsm_max),
+            velocity_floor: self.velocity_floor.unwrap_or(d.velocity_floor),
+            backward_slope: self.backward_slope.unwrap_or(d.backward_slope),
+            fall_penalty: self.fall_penalty.unwrap_or(d.fall_penalty),
+        })
+    }
+}
+
+/// Checks a `--duration`: a positive number of seconds, at least one sensor period (the metrics need two
+/// samples).
+pub fn check_duration(duration: f64) -> Result<()> {
+    let period = sim::metrics::MetricsConfig::default().sample_interval;
+    if !(duration.is_finite() && duration > 0.0) {
+        bail!("--duration must be a positive number of seconds, got {duration}");
+    }
+    if duration < period {
+        bail!(
+            "--duration {duration} s is shorter than one sensor period ({period} s): the metrics compare samples taken every {period} s, so give at least --duration {period}"
+        );
+    }
+    Ok(())
 }
 
 /// Parses `NAME=VALUE` items (`--set`).

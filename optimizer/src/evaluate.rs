@@ -35,6 +35,10 @@ pub struct GaitEvaluator {
     pool: rayon::ThreadPool,
     workers: Mutex<Vec<CoSimulation>>,
     simulations: AtomicU64,
+    /// Simulations whose robot fell.
+    falls: AtomicU64,
+    /// Simulated plant time run so far (us): a fall ends a simulation early.
+    simulated_us: AtomicU64,
 }
 
 impl GaitEvaluator {
@@ -80,6 +84,8 @@ impl GaitEvaluator {
             pool,
             workers: Mutex::new(vec![]),
             simulations: AtomicU64::new(0),
+            falls: AtomicU64::new(0),
+            simulated_us: AtomicU64::new(0),
         };
         // Fail now, not in a worker thread, if the FMU or the plant cannot be set up.
         let first = ev.new_worker()?;
@@ -111,6 +117,21 @@ impl GaitEvaluator {
     /// Simulations run so far.
     pub fn simulations(&self) -> u64 {
         self.simulations.load(Ordering::Relaxed)
+    }
+
+    /// Simulations so far whose robot fell.
+    pub fn falls(&self) -> u64 {
+        self.falls.load(Ordering::Relaxed)
+    }
+
+    /// Simulated plant time run so far (s), summed over the simulations (a fall ends one early).
+    pub fn simulated_seconds(&self) -> f64 {
+        self.simulated_us.load(Ordering::Relaxed) as f64 * 1e-6
+    }
+
+    /// The plant settings.
+    pub fn plant_config(&self) -> &PlantConfig {
+        &self.plant
     }
 
     /// The fitness settings.
@@ -164,6 +185,14 @@ impl GaitEvaluator {
         };
         self.simulations.fetch_add(1, Ordering::Relaxed);
         let result = f(&mut worker);
+        if let Ok(m) = &result {
+            if m.fall.is_some() {
+                self.falls.fetch_add(1, Ordering::Relaxed);
+            }
+            let run = simulated_time(m, self.master.duration);
+            self.simulated_us
+                .fetch_add((run * 1e6).round() as u64, Ordering::Relaxed);
+        }
         // A worker whose FMU failed is still reusable: the next evaluation resets it.
         self.workers.lock().expect("not poisoned").push(worker);
         Ok(result?)
@@ -173,6 +202,11 @@ impl GaitEvaluator {
     pub fn fitness_of(&self, m: &GaitMetrics) -> f64 {
         self.fitness.of(&fitness_inputs(m, self.master.duration))
     }
+}
+
+/// The simulated time a simulation actually ran (s): until its fall, or the whole `duration`.
+pub fn simulated_time(m: &GaitMetrics, duration: f64) -> f64 {
+    m.fall.map_or(duration, |f| f.time.min(duration))
 }
 
 /// The fitness function's view of the metrics.

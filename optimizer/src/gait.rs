@@ -7,15 +7,20 @@
 //! For the fore and the hind leg, at both ends of the hip sweep (`O - A` and `O + A`, `A = sqrt(mu)`) with the
 //! knee at its stance angle `K`, the hip-to-ground height `h` of a leg standing on its paw must satisfy
 //! `h_min <= h <= h_max`: the trunk clears the ground and the paw still reaches it. 2 legs x 2 ends x 2 bounds
-//! = 8 constraints, each normalised by `h_max - h_min`. The heights come from the ERS-7 leg geometry
-//! (`models/README.md`). `h_min`/`h_max` are calibrated so that a uniform sample of Table 1's box is about
-//! 25 % feasible (the paper's 4.2x time ratio between its two methods suggests about that share).
+//! = 8 constraints, each normalised by `h_max - h_min`. The heights come from the robot's URDF
+//! ([`LegGeometry::from_robot`]: the J2 + J3 joint origins give the knee, the paw sphere the paw; on the
+//! ERS-7 the numbers of `models/README.md`). `h_min`/`h_max` are calibrated on the ERS-7 so that a uniform
+//! sample of Table 1's box is about 25 % feasible (the paper's 4.2x time ratio between its two methods
+//! suggests about that share); another robot gets them scaled by its leg length ([`GaitProblem::for_robot`]).
 //!
 //! # Repair
 //! The paper's repair changes only O and K. Ours moves each infeasible leg pair's (O, K) to the nearest feasible
 //! point (distance normalised by the bounds) on a fine grid, then polishes by bisection toward the original
 //! point; the amplitude and frequency are left alone. Because `h_min` is low enough for a straight leg to
 //! clear it even at a 60 deg sweep, every amplitude in the bounds has a feasible (O, K).
+
+use sim::plant::UrdfSource;
+use sim::plant::model::RobotSpec;
 
 use crate::ga::{Problem, RepairError};
 
@@ -40,10 +45,10 @@ const O_H: usize = 3;
 const K_F: usize = 5;
 const K_H: usize = 6;
 
-/// Leg geometry in the sagittal plane (m), from the ERS-7 numbers in `models/README.md`.
-#[derive(Debug, Clone, Copy)]
+/// Leg geometry in the sagittal plane (m), read from the robot's URDF ([`LegGeometry::from_robot`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LegGeometry {
-    /// Knee relative to hip (x forward, z up) at zero joint angles.
+    /// Knee (J3 axis) relative to hip (J1 axis), x forward, z up, at zero joint angles.
     pub knee: (f64, f64),
     /// Paw centre relative to knee at zero joint angles.
     pub paw: (f64, f64),
@@ -53,21 +58,17 @@ pub struct LegGeometry {
     pub axis_sign: f64,
 }
 
-/// ERS-7 fore leg.
-pub const FORE_LEG: LegGeometry = LegGeometry {
-    knee: (0.009, -0.0695),
-    paw: (-0.0019, -0.060),
-    paw_radius: 0.017,
-    axis_sign: -1.0,
-};
-
-/// ERS-7 hind leg.
-pub const HIND_LEG: LegGeometry = LegGeometry {
-    knee: (-0.009, -0.0695),
-    paw: (0.013, -0.0645),
-    paw_radius: 0.017,
-    axis_sign: 1.0,
-};
+/// Why a URDF's legs do not fit the planar leg model of the constraints.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error(
+    "{urdf}: {problem}; the gait constraints need each leg's J1 and J3 to turn about the trunk's y axis (axis 0 1 0 or 0 -1 0), joint origins without rotation (rpy 0 0 0), and left and right legs alike (see README: your own robot)"
+)]
+pub struct GeometryError {
+    /// The URDF (file name or label).
+    pub urdf: String,
+    /// What does not fit.
+    pub problem: String,
+}
 
 fn rotate_y(phi: f64, (x, z): (f64, f64)) -> (f64, f64) {
     let (s, c) = phi.sin_cos();
@@ -75,6 +76,81 @@ fn rotate_y(phi: f64, (x, z): (f64, f64)) -> (f64, f64) {
 }
 
 impl LegGeometry {
+    /// The sagittal geometry of leg `leg` ([`sim::plant::LEGS`] order) of a checked robot description:
+    /// the knee is the sum of the J2 and J3 joint origins, the paw the paw sphere's centre in the lower leg,
+    /// the sign that of J1's axis. Refuses legs the planar model cannot describe.
+    pub fn from_robot(
+        spec: &RobotSpec,
+        urdf: &str,
+        leg: usize,
+    ) -> Result<LegGeometry, GeometryError> {
+        let fail = |problem: String| GeometryError {
+            urdf: urdf.to_string(),
+            problem,
+        };
+        let joints = &spec.joints[leg];
+        let urdf_joint = |j: usize| &spec.robot.joints[joints[j].urdf_index];
+        for (j, joint) in joints.iter().enumerate() {
+            let rpy = urdf_joint(j).origin.rpy.0;
+            if rpy != [0.0; 3] {
+                return Err(fail(format!("joint {} has origin rpy {rpy:?}", joint.name)));
+            }
+        }
+        let axis_y = |j: usize| -> Result<f64, GeometryError> {
+            let a = urdf_joint(j).axis.xyz.0;
+            if a[0] == 0.0 && a[2] == 0.0 && a[1].abs() == 1.0 {
+                Ok(a[1])
+            } else {
+                Err(fail(format!("joint {} has axis {a:?}", joints[j].name)))
+            }
+        };
+        let sign = axis_y(0)?;
+        if axis_y(2)? != sign {
+            return Err(fail(format!(
+                "joints {} and {} turn in opposite senses",
+                joints[0].name, joints[2].name
+            )));
+        }
+        let o2 = urdf_joint(1).origin.xyz.0;
+        let o3 = urdf_joint(2).origin.xyz.0;
+        let paw = &spec.paws[leg];
+        Ok(LegGeometry {
+            knee: (o2[0] + o3[0], o2[2] + o3[2]),
+            paw: (paw.center[0], paw.center[2]),
+            paw_radius: paw.radius,
+            axis_sign: sign,
+        })
+    }
+
+    /// The fore (FL) and hind (HL) leg geometry of a robot, checked against the right legs (FR, HR) so that
+    /// one offset and knee angle per girdle describe both of its legs.
+    pub fn girdles(
+        spec: &RobotSpec,
+        urdf: &str,
+    ) -> Result<(LegGeometry, LegGeometry), GeometryError> {
+        let [fl, fr, hl, hr] = [0, 1, 2, 3].map(|leg| LegGeometry::from_robot(spec, urdf, leg));
+        let (fl, fr, hl, hr) = (fl?, fr?, hl?, hr?);
+        for (l, r, names) in [(fl, fr, "FL and FR"), (hl, hr, "HL and HR")] {
+            let far = [
+                l.knee.0 - r.knee.0,
+                l.knee.1 - r.knee.1,
+                l.paw.0 - r.paw.0,
+                l.paw.1 - r.paw.1,
+                l.paw_radius - r.paw_radius,
+                l.axis_sign - r.axis_sign,
+            ]
+            .iter()
+            .any(|d| d.abs() > 1e-6);
+            if far {
+                return Err(GeometryError {
+                    urdf: urdf.to_string(),
+                    problem: format!("legs {names} differ in the sagittal plane ({l:?} vs {r:?})"),
+                });
+            }
+        }
+        Ok((fl, hl))
+    }
+
     /// Height of the hip above the ground when the leg stands on its paw, for J1 = `hip_deg` and
     /// J3 = `knee_deg` (J2 = 0), trunk level.
     pub fn hip_height(&self, hip_deg: f64, knee_deg: f64) -> f64 {
@@ -95,27 +171,74 @@ pub struct GaitProblem {
     pub h_min: f64,
     /// Highest allowed hip height (m).
     pub h_max: f64,
+    /// Fore leg geometry (from the URDF).
+    pub fore: LegGeometry,
+    /// Hind leg geometry (from the URDF).
+    pub hind: LegGeometry,
 }
 
-/// Default lowest hip height (m): the trunk box (0.09 m tall, centred on the hips) keeps about 5 mm of ground
-/// clearance. With `DEFAULT_H_MAX` this leaves 26 % of a uniform sample of Table 1's box feasible (measured on
-/// 20 000 samples) and every amplitude up to 60 deg repairable.
-pub const DEFAULT_H_MIN: f64 = 0.05;
-/// Default highest hip height (m): a little above the highest the ERS-7's legs reach (0.152 m, hind leg with a
+/// Lowest hip height on the ERS-7 (m): the trunk box (0.09 m tall, centred on the hips) keeps about 5 mm of
+/// ground clearance. With `ERS7_H_MAX` this leaves 26 % of a uniform sample of Table 1's box feasible
+/// (measured on 20 000 samples) and every amplitude up to 60 deg repairable. Other robots get it scaled by
+/// their leg length ([`GaitProblem::for_robot`]).
+pub const ERS7_H_MIN: f64 = 0.05;
+/// Highest hip height on the ERS-7 (m): a little above the highest its legs reach (0.152 m, hind leg with a
 /// slightly bent knee), so a sweep whose paw cannot reach the ground when the other legs stand is excluded.
-pub const DEFAULT_H_MAX: f64 = 0.155;
+pub const ERS7_H_MAX: f64 = 0.155;
+
+/// Mean straight-leg hip height of the fore and hind legs (m): the robot's leg length for the constraints.
+fn straight_leg_height(fore: &LegGeometry, hind: &LegGeometry) -> f64 {
+    0.5 * (fore.hip_height(0.0, 0.0) + hind.hip_height(0.0, 0.0))
+}
+
+fn ers7_girdles() -> (LegGeometry, LegGeometry) {
+    let label = UrdfSource::Ers7.label().display().to_string();
+    let spec = UrdfSource::Ers7
+        .load()
+        .expect("the built-in ERS-7 URDF is checked by the tests");
+    LegGeometry::girdles(&spec, &label).expect("the built-in ERS-7 URDF fits the leg model")
+}
 
 impl Default for GaitProblem {
+    /// The problem on the built-in ERS-7 with Table 1's bounds.
     fn default() -> Self {
+        let (fore, hind) = ers7_girdles();
         GaitProblem {
             bounds: TABLE1_BOUNDS.to_vec(),
-            h_min: DEFAULT_H_MIN,
-            h_max: DEFAULT_H_MAX,
+            h_min: ERS7_H_MIN,
+            h_max: ERS7_H_MAX,
+            fore,
+            hind,
         }
     }
 }
 
 impl GaitProblem {
+    /// The problem on another robot (Table 1's bounds; set `bounds` after): the leg geometry from its URDF,
+    /// and the ERS-7's hip-height band scaled by the ratio of its straight-leg hip height to the ERS-7's, so
+    /// that a uniformly scaled ERS-7 has the same feasible joint angles. On the ERS-7 the ratio is exactly 1.
+    pub fn for_robot(spec: &RobotSpec, urdf: &str) -> Result<GaitProblem, GeometryError> {
+        let (fore, hind) = LegGeometry::girdles(spec, urdf)?;
+        let (ers7_fore, ers7_hind) = ers7_girdles();
+        let scale = straight_leg_height(&fore, &hind) / straight_leg_height(&ers7_fore, &ers7_hind);
+        if !(scale.is_finite() && scale > 0.0) {
+            return Err(GeometryError {
+                urdf: urdf.to_string(),
+                problem: format!(
+                    "the straight legs would put the hips {:.4} m above the ground",
+                    straight_leg_height(&fore, &hind)
+                ),
+            });
+        }
+        Ok(GaitProblem {
+            bounds: TABLE1_BOUNDS.to_vec(),
+            h_min: ERS7_H_MIN * scale,
+            h_max: ERS7_H_MAX * scale,
+            fore,
+            hind,
+        })
+    }
+
     /// The two hip heights (both ends of the sweep) of one girdle.
     fn heights(leg: &LegGeometry, mu: f64, offset: f64, knee: f64) -> [f64; 2] {
         let a = mu.max(0.0).sqrt();
@@ -195,13 +318,13 @@ impl Problem for GaitProblem {
     }
 
     fn constraints(&self, x: &[f64], g: &mut [f64]) {
-        self.girdle_constraints(&FORE_LEG, x[MU_F], x[O_F], x[K_F], &mut g[0..4]);
-        self.girdle_constraints(&HIND_LEG, x[MU_H], x[O_H], x[K_H], &mut g[4..8]);
+        self.girdle_constraints(&self.fore, x[MU_F], x[O_F], x[K_F], &mut g[0..4]);
+        self.girdle_constraints(&self.hind, x[MU_H], x[O_H], x[K_H], &mut g[4..8]);
     }
 
     fn repair(&self, x: &mut [f64]) -> Result<(), RepairError> {
         let b = &self.bounds;
-        for (leg, mu, oi, ki) in [(&FORE_LEG, MU_F, O_F, K_F), (&HIND_LEG, MU_H, O_H, K_H)] {
+        for (leg, mu, oi, ki) in [(&self.fore, MU_F, O_F, K_F), (&self.hind, MU_H, O_H, K_H)] {
             match self.repair_girdle(leg, x[mu], (x[oi], x[ki]), b[oi], b[ki]) {
                 Some((o, k)) => {
                     x[oi] = o;
@@ -223,7 +346,7 @@ impl Problem for GaitProblem {
 }
 
 /// Weights of the paper's fitness `f = Wa fa / fa_max + Wv v_min / v + Wwsm exp(-WSM / WSM_max)` (minimised).
-#[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Fitness {
     /// `Wa / fa_max` (1/g).
     pub vibration_weight: f64,
@@ -291,16 +414,113 @@ mod tests {
     use rand::{Rng, SeedableRng};
 
     #[test]
+    fn ers7_geometry_from_the_urdf_is_models_readme() {
+        // The numbers of models/README.md (the constants this module used before it read the URDF), bit for
+        // bit, so the constraints and every result on the ERS-7 are unchanged.
+        let p = GaitProblem::default();
+        assert_eq!(
+            p.fore,
+            LegGeometry {
+                knee: (0.009, -0.0695),
+                paw: (-0.0019, -0.060),
+                paw_radius: 0.017,
+                axis_sign: -1.0,
+            }
+        );
+        assert_eq!(
+            p.hind,
+            LegGeometry {
+                knee: (-0.009, -0.0695),
+                paw: (0.013, -0.0645),
+                paw_radius: 0.017,
+                axis_sign: 1.0,
+            }
+        );
+        assert_eq!((p.h_min, p.h_max), (0.05, 0.155));
+        let spec = UrdfSource::Ers7.load().unwrap();
+        let q = GaitProblem::for_robot(&spec, "ers7").unwrap();
+        assert_eq!(
+            (q.h_min, q.h_max, q.fore, q.hind),
+            (p.h_min, p.h_max, p.fore, p.hind)
+        );
+    }
+
+    fn scaled_legs_urdf(factor: f64) -> String {
+        // Every knee (J3) origin and paw sphere centre scaled: a robot with longer (or shorter) lower legs.
+        let mut text = sim::plant::ERS7_URDF.to_string();
+        for (from, to) in [
+            ("0.009 0.0047 -0.0695", (0.009, 0.0047, -0.0695)),
+            ("0.009 -0.0047 -0.0695", (0.009, -0.0047, -0.0695)),
+            ("-0.009 0.0047 -0.0695", (-0.009, 0.0047, -0.0695)),
+            ("-0.009 -0.0047 -0.0695", (-0.009, -0.0047, -0.0695)),
+            ("-0.0019 0 -0.06", (-0.0019, 0.0, -0.06)),
+            ("0.013 0 -0.0645", (0.013, 0.0, -0.0645)),
+        ] {
+            let from = format!("xyz=\"{from}\"");
+            assert!(text.contains(&from), "{from}");
+            let s = |v: f64| v * factor;
+            let y = to.1; // the lateral offset is not a leg length
+            text = text.replace(&from, &format!("xyz=\"{} {} {}\"", s(to.0), y, s(to.2)));
+        }
+        text
+    }
+
+    #[test]
+    fn longer_legs_change_the_derived_bounds() {
+        let spec =
+            sim::plant::model::parse(&scaled_legs_urdf(1.5), std::path::Path::new("long.urdf"))
+                .unwrap();
+        let p = GaitProblem::for_robot(&spec, "long.urdf").unwrap();
+        let d = GaitProblem::default();
+        // Knee 1.5x, paw 1.5x: the straight fore leg 1.5 * 0.1295 + 0.017 = 0.21125 m, hind
+        // 1.5 * 0.134 + 0.017 = 0.218 m, against 0.1465 and 0.151 on the ERS-7.
+        assert!((p.fore.hip_height(0.0, 0.0) - 0.21125).abs() < 1e-12);
+        assert!((p.hind.hip_height(0.0, 0.0) - 0.218).abs() < 1e-12);
+        let scale = (0.21125 + 0.218) / (0.1465 + 0.151);
+        assert!((p.h_min - 0.05 * scale).abs() < 1e-12, "{}", p.h_min);
+        assert!((p.h_max - 0.155 * scale).abs() < 1e-12, "{}", p.h_max);
+        assert!(p.h_max > d.h_max * 1.4);
+        // The hand-tuned gait's constraint values differ (same joint angles, other heights and band).
+        let x = vec![225.0, -5.0, 225.0, 5.0, 6.0, 30.0, 30.0];
+        let (mut g, mut gd) = ([0.0; 8], [0.0; 8]);
+        p.constraints(&x, &mut g);
+        d.constraints(&x, &mut gd);
+        assert!(
+            g.iter().zip(&gd).all(|(a, b)| (a - b).abs() > 1e-4),
+            "{g:?} {gd:?}"
+        );
+    }
+
+    #[test]
+    fn legs_the_planar_model_cannot_describe_are_refused() {
+        let text =
+            sim::plant::ERS7_URDF.replacen("<axis xyz=\"0 1 0\"/>", "<axis xyz=\"0 0 1\"/>", 1);
+        let spec = sim::plant::model::parse(&text, std::path::Path::new("twisted.urdf")).unwrap();
+        let e = GaitProblem::for_robot(&spec, "twisted.urdf")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("twisted.urdf") && e.contains("HL_J1") && e.contains("axis"),
+            "{e}"
+        );
+    }
+
+    #[test]
     fn standing_heights_match_the_ers7() {
+        let GaitProblem {
+            fore: fore_leg,
+            hind: hind_leg,
+            ..
+        } = GaitProblem::default();
         // Knees at 30 deg: fore hip 0.139 m, hind 0.149 m; their mean is Webots' 0.144 m trunk height.
-        let f = FORE_LEG.hip_height(0.0, 30.0);
-        let h = HIND_LEG.hip_height(0.0, 30.0);
+        let f = fore_leg.hip_height(0.0, 30.0);
+        let h = hind_leg.hip_height(0.0, 30.0);
         assert!(((f + h) / 2.0 - 0.144).abs() < 0.002, "{f} {h}");
         // Straight legs: 0.149 m in the reference.
-        let straight = (FORE_LEG.hip_height(0.0, 0.0) + HIND_LEG.hip_height(0.0, 0.0)) / 2.0;
+        let straight = (fore_leg.hip_height(0.0, 0.0) + hind_leg.hip_height(0.0, 0.0)) / 2.0;
         assert!((straight - 0.149).abs() < 0.003, "{straight}");
         // Swinging a straight leg either way lowers the hip, by the cosine of the angle (about).
-        for leg in [FORE_LEG, HIND_LEG] {
+        for leg in [fore_leg, hind_leg] {
             let h0 = leg.hip_height(0.0, 0.0) - leg.paw_radius;
             for a in [-30.0f64, 30.0] {
                 let h = leg.hip_height(a, 0.0) - leg.paw_radius;

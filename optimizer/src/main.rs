@@ -3,9 +3,13 @@
 //! ```text
 //! optimizer --fmu cpg.fmu [--method tournament|repair|both] [--population 50] [--generations 50] [--runs 1]
 //!           [--seed N] [--duration 12] [--seed-gait] [--threads N] [--out DIR] [--resume DIR]
+//!           [--engine rapier|tree] [--urdf FILE] [--vibration-weight W ...]
 //! optimizer simulate --fmu cpg.fmu [--set muFL=900 ...] [--params best.json] [--duration 12] [--csv FILE]
 //! optimizer bench --fmu cpg.fmu [--population 50] [--generations 50] [--duration 12]
 //! ```
+//!
+//! Ctrl-C stops a session after the generation in progress is saved (exit status 130) and prints the
+//! `--resume` command that continues it.
 
 mod cli;
 mod commands;
@@ -19,12 +23,12 @@ use cli::{Cli, Command};
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Some(Command::Simulate(a)) => commands::simulate::run(a),
-        Some(Command::Bench(a)) => commands::bench::run(a),
+        Some(Command::Simulate(a)) => commands::simulate::run(a).map(|()| ExitCode::SUCCESS),
+        Some(Command::Bench(a)) => commands::bench::run(a).map(|()| ExitCode::SUCCESS),
         None => commands::optimize::run(cli.optimize),
     };
     match result {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");
             ExitCode::FAILURE

@@ -5,6 +5,28 @@ use plotters::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+/// A fall as people read it: "fell at 0.78 s: pitch 46.3 deg (limit 40 deg)".
+pub fn fall_text(fall: &sim::metrics::Fall, limits: &sim::metrics::FallDetector) -> String {
+    use sim::metrics::FallReason;
+    let what = match fall.reason {
+        FallReason::TrunkTooLow(z) => format!(
+            "trunk {z:.3} m above the ground (limit {} m)",
+            limits.min_trunk_height
+        ),
+        FallReason::Roll(r) => format!(
+            "roll {:.1} deg (limit {} deg)",
+            r.to_degrees(),
+            limits.max_roll.to_degrees().round()
+        ),
+        FallReason::Pitch(p) => format!(
+            "pitch {:.1} deg (limit {} deg)",
+            p.to_degrees(),
+            limits.max_pitch.to_degrees().round()
+        ),
+    };
+    format!("fell at {:.2} s: {what}", fall.time)
+}
+
 /// The gait metrics a report shows for a chromosome.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct GaitSummary {
@@ -25,7 +47,7 @@ pub struct GaitSummary {
 /// One row of `generations.csv`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct GenerationRow {
-    /// Run index (0-based).
+    /// Run index, 0-based in the checkpoint; `generations.csv` shows it counted from 1, like every output.
     pub run: usize,
     /// `tournament` or `repair`.
     pub method: String,
@@ -72,13 +94,17 @@ impl RunSummary {
     }
 }
 
-/// Writes `generations.csv`.
+/// Writes `generations.csv` (runs numbered from 1).
 pub fn write_generations_csv(path: &Path, runs: &[RunSummary]) -> Result<()> {
     let mut w =
         csv::Writer::from_path(path).with_context(|| format!("creating {}", path.display()))?;
     for run in runs {
         for row in &run.rows {
-            w.serialize(row)?;
+            // Runs are numbered from 1 in every file and message (the index stays 0-based inside).
+            w.serialize(GenerationRow {
+                run: row.run + 1,
+                ..row.clone()
+            })?;
         }
     }
     w.flush()?;
@@ -210,7 +236,7 @@ pub fn summary_markdown(
     for (m, _, r) in &bests {
         if let Some(p) = &r.best_params {
             let list: Vec<String> = p.iter().map(|(k, v)| format!("{k} = {v:.4}")).collect();
-            s.push_str(&format!("- {m} (run {}): {}\n", r.run, list.join(", ")));
+            s.push_str(&format!("- {m} (run {}): {}\n", r.run + 1, list.join(", ")));
         }
     }
     s
@@ -355,6 +381,25 @@ mod tests {
                 fell: false,
             }),
         }
+    }
+
+    #[test]
+    fn falls_read_as_sentences() {
+        use sim::metrics::{Fall, FallDetector, FallReason};
+        let d = FallDetector::default();
+        let f = |reason, time| fall_text(&Fall { reason, time }, &d);
+        assert_eq!(
+            f(FallReason::Pitch(46.3f64.to_radians()), 0.78),
+            "fell at 0.78 s: pitch 46.3 deg (limit 40 deg)"
+        );
+        assert_eq!(
+            f(FallReason::Roll(-0.75), 3.3),
+            "fell at 3.30 s: roll -43.0 deg (limit 40 deg)"
+        );
+        assert_eq!(
+            f(FallReason::TrunkTooLow(0.0612), 10.02),
+            "fell at 10.02 s: trunk 0.061 m above the ground (limit 0.07 m)"
+        );
     }
 
     #[test]

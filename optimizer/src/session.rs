@@ -8,15 +8,20 @@
 
 use std::fs;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 
+use sim::plant::UrdfSource;
+
 use crate::evaluate::{GaitEvaluator, fitness_inputs};
 use crate::ga::{ConstraintHandling, Ga, GaConfig, GaState};
-use crate::gait::{GaitProblem, PARAMETERS};
+use crate::gait::{Fitness, GaitProblem, PARAMETERS};
+use crate::progress::{EtaEstimator, duration_text, median};
 use crate::report::{self, GaitSummary, GenerationRow, RunSummary};
 
 /// What defines an experiment (stored in the checkpoint; a resumed session uses these).
@@ -47,6 +52,62 @@ pub struct Settings {
     /// The physics engine of the plant (sessions from before the choice existed used Rapier).
     #[serde(default)]
     pub engine: PlantEngine,
+    /// The robot (`--urdf FILE`), kept whole in the session so a resume does not need the file;
+    /// `None` is the built-in ERS-7 model.
+    #[serde(default)]
+    pub urdf: Option<UrdfFile>,
+    /// The fitness weights (`--vibration-weight` ...; sessions from before they were options used the
+    /// defaults).
+    #[serde(default)]
+    pub fitness: Fitness,
+}
+
+/// A robot description given with `--urdf`: where it was read from, and its text.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct UrdfFile {
+    /// The file it was read from (for people: the text below is what is used).
+    pub path: PathBuf,
+    /// The URDF XML.
+    pub text: String,
+}
+
+impl UrdfFile {
+    /// Reads a URDF file (checked later, when the plant is built).
+    pub fn read(path: &Path) -> Result<UrdfFile> {
+        let text = fs::read_to_string(path)
+            .with_context(|| format!("reading the URDF {} (--urdf)", path.display()))?;
+        Ok(UrdfFile {
+            path: path.to_path_buf(),
+            text,
+        })
+    }
+}
+
+/// The plant's robot description for an optional `--urdf` file (`None`: the built-in ERS-7).
+pub fn urdf_source(urdf: Option<&UrdfFile>) -> UrdfSource {
+    match urdf {
+        None => UrdfSource::Ers7,
+        Some(u) => UrdfSource::Text {
+            label: u.path.clone(),
+            text: u.text.as_str().into(),
+        },
+    }
+}
+
+/// The gait problem (constraint geometry from the robot's URDF) with the given bounds.
+pub fn gait_problem(urdf: Option<&UrdfFile>, bounds: Vec<(f64, f64)>) -> Result<GaitProblem> {
+    let source = urdf_source(urdf);
+    let mut problem = match urdf {
+        None => GaitProblem::default(),
+        Some(_) => {
+            let spec = source.load()?;
+            GaitProblem::for_robot(&spec, &source.label().display().to_string())?
+        }
+    };
+    if !bounds.is_empty() {
+        problem.bounds = bounds;
+    }
+    Ok(problem)
 }
 
 /// The plant's physics engine, as chosen on the command line (`--engine`) and stored in a
@@ -110,6 +171,9 @@ pub struct Checkpoint {
     pub current: Option<CurrentRun>,
     /// Metrics of the hand-tuned gait (with `seed_gait`).
     pub hand_tuned: Option<GaitSummary>,
+    /// The session's clock and ETA estimator (absent in checkpoints from before it existed).
+    #[serde(default)]
+    pub progress: Option<EtaEstimator>,
 }
 
 const CHECKPOINT: &str = "checkpoint.json";
@@ -179,6 +243,7 @@ impl Checkpoint {
             finished: vec![],
             current: None,
             hand_tuned: None,
+            progress: None,
         }
     }
 
@@ -201,6 +266,33 @@ impl Checkpoint {
             );
         }
         Ok(c)
+    }
+
+    /// What the checkpoint holds, for people: "1 of 2 runs finished; repair run 1 saved after generation
+    /// 12 of 50".
+    pub fn describe(&self) -> String {
+        let s = &self.settings;
+        let mut text = format!(
+            "{} of {} run(s) finished",
+            self.finished.len(),
+            s.methods.len() * s.runs
+        );
+        if let Some(c) = &self.current {
+            text.push_str(&format!(
+                "; {} run {} saved after generation {} of {}",
+                method_name(c.method),
+                c.run + 1,
+                c.state.completed_generations,
+                s.ga.generations
+            ));
+        }
+        if let Some(p) = &self.progress {
+            text.push_str(&format!(
+                " ({} of the session's time so far)",
+                duration_text(p.elapsed_s)
+            ));
+        }
+        text
     }
 
     fn save(&self, dir: &Path) -> Result<()> {
@@ -227,7 +319,7 @@ impl Checkpoint {
 pub struct BestGait {
     /// Constraint-handling method that found it.
     pub method: String,
-    /// Run index.
+    /// Run number, counted from 1 as in every output (progress, `summary.md`, `generations.csv`).
     pub run: usize,
     /// The session's seed.
     pub seed: u64,
@@ -242,11 +334,33 @@ pub struct BestGait {
 }
 
 /// Options that do not change the result.
+#[derive(Default)]
 pub struct RunControl {
     /// Stop (as if interrupted) after this many generations in this invocation; for tests.
     pub halt_after: Option<usize>,
     /// Show a progress bar (else one line per generation on stderr).
     pub progress: bool,
+    /// When this becomes true (Ctrl-C), stop after the generation in progress is saved.
+    pub stop: Option<Arc<AtomicBool>>,
+    /// Set to [`Checkpoint::describe`] after every save, while locked for the save itself, so that a
+    /// handler that locks it sees a complete checkpoint.
+    pub saved: Option<Arc<Mutex<String>>>,
+}
+
+impl RunControl {
+    fn stop_requested(&self) -> bool {
+        self.stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst))
+    }
+
+    /// Saves the checkpoint and records what it holds.
+    fn save(&self, ck: &Checkpoint, dir: &Path) -> Result<()> {
+        let _held = self.saved.as_ref().map(|m| m.lock());
+        ck.save(dir)?;
+        if let Some(Ok(mut text)) = _held {
+            *text = ck.describe();
+        }
+        Ok(())
+    }
 }
 
 /// Metrics of a chromosome as the report shows them.
@@ -265,6 +379,21 @@ pub fn gait_summary(ev: &GaitEvaluator, x: &[f64]) -> Result<GaitSummary> {
     })
 }
 
+/// The fitness weights as `summary.md` shows them.
+pub fn fitness_text(f: &Fitness) -> String {
+    format!(
+        "fitness (lower is better) = {} x vibration (g) + {} / max(v, {} m/s) + {} x (m/s below {} m/s) + {} x exp(-WSM / {} mm), plus {} x (1 + share of time missed) for a fall",
+        f.vibration_weight,
+        f.velocity_weight,
+        f.velocity_floor,
+        f.backward_slope,
+        f.velocity_floor,
+        f.wsm_weight,
+        f.wsm_max,
+        f.fall_penalty
+    )
+}
+
 fn header(s: &Settings, threads: usize) -> String {
     let plant = match (s.rigid_abductors, s.per_leg_multibodies) {
         (false, false) => "",
@@ -276,9 +405,24 @@ fn header(s: &Settings, threads: usize) -> String {
         PlantEngine::Rapier => "",
         PlantEngine::Tree => "; tree physics engine",
     };
+    let robot = match &s.urdf {
+        None => "the built-in ERS-7 (models/ers7.urdf)".to_string(),
+        Some(u) => format!("`{}` (--urdf, {} bytes)", u.path.display(), u.text.len()),
+    };
+    let fitness = if s.fitness == Fitness::default() {
+        format!(
+            "Fitness: the paper's weights, {}.",
+            fitness_text(&s.fitness)
+        )
+    } else {
+        format!(
+            "Fitness (changed from the defaults): {}.",
+            fitness_text(&s.fitness)
+        )
+    };
     format!(
-        "FMU `{}`; methods {}; {} run(s) of population {} x {} generations; {} s evaluations; seed {}; \
-         seed gait {}{plant}{engine}; {} thread(s).",
+        "FMU `{}`; robot {robot}; methods {}; {} run(s) of population {} x {} generations; {} s evaluations; seed {}; \
+         seed gait {}{plant}{engine}; {} thread(s).\n\n{fitness}",
         s.fmu.display(),
         s.methods_label(),
         s.runs,
@@ -313,7 +457,7 @@ pub fn write_results(dir: &Path, ck: &Checkpoint, ev: &GaitEvaluator) -> Result<
     let params = run.best_params.clone().unwrap_or_default();
     let best = BestGait {
         method: run.method.clone(),
-        run: run.run,
+        run: run.run + 1,
         seed: ck.settings.ga.seed,
         fitness: metrics.fitness,
         parameters: params
@@ -335,40 +479,51 @@ pub fn write_results(dir: &Path, ck: &Checkpoint, ev: &GaitEvaluator) -> Result<
     Ok(Some(best))
 }
 
-/// Runs (or continues) the experiment of `ck` in `dir`.
+/// Runs (or continues) the experiment of `ck` in `dir`. Returns `false` if it stopped early (`halt_after`
+/// or `stop`), with everything up to the last finished generation saved.
 pub fn run(dir: &Path, mut ck: Checkpoint, ev: &GaitEvaluator, ctl: &RunControl) -> Result<bool> {
     fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let s = ck.settings.clone();
-    let problem = GaitProblem {
-        bounds: s.bounds.clone(),
-        ..GaitProblem::default()
-    };
+    let problem = gait_problem(s.urdf.as_ref(), s.bounds.clone())?;
     let hand: Vec<f64> = ev
         .parameter_specs()
         .iter()
         .map(|p| p.start.unwrap_or(0.5 * (p.min + p.max)))
         .collect();
-    if s.seed_gait && ck.hand_tuned.is_none() {
-        ck.hand_tuned = Some(gait_summary(ev, &hand).context("simulating the hand-tuned gait")?);
-        ck.save(dir)?;
-    }
     let total = (s.methods.len() * s.runs * s.ga.generations) as u64;
     let done_before = (ck.finished.len() * s.ga.generations) as u64
         + ck.current
             .as_ref()
             .map(|c| c.state.completed_generations as u64)
             .unwrap_or(0);
+    // The session's clock continues from the checkpoint (a checkpoint from before the estimator existed
+    // gives its runs' wall times and starts the estimate afresh).
+    let mut eta = ck.progress.take().unwrap_or_else(|| {
+        let mut e = EtaEstimator::new(total, s.ga.generations as u64);
+        e.done_generations = done_before;
+        let runs_wall: f64 = ck.finished.iter().map(|r| r.wall_time()).sum::<f64>()
+            + ck.current.as_ref().map_or(0.0, |c| c.elapsed_s);
+        e.add_time(runs_wall, 0.0);
+        e
+    });
+    eta.set_total_generations(total);
+    if s.seed_gait && ck.hand_tuned.is_none() {
+        let t0 = Instant::now();
+        let sim0 = ev.simulated_seconds();
+        ck.hand_tuned = Some(gait_summary(ev, &hand).context("simulating the hand-tuned gait")?);
+        eta.add_time(t0.elapsed().as_secs_f64(), ev.simulated_seconds() - sim0);
+        ck.progress = Some(eta.clone());
+        ctl.save(&ck, dir)?;
+    }
     let pb = if ctl.progress {
         ProgressBar::new(total)
     } else {
         ProgressBar::hidden()
     };
     pb.set_style(
-        ProgressStyle::with_template(
-            "{elapsed_precise} [{bar:30}] {pos}/{len} generations, {eta} left | {msg}",
-        )
-        .expect("valid template")
-        .progress_chars("=> "),
+        ProgressStyle::with_template("[{bar:25}] {pos}/{len} generations | {msg}")
+            .expect("valid template")
+            .progress_chars("=> "),
     );
     pb.set_position(done_before);
     let mut generations_this_call = 0usize;
@@ -391,9 +546,10 @@ pub fn run(dir: &Path, mut ck: Checkpoint, ev: &GaitEvaluator, ctl: &RunControl)
                     c.elapsed_s,
                 ),
                 Some(c) => bail!(
-                    "the checkpoint's run in progress ({} run {}) does not match the next run ({name} run {run})",
+                    "the checkpoint's run in progress ({} run {}) does not match the next run ({name} run {})",
                     method_name(c.method),
-                    c.run
+                    c.run + 1,
+                    run + 1
                 ),
                 None => {
                     let ga = Ga::new(config, &problem, ev)?;
@@ -406,16 +562,19 @@ pub fn run(dir: &Path, mut ck: Checkpoint, ev: &GaitEvaluator, ctl: &RunControl)
                 }
             };
             while !ga.is_done() {
-                if ctl.halt_after == Some(generations_this_call) {
-                    pb.abandon_with_message("halted");
+                if ctl.halt_after == Some(generations_this_call) || ctl.stop_requested() {
+                    pb.abandon();
                     return Ok(false);
                 }
                 let t0 = Instant::now();
-                let sims0 = ev.simulations();
+                let (sims0, falls0, sim_s0) =
+                    (ev.simulations(), ev.falls(), ev.simulated_seconds());
                 let st = ga.next_generation()?.clone();
                 let dt = t0.elapsed().as_secs_f64();
                 elapsed += dt;
                 generations_this_call += 1;
+                let (sims, falls) = (ev.simulations() - sims0, ev.falls() - falls0);
+                eta.record_generation(dt, ev.simulated_seconds() - sim_s0);
                 let row = GenerationRow {
                     run,
                     method: name.into(),
@@ -427,19 +586,25 @@ pub fn run(dir: &Path, mut ck: Checkpoint, ev: &GaitEvaluator, ctl: &RunControl)
                     simulations: st.evaluations_so_far,
                     wall_time_s: elapsed,
                 };
-                let rate = (ev.simulations() - sims0) as f64 / dt.max(1e-9);
-                let msg = format!(
-                    "{name} run {}/{} gen {} | best {} mean {} | feasible {:.0}% | {:.1} sim/s",
-                    run + 1,
-                    s.runs,
-                    st.generation,
-                    st.best_so_far
-                        .map(|b| format!("{b:.4}"))
-                        .unwrap_or("-".into()),
-                    st.mean.map(|b| format!("{b:.4}")).unwrap_or("-".into()),
-                    100.0 * st.feasible_share,
-                    rate
-                );
+                let values: Vec<f64> = ga
+                    .state()
+                    .population
+                    .iter()
+                    .filter_map(|i| i.value())
+                    .collect();
+                let msg = progress_line(&ProgressLine {
+                    method: name,
+                    run: run + 1,
+                    runs: s.runs,
+                    generation: st.generation,
+                    generations: s.ga.generations,
+                    best_of_run: st.best_so_far,
+                    median: median(&values),
+                    fallen: (sims > 0).then(|| falls as f64 / sims as f64),
+                    feasible: st.feasible_share,
+                    simulations_per_s: sims as f64 / dt.max(1e-9),
+                    eta: &eta,
+                });
                 for f in st.failures.iter().take(3) {
                     pb.suspend(|| eprintln!("warning: evaluation failed: {}", f.message));
                 }
@@ -456,10 +621,13 @@ pub fn run(dir: &Path, mut ck: Checkpoint, ev: &GaitEvaluator, ctl: &RunControl)
                     rows: rows.clone(),
                     elapsed_s: elapsed,
                 });
-                ck.save(dir)?;
+                ck.progress = Some(eta.clone());
+                ctl.save(&ck, dir)?;
                 report::write_generations_csv(&dir.join("generations.csv"), &ck.all_runs())?;
             }
             let result = ga.result();
+            let t0 = Instant::now();
+            let sim0 = ev.simulated_seconds();
             let (best_params, best) = match &result.best {
                 Some(ind) => (
                     Some(
@@ -473,6 +641,7 @@ pub fn run(dir: &Path, mut ck: Checkpoint, ev: &GaitEvaluator, ctl: &RunControl)
                 ),
                 None => (None, None),
             };
+            eta.add_time(t0.elapsed().as_secs_f64(), ev.simulated_seconds() - sim0);
             ck.current = None;
             ck.finished.push(RunSummary {
                 run,
@@ -481,7 +650,8 @@ pub fn run(dir: &Path, mut ck: Checkpoint, ev: &GaitEvaluator, ctl: &RunControl)
                 best_params,
                 best,
             });
-            ck.save(dir)?;
+            ck.progress = Some(eta.clone());
+            ctl.save(&ck, dir)?;
             write_results(dir, &ck, ev)?;
             wrote_results = true;
         }
@@ -492,4 +662,53 @@ pub fn run(dir: &Path, mut ck: Checkpoint, ev: &GaitEvaluator, ctl: &RunControl)
         write_results(dir, &ck, ev)?;
     }
     Ok(true)
+}
+
+/// What one progress line shows (see [`progress_line`]).
+pub struct ProgressLine<'a> {
+    /// Method name.
+    pub method: &'a str,
+    /// Run number (from 1).
+    pub run: usize,
+    /// Runs per method.
+    pub runs: usize,
+    /// Generation index (0 = initial population).
+    pub generation: usize,
+    /// Generations per run.
+    pub generations: usize,
+    /// Lowest fitness of the run so far.
+    pub best_of_run: Option<f64>,
+    /// Median fitness of the generation's feasible members.
+    pub median: Option<f64>,
+    /// Share of this generation's simulations in which the robot fell (`None`: none simulated).
+    pub fallen: Option<f64>,
+    /// Share of feasible members.
+    pub feasible: f64,
+    /// Simulations per wall second in this generation.
+    pub simulations_per_s: f64,
+    /// The session's clock and estimate.
+    pub eta: &'a EtaEstimator,
+}
+
+/// One progress line (generations counted from 0, the initial population, as in `generations.csv`; runs
+/// from 1): "tournament run 1/3, generation 12/49 | fitness (lower is better): best of run
+/// 0.3412, generation median 0.3901 | fallen 4 % | feasible 100 % | 31.2 sim/s | 1m 05s, about 3m 20s left".
+pub fn progress_line(p: &ProgressLine) -> String {
+    let f = |v: Option<f64>| v.map_or("-".into(), |v| format!("{v:.4}"));
+    format!(
+        "{} run {}/{}, generation {}/{} | fitness (lower is better): best of run {}, generation median {} | fallen {} | feasible {:.0} % | {:.1} sim/s | {} elapsed, {}",
+        p.method,
+        p.run,
+        p.runs,
+        p.generation,
+        p.generations.saturating_sub(1),
+        f(p.best_of_run),
+        f(p.median),
+        p.fallen
+            .map_or("-".into(), |v| format!("{:.0} %", 100.0 * v)),
+        100.0 * p.feasible,
+        p.simulations_per_s,
+        duration_text(p.eta.elapsed_s),
+        p.eta.remaining_text()
+    )
 }

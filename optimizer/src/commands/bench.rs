@@ -7,12 +7,21 @@ use anyhow::Result;
 use optimizer::ga::GaConfig;
 use optimizer::session::{self, Checkpoint, RunControl, Settings, method_name};
 
-use super::evaluator;
-use crate::cli::BenchArgs;
+use super::{PlantSetup, evaluator, read_urdf};
+use crate::cli::{BenchArgs, check_duration};
 
 /// Times one run per method and prints the wall times.
 pub fn run(a: BenchArgs) -> Result<()> {
-    let ev = evaluator(&a.fmu, a.duration, a.threads, &[], a.plant)?;
+    check_duration(a.duration)?;
+    let urdf = read_urdf(a.plant.urdf.as_deref())?;
+    let fitness = a.fitness.fitness()?;
+    let plant = PlantSetup {
+        rigid_abductors: a.plant.rigid_abductors,
+        per_leg_multibodies: a.plant.per_leg_multibodies,
+        engine: a.plant.engine,
+        urdf: urdf.as_ref(),
+    };
+    let ev = evaluator(&a.fmu, a.duration, a.threads, &[], &plant, fitness)?;
     println!(
         "GA bench: population {} x {} generations, {} s evaluations, {} thread(s)",
         a.population,
@@ -37,6 +46,8 @@ pub fn run(a: BenchArgs) -> Result<()> {
             rigid_abductors: a.plant.rigid_abductors,
             per_leg_multibodies: a.plant.per_leg_multibodies,
             engine: a.plant.engine,
+            urdf: urdf.clone(),
+            fitness,
             bounds: ev
                 .parameter_specs()
                 .iter()
@@ -46,15 +57,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
         });
         let sims0 = ev.simulations();
         let t0 = Instant::now();
-        session::run(
-            dir.path(),
-            ck,
-            &ev,
-            &RunControl {
-                halt_after: None,
-                progress: false,
-            },
-        )?;
+        session::run(dir.path(), ck, &ev, &RunControl::default())?;
         let wall = t0.elapsed().as_secs_f64();
         let sims = ev.simulations() - sims0;
         println!(

@@ -1,7 +1,10 @@
 //! `optimizer [--fmu FILE] ...`: a new or resumed optimization session.
 
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
@@ -10,12 +13,67 @@ use optimizer::ga::{GaConfig, Survival};
 use optimizer::gait::PARAMETERS;
 use optimizer::session::{self, Checkpoint, RunControl, Settings};
 
-use super::evaluator;
-use crate::cli::{OptimizeArgs, PlantFlags, SurvivalArg, parse_assignments};
+use super::{PlantSetup, evaluator, read_urdf};
+use crate::cli::{OptimizeArgs, SurvivalArg, check_duration, parse_assignments};
+
+/// Exit status of a session stopped by Ctrl-C (128 + SIGINT, as shells report it).
+pub const INTERRUPTED: u8 = 130;
+
+/// The command that continues the session in `dir`, as this program was invoked.
+fn resume_command(dir: &Path) -> String {
+    let program = std::env::args()
+        .next()
+        .unwrap_or_else(|| "optimizer".into());
+    format!(
+        "{} --resume {}",
+        shell_quote(&program),
+        shell_quote(&dir.display().to_string())
+    )
+}
+
+/// Quotes a word for a POSIX shell if it needs it.
+fn shell_quote(word: &str) -> String {
+    let plain = !word.is_empty()
+        && word
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || "/._-+=:,@%".contains(c));
+    if plain {
+        word.to_string()
+    } else {
+        format!("'{}'", word.replace('\'', "'\\''"))
+    }
+}
+
+/// Ctrl-C: the first stops the session after the generation in progress is saved; a second one stops at
+/// once (losing that generation) once any save in progress is complete. Both say what was saved and how
+/// to continue.
+fn install_ctrl_c(dir: &Path, stop: Arc<AtomicBool>, saved: Arc<Mutex<String>>) -> Result<()> {
+    let presses = AtomicUsize::new(0);
+    let resume = resume_command(dir);
+    ctrlc::set_handler(move || {
+        if presses.fetch_add(1, Ordering::SeqCst) == 0 {
+            stop.store(true, Ordering::SeqCst);
+            eprintln!(
+                "\nCtrl-C: stopping after the generation in progress is saved (press Ctrl-C again to stop now and lose it)"
+            );
+        } else {
+            // Waits for a save in progress, so the checkpoint described is the one on disk.
+            let text = saved.lock().map(|t| t.clone()).unwrap_or_default();
+            eprintln!("\ninterrupted; saved: {text}\ncontinue with:  {resume}");
+            std::process::exit(i32::from(INTERRUPTED));
+        }
+    })
+    .context("installing the Ctrl-C handler")
+}
 
 /// Runs the optimization described by the arguments (or continues `--resume DIR`).
-pub fn run(a: OptimizeArgs) -> Result<()> {
+pub fn run(a: OptimizeArgs) -> Result<ExitCode> {
     let (dir, ck) = if let Some(dir) = &a.resume {
+        if a.plant.urdf.is_some() || a.fitness.any() {
+            bail!(
+                "a session keeps the robot and the fitness weights it started with: --resume cannot take --urdf or a fitness option (start a new session with --out for other ones)"
+            );
+        }
         let mut ck = Checkpoint::load(dir)?;
         if let Some(f) = &a.fmu {
             ck.settings.fmu = f.clone();
@@ -32,12 +90,9 @@ pub fn run(a: OptimizeArgs) -> Result<()> {
         if runs == 0 {
             bail!("--runs must be at least 1");
         }
-        if a.duration.is_nan() || a.duration <= 0.0 {
-            bail!(
-                "--duration must be a positive number of seconds, got {}",
-                a.duration
-            );
-        }
+        check_duration(a.duration)?;
+        let fitness = a.fitness.fitness()?;
+        let urdf = read_urdf(a.plant.urdf.as_deref())?;
         let ga = GaConfig {
             population: a.population,
             generations: a.generations,
@@ -79,6 +134,8 @@ pub fn run(a: OptimizeArgs) -> Result<()> {
                 rigid_abductors: a.plant.rigid_abductors,
                 per_leg_multibodies: a.plant.per_leg_multibodies,
                 engine: a.plant.engine,
+                urdf,
+                fitness,
             }),
         )
     };
@@ -88,11 +145,13 @@ pub fn run(a: OptimizeArgs) -> Result<()> {
         ck.settings.duration,
         a.threads,
         &ck.settings.fixed,
-        PlantFlags {
+        &PlantSetup {
             rigid_abductors: ck.settings.rigid_abductors,
             per_leg_multibodies: ck.settings.per_leg_multibodies,
             engine: ck.settings.engine,
+            urdf: ck.settings.urdf.as_ref(),
         },
+        ck.settings.fitness,
     )?;
     if ck.settings.bounds.is_empty() {
         let mut bounds: Vec<(f64, f64)> = ev
@@ -137,17 +196,37 @@ pub fn run(a: OptimizeArgs) -> Result<()> {
         s.duration,
         dir.display()
     );
+    let stop = Arc::new(AtomicBool::new(false));
+    let saved = Arc::new(Mutex::new(if dir.join("checkpoint.json").exists() {
+        ck.describe()
+    } else {
+        "nothing yet (the folder has no checkpoint; run the same command again)".to_string()
+    }));
+    install_ctrl_c(&dir, stop.clone(), saved.clone())?;
     let ctl = RunControl {
         halt_after: a.halt_after,
         progress: std::io::stderr().is_terminal(),
+        stop: Some(stop.clone()),
+        saved: Some(saved.clone()),
     };
     let t0 = Instant::now();
     if !session::run(&dir, ck, &ev, &ctl)? {
+        let text = saved.lock().map(|t| t.clone()).unwrap_or_default();
+        let why = if stop.load(Ordering::SeqCst) {
+            "interrupted"
+        } else {
+            "halted (--halt-after)"
+        };
         eprintln!(
-            "halted; continue with: optimizer --resume {}",
-            dir.display()
+            "{why}; saved in {}: {text}\ncontinue with:  {}",
+            dir.join("checkpoint.json").display(),
+            resume_command(&dir)
         );
-        return Ok(());
+        return Ok(if stop.load(Ordering::SeqCst) {
+            ExitCode::from(INTERRUPTED)
+        } else {
+            ExitCode::SUCCESS
+        });
     }
     let text = std::fs::read_to_string(dir.join("summary.md")).unwrap_or_default();
     println!("{text}");
@@ -157,5 +236,5 @@ pub fn run(a: OptimizeArgs) -> Result<()> {
         ev.simulations(),
         dir.display()
     );
-    Ok(())
+    Ok(ExitCode::SUCCESS)
 }

@@ -1,11 +1,17 @@
 //! `optimizer simulate`: one gait on the plant, its metrics, optionally its trajectory as CSV.
 
+use std::io::Write;
+use std::path::Path;
 use std::time::Instant;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 
-use super::evaluator;
-use crate::cli::{SimulateArgs, parse_assignments};
+use optimizer::evaluate::{GaitEvaluator, simulated_time};
+use optimizer::report::fall_text;
+use sim::metrics::GaitMetrics;
+
+use super::{PlantSetup, evaluator, read_urdf};
+use crate::cli::{SimulateArgs, check_duration, parse_assignments};
 
 /// Simulates the gait the arguments describe and prints its metrics.
 pub fn run(a: SimulateArgs) -> Result<()> {
@@ -32,13 +38,15 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         }
     }
     values.extend(parse_assignments(&a.set)?);
-    if a.duration.is_nan() || a.duration <= 0.0 {
-        bail!(
-            "--duration must be a positive number of seconds, got {}",
-            a.duration
-        );
-    }
-    let ev = evaluator(&a.fmu, a.duration, 1, &values, a.plant)?;
+    check_duration(a.duration)?;
+    let urdf = read_urdf(a.plant.urdf.as_deref())?;
+    let plant = PlantSetup {
+        rigid_abductors: a.plant.rigid_abductors,
+        per_leg_multibodies: a.plant.per_leg_multibodies,
+        engine: a.plant.engine,
+        urdf: urdf.as_ref(),
+    };
+    let ev = evaluator(&a.fmu, a.duration, 1, &values, &plant, a.fitness.fitness()?)?;
     // The chromosome is the FMU's start values; the --set/--params values are applied before it, so put them
     // into the chromosome too.
     let x: Vec<f64> = ev
@@ -57,58 +65,7 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     let t0 = Instant::now();
     let metrics = match &a.csv {
         None => ev.simulate(&x)?,
-        Some(path) => {
-            let mut w = csv::Writer::from_path(path)
-                .with_context(|| format!("creating {}", path.display()))?;
-            let mut header = vec!["time".to_string()];
-            for kind in ["target", "angle"] {
-                for j in ["hip", "knee"] {
-                    for leg in sim::plant::LEGS {
-                        header.push(format!("{kind}_{j}_{leg}"));
-                    }
-                }
-            }
-            for h in [
-                "trunk_x", "trunk_y", "trunk_z", "roll", "pitch", "yaw", "com_x", "com_y",
-            ] {
-                header.push(h.into());
-            }
-            for leg in sim::plant::LEGS {
-                header.push(format!("contact_{leg}"));
-            }
-            w.write_record(&header)?;
-            let mut err = None;
-            let mut row: Vec<String> = Vec::with_capacity(header.len());
-            let m = ev.simulate_observed(&x, &mut |f| {
-                row.clear();
-                row.push(format!("{:.3}", f.time));
-                for j in [f.targets, f.angles] {
-                    for v in j.hip.iter().chain(j.knee.iter()) {
-                        row.push(format!("{:.6}", v));
-                    }
-                }
-                let s = f.sensors;
-                for v in s
-                    .trunk_position
-                    .iter()
-                    .chain(s.orientation.iter())
-                    .chain(s.com[..2].iter())
-                {
-                    row.push(format!("{:.6}", v));
-                }
-                for c in s.paw_contact {
-                    row.push(if c { "1".into() } else { "0".into() });
-                }
-                if let Err(e) = w.write_record(&row) {
-                    err.get_or_insert(e);
-                }
-            })?;
-            if let Some(e) = err {
-                return Err(e).with_context(|| format!("writing {}", path.display()));
-            }
-            w.flush()?;
-            m
-        }
+        Some(path) => write_trajectory(&ev, &x, path)?,
     };
     let wall = t0.elapsed().as_secs_f64();
     let fitness = ev.fitness_of(&metrics);
@@ -140,20 +97,112 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     match metrics.fall {
         None => println!("  fall               no"),
         Some(f) => println!(
-            "  fall               yes, at {:.2} s: {:?}",
-            f.time, f.reason
+            "  fall               {}",
+            fall_text(&f, &ev.master_config().metrics.fall)
         ),
     }
     // The exact value too, so a best.json can be checked against a re-simulation.
-    println!("  fitness            {fitness:.4}  (exactly {fitness:?})");
+    println!("  fitness            {fitness:.4}  (exactly {fitness:?}; lower is better)");
+    // Real time: the simulated time actually run (a fall ends the simulation early).
+    let simulated = simulated_time(&metrics, a.duration);
     eprintln!(
-        "simulated {:.1} s in {:.2} s wall ({:.1}x real time)",
-        a.duration,
-        wall,
-        a.duration / wall
+        "simulated {simulated:.2} s{} in {wall:.2} s wall ({:.1}x real time)",
+        if metrics.fall.is_some() {
+            " (until the fall)"
+        } else {
+            ""
+        },
+        simulated / wall.max(1e-9)
     );
     if let Some(p) = &a.csv {
         eprintln!("trajectory: {}", p.display());
     }
     Ok(())
+}
+
+/// What `--csv` writes: the comment lines at the top of the file, then one column per entry of
+/// [`csv_header`].
+const CSV_COMMENT: &str = "\
+# gaitfmu trajectory (optimizer simulate --csv): one row per 1 ms co-simulation step, the state at the start of the step.
+# Read it with e.g. pandas.read_csv(path, comment='#') or numpy.genfromtxt(path, delimiter=',', names=True).
+# Legs FL FR HL HR (fore/hind, left/right); joints hip = J1, abductor = J2, knee = J3, in the ERS-7 convention
+# (fore hip + swings the paw forward, hind hip + backward, abductor + outward, knee + flexes).
+# time            s    simulation time
+# target_J_LEG    deg  servo set point the CPG FMU sent (the abductor is held at 0)
+# angle_J_LEG     deg  measured joint angle
+# trunk_x/_y/_z   m    trunk frame origin (between the four hips); world frame: x forward (initial heading), y left, z up
+# roll/pitch/yaw  deg  trunk orientation, R = Rz(yaw) Ry(pitch) Rx(roll); + pitch is nose down, + roll lowers the right side
+# com_x/_y/_z     m    whole-robot centre of mass
+# paw_LEG_x/_y/_z m    paw sphere centre (the stick figure: hips from the trunk pose, paws here, knees from the angles)
+# contact_LEG     1/0  the paw touches the ground (within 1 mm)
+";
+
+/// The trajectory file's column names.
+pub fn csv_header() -> Vec<String> {
+    let mut header = vec!["time".to_string()];
+    for kind in ["target", "angle"] {
+        for j in ["hip", "abductor", "knee"] {
+            for leg in sim::plant::LEGS {
+                header.push(format!("{kind}_{j}_{leg}"));
+            }
+        }
+    }
+    for h in [
+        "trunk_x", "trunk_y", "trunk_z", "roll", "pitch", "yaw", "com_x", "com_y", "com_z",
+    ] {
+        header.push(h.into());
+    }
+    for leg in sim::plant::LEGS {
+        for axis in ["x", "y", "z"] {
+            header.push(format!("paw_{leg}_{axis}"));
+        }
+    }
+    for leg in sim::plant::LEGS {
+        header.push(format!("contact_{leg}"));
+    }
+    header
+}
+
+/// Simulates `x`, writing every step to the CSV file `path`.
+fn write_trajectory(ev: &GaitEvaluator, x: &[f64], path: &Path) -> Result<GaitMetrics> {
+    let mut file =
+        std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
+    file.write_all(CSV_COMMENT.as_bytes())
+        .with_context(|| format!("writing {}", path.display()))?;
+    let mut w = csv::Writer::from_writer(std::io::BufWriter::new(file));
+    let header = csv_header();
+    w.write_record(&header)?;
+    let mut err = None;
+    let mut row: Vec<String> = Vec::with_capacity(header.len());
+    let m = ev.simulate_observed(x, &mut |f| {
+        row.clear();
+        row.push(format!("{:.3}", f.time));
+        for j in [f.targets, f.angles] {
+            for v in j.hip.iter().chain(j.abductor.iter()).chain(j.knee.iter()) {
+                row.push(format!("{:.4}", v.to_degrees()));
+            }
+        }
+        let s = f.sensors;
+        for v in &s.trunk_position {
+            row.push(format!("{v:.6}"));
+        }
+        for v in &s.orientation {
+            row.push(format!("{:.4}", v.to_degrees()));
+        }
+        for v in s.com.iter().chain(s.paw_position.iter().flatten()) {
+            row.push(format!("{v:.6}"));
+        }
+        for c in s.paw_contact {
+            row.push(if c { "1".into() } else { "0".into() });
+        }
+        if let Err(e) = w.write_record(&row) {
+            err.get_or_insert(e);
+        }
+    })?;
+    if let Some(e) = err {
+        return Err(e).with_context(|| format!("writing {}", path.display()));
+    }
+    w.flush()
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(m)
 }
