@@ -167,7 +167,7 @@ fn end_to_end_result_files_best_fmu_and_simulate() {
     let mut final_best: BTreeMap<String, f64> = BTreeMap::new();
     for (i, r) in rows.iter().enumerate() {
         let method = if i < 3 { "tournament" } else { "repair" };
-        assert_eq!(r[0], "0", "run of row {i}");
+        assert_eq!(r[0], "1", "run of row {i} (runs are numbered from 1)");
         assert_eq!(r[1], method, "method of row {i}");
         assert_eq!(r[2], (i % 3).to_string(), "generation of row {i}");
         let (best, mean, worst, share) = (f(&r[3]), f(&r[4]), f(&r[5]), f(&r[6]));
@@ -218,7 +218,7 @@ fn end_to_end_result_files_best_fmu_and_simulate() {
         "best.json names method {method}"
     );
     assert_eq!(best["seed"], 0);
-    assert_eq!(best["run"], 0);
+    assert_eq!(best["run"], 1);
     let params = best["parameters"].as_object().unwrap();
     let mut names: Vec<&str> = params.keys().map(String::as_str).collect();
     names.sort();
@@ -461,7 +461,10 @@ fn halt_and_resume_twice_gives_the_uninterrupted_result() {
         &["--halt-after", "2"],
     ));
     assert!(
-        text(&out.stderr).contains(&format!("continue with: optimizer --resume {d}")),
+        text(&out.stderr).contains(&format!(
+            "continue with:  {} --resume {d}",
+            env!("CARGO_BIN_EXE_optimizer")
+        )),
         "{}",
         text(&out.stderr)
     );
@@ -692,7 +695,7 @@ fn resume_with_more_runs_extends_a_finished_session() {
     };
     assert_eq!(
         reported_simulations(&text(&out.stderr)),
-        sims("tournament", "1") + sims("repair", "1") + 2
+        sims("tournament", "2") + sims("repair", "2") + 2
     );
 
     let out = optimizer(&["--resume", g, "--runs", "1"]);

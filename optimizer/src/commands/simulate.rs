@@ -102,7 +102,7 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         ),
     }
     // The exact value too, so a best.json can be checked against a re-simulation.
-    println!("  fitness            {fitness:.4}  (exactly {fitness:?}; lower is better)");
+    println!("  fitness, lower is better  {fitness:.4}  (exactly {fitness:?})");
     // Real time: the simulated time actually run (a fall ends the simulation early).
     let simulated = simulated_time(&metrics, a.duration);
     eprintln!(
