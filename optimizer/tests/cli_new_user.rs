@@ -533,7 +533,7 @@ fn ctrl_c_saves_and_prints_the_resume_command() {
     );
     let ck = Checkpoint::load(&out_dir).unwrap();
     let done = ck.current.as_ref().unwrap().state.completed_generations;
-    assert!(done >= 1 && done < 200, "{done}");
+    assert!((1..200).contains(&done), "{done}");
     // What was saved, exactly, and the command that continues.
     assert!(
         err.contains(&format!(
