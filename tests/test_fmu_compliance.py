@@ -74,3 +74,20 @@ def test_interface(md):
     assert units["deg"].baseUnit.rad == 1
     de = md.defaultExperiment
     assert float(de.stopTime) == 12 and float(de.stepSize) == 0.001
+
+
+def test_readme_fmpy_simulate_command_writes_a_csv(fmu_path, tmp_path):
+    # The README's example: `fmpy simulate target/fmu/cpg.fmu --output-file cpg.csv` (12 s by default).
+    import csv
+
+    fmpy_cli = Path(sys.executable).with_name("fmpy")
+    out = tmp_path / "cpg.csv"
+    r = subprocess.run([str(fmpy_cli), "simulate", fmu_path, "--output-file", str(out)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
+    rows = list(csv.reader(out.open()))
+    assert rows[0][:3] == ["time", "hip_FL", "hip_FR"] and "knee_HR" in rows[0] and "stance_FL" in rows[0]
+    times = [float(row[0]) for row in rows[1:]]
+    assert times[0] == 0.0 and abs(times[-1] - 12.0) < 1e-9
+    # The hips swing: the fore-left hip covers about +-15 deg (muFL = 225 deg^2) around its -5 deg offset.
+    hip = [float(row[1]) for row in rows[1:]]
+    assert -21.0 < min(hip) < -19.0 and 9.0 < max(hip) < 11.0
