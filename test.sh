@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The whole test suite: formatting, lints, Rust unit and integration tests, then the fmpy/pytest suite on the
-# packaged FMU. Needs cargo and python3; scripts/setup installs the rest (system packages, .venv).
+# packaged FMU, and the release binary run from outside the checkout. Needs cargo and python3;
+# scripts/setup installs the rest (system packages, .venv).
 set -euo pipefail
 cd "$(dirname "$0")"
 scripts/setup
@@ -10,3 +11,11 @@ cargo clippy --workspace --all-targets -- -D warnings
 # --include-ignored: the fmpy cross-checks in sim's tests need the venv's python on PATH.
 PATH="$PWD/.venv/bin:$PATH" cargo test --workspace -- --include-ignored
 .venv/bin/pytest -q tests
+# The release binary (what ./run.sh runs) needs nothing from the checkout: copied with the FMU to an empty
+# folder outside it, it simulates a gait there (the ERS-7 URDF is built in).
+cargo build --release -p optimizer
+reloc=$(mktemp -d)
+trap 'rm -rf "$reloc"' EXIT
+cp target/release/optimizer target/fmu/cpg.fmu "$reloc/"
+(cd "$reloc" && ./optimizer simulate --fmu cpg.fmu --engine tree --duration 1 >/dev/null)
+echo "relocated release binary: simulate ran in $reloc"

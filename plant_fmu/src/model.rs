@@ -87,7 +87,7 @@ impl Ers7Model {
             max_torque: self.param(Param::MaxTorque),
             initial_pose: JointTargets::standing(self.param(Param::InitialKnee).to_radians()),
             dt: self.param(Param::StepSize),
-            urdf_path: "resources/ers7.urdf".into(),
+            urdf: sim::plant::UrdfSource::File("resources/ers7.urdf".into()),
             ..PlantConfig::default()
         }
     }

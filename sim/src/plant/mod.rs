@@ -628,11 +628,15 @@ impl Plant {
         Self::from_spec(cfg, spec)
     }
 
-    /// Like [`Plant::new`] but from URDF text (`cfg.urdf` is ignored; messages call the text
-    /// `<urdf text>`).
+    /// Like [`Plant::new`] but from URDF text; messages name it by `cfg.urdf`'s file or label, or
+    /// `<urdf text>` when that is the default.
     pub fn from_urdf_str(mut cfg: PlantConfig, urdf: &str) -> Result<Plant, PlantError> {
+        let label = match &cfg.urdf {
+            UrdfSource::Ers7 => PathBuf::from("<urdf text>"),
+            other => other.label().to_path_buf(),
+        };
         cfg.urdf = UrdfSource::Text {
-            label: PathBuf::from("<urdf text>"),
+            label,
             text: urdf.into(),
         };
         Self::new(cfg)
