@@ -25,7 +25,7 @@ const WINDOW: usize = 3;
 const STABLE_COUNT: usize = 3;
 /// ...within this relative spread (max - min over their mean).
 const STABLE_SPREAD: f64 = 0.2;
-/// A number is shown anyway once this share of the generations is done.
+/// A number is shown anyway once this share of the generations is done (and at least [`STABLE_COUNT`]).
 const SHOW_AFTER_SHARE: f64 = 0.1;
 
 /// The ETA estimator of a session (see the module documentation). Serialisable, so a checkpoint keeps it.
@@ -101,8 +101,9 @@ impl EtaEstimator {
         }
         if !self.settled {
             let share = self.done_generations as f64 / self.total_generations.max(1) as f64;
-            self.settled =
-                self.is_stable() || (share >= SHOW_AFTER_SHARE && self.predict().is_some());
+            let generations = self.current.len() + self.previous.len();
+            let enough = share >= SHOW_AFTER_SHARE && generations >= STABLE_COUNT;
+            self.settled = self.is_stable() || (enough && self.predict().is_some());
         }
     }
 
