@@ -12,17 +12,19 @@
 
 use std::fs;
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
+use sim::plant::UrdfSource;
 
 use crate::evaluate::{GaitEvaluator, Workers, fitness_inputs};
 use crate::ga::{ConstraintHandling, EvalError, Evaluator, Ga, GaConfig, GaState};
-use crate::gait::{GaitProblem, PARAMETERS};
+use crate::gait::{Fitness, GaitProblem, PARAMETERS};
+use crate::progress::{EtaEstimator, duration_text, median};
 use crate::report::{self, GaitSummary, GenerationRow, RunSummary};
 
 /// What defines an experiment (stored in the checkpoint; a resumed session uses these).
@@ -53,6 +55,62 @@ pub struct Settings {
     /// The physics engine of the plant (sessions from before the choice existed used Rapier).
     #[serde(default)]
     pub engine: PlantEngine,
+    /// The robot (`--urdf FILE`), kept whole in the session so a resume does not need the file;
+    /// `None` is the built-in ERS-7 model.
+    #[serde(default)]
+    pub urdf: Option<UrdfFile>,
+    /// The fitness weights (`--vibration-weight` ...; sessions from before they were options used the
+    /// defaults).
+    #[serde(default)]
+    pub fitness: Fitness,
+}
+
+/// A robot description given with `--urdf`: where it was read from, and its text.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct UrdfFile {
+    /// The file it was read from (for people: the text below is what is used).
+    pub path: PathBuf,
+    /// The URDF XML.
+    pub text: String,
+}
+
+impl UrdfFile {
+    /// Reads a URDF file (checked later, when the plant is built).
+    pub fn read(path: &Path) -> Result<UrdfFile> {
+        let text = fs::read_to_string(path)
+            .with_context(|| format!("reading the URDF {} (--urdf)", path.display()))?;
+        Ok(UrdfFile {
+            path: path.to_path_buf(),
+            text,
+        })
+    }
+}
+
+/// The plant's robot description for an optional `--urdf` file (`None`: the built-in ERS-7).
+pub fn urdf_source(urdf: Option<&UrdfFile>) -> UrdfSource {
+    match urdf {
+        None => UrdfSource::Ers7,
+        Some(u) => UrdfSource::Text {
+            label: u.path.clone(),
+            text: u.text.as_str().into(),
+        },
+    }
+}
+
+/// The gait problem (constraint geometry from the robot's URDF) with the given bounds.
+pub fn gait_problem(urdf: Option<&UrdfFile>, bounds: Vec<(f64, f64)>) -> Result<GaitProblem> {
+    let source = urdf_source(urdf);
+    let mut problem = match urdf {
+        None => GaitProblem::default(),
+        Some(_) => {
+            let spec = source.load()?;
+            GaitProblem::for_robot(&spec, &source.label().display().to_string())?
+        }
+    };
+    if !bounds.is_empty() {
+        problem.bounds = bounds;
+    }
+    Ok(problem)
 }
 
 /// The plant's physics engine, as chosen on the command line (`--engine`) and stored in a
@@ -123,6 +181,9 @@ pub struct Checkpoint {
     pub current: Vec<CurrentRun>,
     /// Metrics of the hand-tuned gait (with `seed_gait`).
     pub hand_tuned: Option<GaitSummary>,
+    /// The session's clock and ETA estimator (absent in checkpoints from before it existed).
+    #[serde(default)]
+    pub progress: Option<EtaEstimator>,
 }
 
 /// `current` of a version-1 checkpoint (`null` or one run) or a list.
@@ -195,7 +256,35 @@ impl Checkpoint {
             finished: vec![],
             current: vec![],
             hand_tuned: None,
+            progress: None,
         }
+    }
+
+    /// What the checkpoint holds, for people: "1 of 2 runs finished; repair run 1 saved after generation
+    /// 12 of 50".
+    pub fn describe(&self) -> String {
+        let s = &self.settings;
+        let mut text = format!(
+            "{} of {} run(s) finished",
+            self.finished.len(),
+            s.methods.len() * s.runs
+        );
+        for c in &self.current {
+            text.push_str(&format!(
+                "; {} run {} saved after generation {} of {}",
+                method_name(c.method),
+                c.run + 1,
+                c.state.completed_generations,
+                s.ga.generations
+            ));
+        }
+        if let Some(p) = &self.progress {
+            text.push_str(&format!(
+                " ({} of the session's time so far)",
+                duration_text(p.elapsed_s)
+            ));
+        }
+        text
     }
 
     /// Position of a run in the session's order (method by method, then run by run); the order of a
@@ -310,7 +399,7 @@ fn save_run(dir: &Path, c: &CurrentRun) -> Result<()> {
 pub struct BestGait {
     /// Constraint-handling method that found it.
     pub method: String,
-    /// Run index.
+    /// Run number, counted from 1 as in every output (progress, `summary.md`, `generations.csv`).
     pub run: usize,
     /// The session's seed.
     pub seed: u64,
@@ -325,6 +414,7 @@ pub struct BestGait {
 }
 
 /// Options that do not change the result.
+#[derive(Default)]
 pub struct RunControl {
     /// Stop (as if interrupted) after this many generations in this invocation (over all runs); for tests.
     pub halt_after: Option<usize>,
@@ -332,6 +422,32 @@ pub struct RunControl {
     pub progress: bool,
     /// Runs in progress at once; `None` picks [`parallel_runs`] of the workers.
     pub parallel_runs: Option<usize>,
+    /// When this becomes true (Ctrl-C), stop after the generations in progress are saved.
+    pub stop: Option<Arc<AtomicBool>>,
+    /// Set to [`Checkpoint::describe`] after every save, while locked for the save itself, so that a
+    /// handler that locks it sees a complete checkpoint.
+    pub saved: Option<Arc<Mutex<String>>>,
+}
+
+impl RunControl {
+    fn stop_requested(&self) -> bool {
+        self.stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst))
+    }
+}
+
+/// The fitness weights as `summary.md` shows them.
+pub fn fitness_text(f: &Fitness) -> String {
+    format!(
+        "fitness (lower is better) = {} x vibration (g) + {} / max(v, {} m/s) + {} x (m/s below {} m/s) + {} x exp(-WSM / {} mm), plus {} x (1 + share of time missed) for a fall",
+        f.vibration_weight,
+        f.velocity_weight,
+        f.velocity_floor,
+        f.backward_slope,
+        f.velocity_floor,
+        f.wsm_weight,
+        f.wsm_max,
+        f.fall_penalty
+    )
 }
 
 /// Runs to keep in progress at once for `workers` evaluation workers and a population of `population`:
@@ -368,9 +484,24 @@ fn header(s: &Settings, workers: &str) -> String {
         PlantEngine::Rapier => "",
         PlantEngine::Tree => "; tree physics engine",
     };
+    let robot = match &s.urdf {
+        None => "the built-in ERS-7 (models/ers7.urdf)".to_string(),
+        Some(u) => format!("`{}` (--urdf, {} bytes)", u.path.display(), u.text.len()),
+    };
+    let fitness = if s.fitness == Fitness::default() {
+        format!(
+            "Fitness: the paper's weights, {}.",
+            fitness_text(&s.fitness)
+        )
+    } else {
+        format!(
+            "Fitness (changed from the defaults): {}.",
+            fitness_text(&s.fitness)
+        )
+    };
     format!(
-        "FMU `{}`; methods {}; {} run(s) of population {} x {} generations; {} s evaluations; seed {}; \
-         seed gait {}{plant}{engine}; {workers}.",
+        "FMU `{}`; robot {robot}; methods {}; {} run(s) of population {} x {} generations; {} s evaluations; seed {}; \
+         seed gait {}{plant}{engine}; {workers}.\n\n{fitness}",
         s.fmu.display(),
         s.methods_label(),
         s.runs,
@@ -404,7 +535,7 @@ pub fn write_results(dir: &Path, ck: &Checkpoint, workers: &str) -> Result<Optio
     let params = run.best_params.clone().unwrap_or_default();
     let best = BestGait {
         method: run.method.clone(),
-        run: run.run,
+        run: run.run + 1,
         seed: ck.settings.ga.seed,
         fitness: metrics.fitness,
         parameters: params
@@ -446,6 +577,50 @@ struct Shared<'a> {
     csv_every_generation: bool,
     pb: ProgressBar,
     serial: Mutex<SerialTime>,
+    clock: Mutex<Clock>,
+    ctl: &'a RunControl,
+}
+
+/// The session's clock: the ETA estimator, fed by every run's generations with the wall time and the
+/// simulated time of the whole session since the last one (several runs may be in progress at once).
+struct Clock {
+    eta: EtaEstimator,
+    tick: Instant,
+    simulated: f64,
+}
+
+impl Clock {
+    fn record_generation(&mut self, workers: &dyn Workers) {
+        let now = Instant::now();
+        let simulated = workers.simulated_seconds();
+        self.eta
+            .record_generation((now - self.tick).as_secs_f64(), simulated - self.simulated);
+        self.tick = now;
+        self.simulated = simulated;
+    }
+
+    fn add_time_since_tick(&mut self, workers: &dyn Workers) {
+        let now = Instant::now();
+        let simulated = workers.simulated_seconds();
+        self.eta
+            .add_time((now - self.tick).as_secs_f64(), simulated - self.simulated);
+        self.tick = now;
+        self.simulated = simulated;
+    }
+}
+
+/// Runs `save` while holding [`RunControl::saved`], then records what the checkpoint `ck` holds.
+fn save_described(
+    ctl: &RunControl,
+    ck: &Checkpoint,
+    save: impl FnOnce() -> Result<()>,
+) -> Result<()> {
+    let held = ctl.saved.as_ref().map(|m| m.lock());
+    save()?;
+    if let Some(Ok(mut text)) = held {
+        *text = ck.describe();
+    }
+    Ok(())
 }
 
 /// Rank 0's own work between evaluations, summed over the generations of this invocation.
@@ -494,10 +669,7 @@ pub fn run(
 ) -> Result<bool> {
     fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let s = ck.settings.clone();
-    let problem = GaitProblem {
-        bounds: s.bounds.clone(),
-        ..GaitProblem::default()
-    };
+    let problem = gait_problem(s.urdf.as_ref(), s.bounds.clone())?;
     let hand: Vec<f64> = ev
         .parameter_specs()
         .iter()
@@ -505,28 +677,41 @@ pub fn run(
         .collect();
     ck.version = CHECKPOINT_VERSION;
     ck.sort();
-    if s.seed_gait && ck.hand_tuned.is_none() {
-        ck.hand_tuned = Some(gait_summary(ev, &hand).context("simulating the hand-tuned gait")?);
-    }
-    // The settings may have changed (--runs, --fmu) and a version-1 checkpoint becomes version 2.
-    ck.save(dir)?;
     let total = (s.methods.len() * s.runs * s.ga.generations) as u64;
     let done_before = (ck.finished.len() * s.ga.generations) as u64
         + ck.current
             .iter()
             .map(|c| c.state.completed_generations as u64)
             .sum::<u64>();
+    // The session's clock continues from the checkpoint (a checkpoint from before the estimator existed
+    // gives its runs' wall times and starts the estimate afresh).
+    let mut eta = ck.progress.take().unwrap_or_else(|| {
+        let mut e = EtaEstimator::new(total, s.ga.generations as u64);
+        e.done_generations = done_before;
+        let runs_wall: f64 = ck.finished.iter().map(|r| r.wall_time()).sum::<f64>()
+            + ck.current.iter().map(|c| c.elapsed_s).sum::<f64>();
+        e.add_time(runs_wall, 0.0);
+        e
+    });
+    eta.set_total_generations(total);
+    if s.seed_gait && ck.hand_tuned.is_none() {
+        let t0 = Instant::now();
+        let sim0 = ev.simulated_seconds();
+        ck.hand_tuned = Some(gait_summary(ev, &hand).context("simulating the hand-tuned gait")?);
+        eta.add_time(t0.elapsed().as_secs_f64(), ev.simulated_seconds() - sim0);
+    }
+    ck.progress = Some(eta.clone());
+    // The settings may have changed (--runs, --fmu) and a version-1 checkpoint becomes version 2.
+    save_described(ctl, &ck, || ck.save(dir))?;
     let pb = if ctl.progress {
         ProgressBar::new(total)
     } else {
         ProgressBar::hidden()
     };
     pb.set_style(
-        ProgressStyle::with_template(
-            "{elapsed_precise} [{bar:30}] {pos}/{len} generations, {eta} left | {msg}",
-        )
-        .expect("valid template")
-        .progress_chars("=> "),
+        ProgressStyle::with_template("[{bar:25}] {pos}/{len} generations | {msg}")
+            .expect("valid template")
+            .progress_chars("=> "),
     );
     pb.set_position(done_before);
     let todo: std::collections::VecDeque<_> = s
@@ -555,6 +740,12 @@ pub fn run(
         csv_every_generation: threads == 1,
         pb,
         serial: Mutex::new(SerialTime::default()),
+        clock: Mutex::new(Clock {
+            eta,
+            tick: Instant::now(),
+            simulated: workers.simulated_seconds(),
+        }),
+        ctl,
     };
     let ends: Vec<Result<RunEnd>> = std::thread::scope(|scope| {
         let handles: Vec<_> = (0..threads)
@@ -572,9 +763,11 @@ pub fn run(
             RunEnd::Halted => halted = true,
         }
     }
-    let ck = shared.ck.into_inner().expect("not poisoned");
+    let mut ck = shared.ck.into_inner().expect("not poisoned");
+    ck.progress = Some(shared.clock.into_inner().expect("not poisoned").eta);
     if halted {
-        shared.pb.abandon_with_message("halted");
+        save_described(ctl, &ck, || ck.save_main(dir))?;
+        shared.pb.abandon();
         report::write_generations_csv(&dir.join("generations.csv"), &ck.all_runs())?;
         return Ok(false);
     }
@@ -653,7 +846,7 @@ fn run_one(sh: &Shared, method: ConstraintHandling, run: usize) -> Result<RunEnd
         }
     };
     while !ga.is_done() {
-        if sh.stop.load(Ordering::SeqCst) {
+        if sh.stop.load(Ordering::SeqCst) || sh.ctl.stop_requested() {
             return Ok(RunEnd::Halted);
         }
         if let Some(h) = sh.halt_after
@@ -662,7 +855,8 @@ fn run_one(sh: &Shared, method: ConstraintHandling, run: usize) -> Result<RunEnd
             return Ok(RunEnd::Halted);
         }
         let t0 = Instant::now();
-        let sims0 = sh.workers.simulations();
+        // With several runs in progress these count every run's simulations meanwhile (display only).
+        let (sims0, falls0) = (sh.workers.simulations(), sh.workers.falls());
         let st = ga.next_generation()?.clone();
         let dt = t0.elapsed().as_secs_f64();
         let eval_s = timed.nanos.swap(0, Ordering::Relaxed) as f64 * 1e-9;
@@ -678,19 +872,33 @@ fn run_one(sh: &Shared, method: ConstraintHandling, run: usize) -> Result<RunEnd
             simulations: st.evaluations_so_far,
             wall_time_s: elapsed,
         };
-        let rate = (sh.workers.simulations() - sims0) as f64 / dt.max(1e-9);
-        let msg = format!(
-            "{name} run {}/{} gen {} | best {} mean {} | feasible {:.0}% | {:.1} sim/s",
-            run + 1,
-            s.runs,
-            st.generation,
-            st.best_so_far
-                .map(|b| format!("{b:.4}"))
-                .unwrap_or("-".into()),
-            st.mean.map(|b| format!("{b:.4}")).unwrap_or("-".into()),
-            100.0 * st.feasible_share,
-            rate
+        let (sims, falls) = (
+            sh.workers.simulations() - sims0,
+            sh.workers.falls() - falls0,
         );
+        let values: Vec<f64> = ga
+            .state()
+            .population
+            .iter()
+            .filter_map(|i| i.value())
+            .collect();
+        let msg = {
+            let mut clock = sh.clock.lock().expect("not poisoned");
+            clock.record_generation(sh.workers);
+            progress_line(&ProgressLine {
+                method: name,
+                run: run + 1,
+                runs: s.runs,
+                generation: st.generation,
+                generations: s.ga.generations,
+                best_of_run: st.best_so_far,
+                median: median(&values),
+                fallen: (sims > 0).then(|| falls as f64 / sims as f64),
+                feasible: st.feasible_share,
+                simulations_per_s: sims as f64 / dt.max(1e-9),
+                eta: &clock.eta,
+            })
+        };
         for f in st.failures.iter().take(3) {
             sh.pb
                 .suspend(|| eprintln!("warning: evaluation failed: {}", f.message));
@@ -709,9 +917,11 @@ fn run_one(sh: &Shared, method: ConstraintHandling, run: usize) -> Result<RunEnd
             elapsed_s: elapsed,
         };
         let t_files = Instant::now();
-        // This run's own file: no other run waits for it.
-        save_run(sh.dir, &current)?;
         let mut ck = sh.ck.lock().expect("not poisoned");
+        // Held while saving, so a Ctrl-C handler that reads the description sees what is on disk.
+        let saved = sh.ctl.saved.as_ref().map(|m| m.lock());
+        // This run's own file: no other run waits for the write (only for the lock to update the list).
+        save_run(sh.dir, &current)?;
         match ck
             .current
             .iter_mut()
@@ -722,6 +932,9 @@ fn run_one(sh: &Shared, method: ConstraintHandling, run: usize) -> Result<RunEnd
                 ck.current.push(current);
                 ck.sort();
             }
+        }
+        if let Some(Ok(mut text)) = saved {
+            *text = ck.describe();
         }
         if sh.csv_every_generation {
             report::write_generations_csv(&sh.dir.join("generations.csv"), &ck.all_runs())?;
@@ -756,9 +969,63 @@ fn run_one(sh: &Shared, method: ConstraintHandling, run: usize) -> Result<RunEnd
         best,
     });
     ck.sort();
-    ck.save_main(sh.dir)?;
+    {
+        let mut clock = sh.clock.lock().expect("not poisoned");
+        clock.add_time_since_tick(sh.workers);
+        ck.progress = Some(clock.eta.clone());
+    }
+    save_described(sh.ctl, &ck, || ck.save_main(sh.dir))?;
     // Finished runs live in checkpoint.json; a run file left behind by a kill here is ignored on resume.
     let _ = fs::remove_file(run_file(sh.dir, method, run));
     write_results(sh.dir, &ck, &sh.workers.describe())?;
     Ok(RunEnd::Finished)
+}
+
+/// What one progress line shows (see [`progress_line`]).
+pub struct ProgressLine<'a> {
+    /// Method name.
+    pub method: &'a str,
+    /// Run number (from 1).
+    pub run: usize,
+    /// Runs per method.
+    pub runs: usize,
+    /// Generation index (0 = initial population).
+    pub generation: usize,
+    /// Generations per run.
+    pub generations: usize,
+    /// Lowest fitness of the run so far.
+    pub best_of_run: Option<f64>,
+    /// Median fitness of the generation's feasible members.
+    pub median: Option<f64>,
+    /// Share of this generation's simulations in which the robot fell (`None`: none simulated).
+    pub fallen: Option<f64>,
+    /// Share of feasible members.
+    pub feasible: f64,
+    /// Simulations per wall second in this generation.
+    pub simulations_per_s: f64,
+    /// The session's clock and estimate.
+    pub eta: &'a EtaEstimator,
+}
+
+/// One progress line (generations counted from 0, the initial population, as in `generations.csv`; runs
+/// from 1): "tournament run 1/3, generation 12/49 | fitness (lower is better): best of run
+/// 0.3412, generation median 0.3901 | fallen 4 % | feasible 100 % | 31.2 sim/s | 1m 05s, about 3m 20s left".
+pub fn progress_line(p: &ProgressLine) -> String {
+    let f = |v: Option<f64>| v.map_or("-".into(), |v| format!("{v:.4}"));
+    format!(
+        "{} run {}/{}, generation {}/{} | fitness (lower is better): best of run {}, generation median {} | fallen {} | feasible {:.0} % | {:.1} sim/s | {} elapsed, {}",
+        p.method,
+        p.run,
+        p.runs,
+        p.generation,
+        p.generations.saturating_sub(1),
+        f(p.best_of_run),
+        f(p.median),
+        p.fallen
+            .map_or("-".into(), |v| format!("{:.0} %", 100.0 * v)),
+        100.0 * p.feasible,
+        p.simulations_per_s,
+        duration_text(p.eta.elapsed_s),
+        p.eta.remaining_text()
+    )
 }

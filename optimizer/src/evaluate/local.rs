@@ -37,6 +37,10 @@ pub struct GaitEvaluator {
     pool: rayon::ThreadPool,
     workers: Mutex<Vec<CoSimulation>>,
     simulations: AtomicU64,
+    /// Simulations whose robot fell.
+    falls: AtomicU64,
+    /// Simulated plant time run so far (us): a fall ends a simulation early.
+    simulated_us: AtomicU64,
 }
 
 impl GaitEvaluator {
@@ -82,6 +86,8 @@ impl GaitEvaluator {
             pool,
             workers: Mutex::new(vec![]),
             simulations: AtomicU64::new(0),
+            falls: AtomicU64::new(0),
+            simulated_us: AtomicU64::new(0),
         };
         // Fail now, not in a worker thread, if the FMU or the plant cannot be set up.
         let first = ev.new_worker()?;
@@ -113,6 +119,21 @@ impl GaitEvaluator {
     /// Simulations run so far.
     pub fn simulations(&self) -> u64 {
         self.simulations.load(Ordering::Relaxed)
+    }
+
+    /// Simulations so far whose robot fell.
+    pub fn falls(&self) -> u64 {
+        self.falls.load(Ordering::Relaxed)
+    }
+
+    /// Simulated plant time run so far (s), summed over the simulations (a fall ends one early).
+    pub fn simulated_seconds(&self) -> f64 {
+        self.simulated_us.load(Ordering::Relaxed) as f64 * 1e-6
+    }
+
+    /// The plant settings.
+    pub fn plant_config(&self) -> &PlantConfig {
+        &self.plant
     }
 
     /// The fitness settings.
@@ -166,6 +187,14 @@ impl GaitEvaluator {
         };
         self.simulations.fetch_add(1, Ordering::Relaxed);
         let result = f(&mut worker);
+        if let Ok(m) = &result {
+            if m.fall.is_some() {
+                self.falls.fetch_add(1, Ordering::Relaxed);
+            }
+            let run = simulated_time(m, self.master.duration);
+            self.simulated_us
+                .fetch_add((run * 1e6).round() as u64, Ordering::Relaxed);
+        }
         // A worker whose FMU failed is still reusable: the next evaluation resets it.
         self.workers.lock().expect("not poisoned").push(worker);
         Ok(result?)
@@ -174,13 +203,22 @@ impl GaitEvaluator {
     /// The fitness of one chromosome on the calling thread (any thread: rayon's, or an MPI worker's). A failed
     /// or panicking simulation fails only this chromosome.
     pub fn evaluate_one(&self, x: &[f64]) -> Result<f64, EvalError> {
+        self.evaluate_counted(x).fitness
+    }
+
+    /// [`GaitEvaluator::evaluate_one`], with whether the robot fell and the plant time simulated (what an
+    /// MPI worker rank reports to rank 0's counters).
+    pub fn evaluate_counted(&self, x: &[f64]) -> Evaluated {
         // A panic in one simulation (a bug in the plant, say) fails that chromosome, not the run.
         let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.simulate(x)));
         match run {
-            Ok(r) => r
-                .map(|m| self.fitness_of(&m))
-                .map_err(|e| EvalError::new(format!("{e:#}"))),
-            Err(p) => Err(EvalError::new(format!(
+            Ok(Ok(m)) => Evaluated {
+                fitness: Ok(self.fitness_of(&m)),
+                fell: m.fall.is_some(),
+                simulated_s: simulated_time(&m, self.master.duration),
+            },
+            Ok(Err(e)) => Evaluated::failed(EvalError::new(format!("{e:#}"))),
+            Err(p) => Evaluated::failed(EvalError::new(format!(
                 "internal error: the simulation of {x:?} panicked ({}); please report this bug",
                 p.downcast_ref::<&str>()
                     .map(|s| s.to_string())
@@ -194,6 +232,32 @@ impl GaitEvaluator {
     pub fn fitness_of(&self, m: &GaitMetrics) -> f64 {
         self.fitness.of(&fitness_inputs(m, self.master.duration))
     }
+}
+
+/// What one evaluation gave.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Evaluated {
+    /// The fitness, or why there is none.
+    pub fitness: Result<f64, EvalError>,
+    /// The robot fell.
+    pub fell: bool,
+    /// Plant time simulated (s).
+    pub simulated_s: f64,
+}
+
+impl Evaluated {
+    fn failed(e: EvalError) -> Evaluated {
+        Evaluated {
+            fitness: Err(e),
+            fell: false,
+            simulated_s: 0.0,
+        }
+    }
+}
+
+/// The simulated time a simulation actually ran (s): until its fall, or the whole `duration`.
+pub fn simulated_time(m: &GaitMetrics, duration: f64) -> f64 {
+    m.fall.map_or(duration, |f| f.time.min(duration))
 }
 
 /// The fitness function's view of the metrics.
@@ -220,6 +284,14 @@ impl Workers for GaitEvaluator {
 
     fn simulations(&self) -> u64 {
         GaitEvaluator::simulations(self)
+    }
+
+    fn falls(&self) -> u64 {
+        GaitEvaluator::falls(self)
+    }
+
+    fn simulated_seconds(&self) -> f64 {
+        GaitEvaluator::simulated_seconds(self)
     }
 
     fn describe(&self) -> String {

@@ -156,16 +156,15 @@ impl Mpi {
                         let next = rx.lock().expect("not poisoned").recv();
                         let Ok((id, x)) = next else { break };
                         let t0 = Instant::now();
-                        let outcome = ev.evaluate_one(&x).map_err(|e| e.message);
-                        let seconds = t0.elapsed().as_secs_f64();
-                        if tx
-                            .send(Msg::Done {
-                                id,
-                                seconds,
-                                outcome,
-                            })
-                            .is_err()
-                        {
+                        let e = ev.evaluate_counted(&x);
+                        let done = Msg::Done {
+                            id,
+                            seconds: t0.elapsed().as_secs_f64(),
+                            fell: e.fell,
+                            simulated_s: e.simulated_s,
+                            outcome: e.fitness.map_err(|e| e.message),
+                        };
+                        if tx.send(done).is_err() {
                             break;
                         }
                     }
@@ -347,11 +346,9 @@ impl Mpi {
         hint: &str,
     ) -> FeedStats {
         let term = Arc::new(AtomicBool::new(false));
-        for sig in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
-            // Without the handler the launcher's SIGTERM ends rank 0 silently; failing to install it only
-            // loses the message.
-            let _ = signal_hook::flag::register(sig, term.clone());
-        }
+        // Without the handler the launcher's SIGTERM ends rank 0 silently; failing to install it only loses
+        // the message. (SIGINT stays with the session's Ctrl-C handler.)
+        let _ = signal_hook::flag::register(signal_hook::consts::SIGTERM, term.clone());
         let mut stats = FeedStats::default();
         let mut longest_eval = 0.0f64;
         let mut next_id = 0u64;
@@ -368,6 +365,8 @@ impl Mpi {
                     Ok(Msg::Done {
                         id,
                         seconds,
+                        fell,
+                        simulated_s,
                         outcome,
                     }) => {
                         let Some((task, sent)) = r.tasks.remove(&id) else {
@@ -379,6 +378,10 @@ impl Mpi {
                         stats.round_trip_s += sent.elapsed().as_secs_f64();
                         longest_eval = longest_eval.max(seconds);
                         hub.remote_sims.fetch_add(1, Ordering::Relaxed);
+                        hub.remote_falls
+                            .fetch_add(u64::from(fell), Ordering::Relaxed);
+                        hub.remote_simulated_us
+                            .fetch_add((simulated_s * 1e6).round() as u64, Ordering::Relaxed);
                         let _ = task
                             .reply
                             .send((task.index, outcome.map_err(EvalError::new)));
@@ -515,6 +518,9 @@ struct Hub {
     queue: Mutex<(VecDeque<Task>, bool)>,
     wake: Condvar,
     remote_sims: AtomicU64,
+    remote_falls: AtomicU64,
+    /// Plant time the worker ranks simulated (us).
+    remote_simulated_us: AtomicU64,
 }
 
 impl Hub {
@@ -595,6 +601,15 @@ impl Workers for MpiEvaluator<'_> {
 
     fn simulations(&self) -> u64 {
         self.local.simulations() + self.hub.remote_sims.load(Ordering::Relaxed)
+    }
+
+    fn falls(&self) -> u64 {
+        self.local.falls() + self.hub.remote_falls.load(Ordering::Relaxed)
+    }
+
+    fn simulated_seconds(&self) -> f64 {
+        self.local.simulated_seconds()
+            + self.hub.remote_simulated_us.load(Ordering::Relaxed) as f64 * 1e-6
     }
 
     fn describe(&self) -> String {

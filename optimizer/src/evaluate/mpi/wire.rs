@@ -32,6 +32,10 @@ pub enum Msg {
         id: u64,
         /// Seconds the evaluation took.
         seconds: f64,
+        /// The robot fell.
+        fell: bool,
+        /// Plant time simulated (s).
+        simulated_s: f64,
         /// The fitness, or the evaluation's error message.
         outcome: Result<f64, String>,
     },
@@ -97,11 +101,15 @@ impl Msg {
             Msg::Done {
                 id,
                 seconds,
+                fell,
+                simulated_s,
                 outcome,
             } => {
                 b.push(if outcome.is_ok() { DONE_OK } else { DONE_ERR });
                 b.extend_from_slice(&id.to_le_bytes());
                 b.extend_from_slice(&seconds.to_le_bytes());
+                b.extend_from_slice(&simulated_s.to_le_bytes());
+                b.push(u8::from(*fell));
                 match outcome {
                     Ok(f) => b.extend_from_slice(&f.to_le_bytes()),
                     Err(m) => b.extend_from_slice(m.as_bytes()),
@@ -142,17 +150,25 @@ impl Msg {
             DONE_OK | DONE_ERR => {
                 let id = u64_at(rest, 0)?;
                 let seconds = f64::from_bits(u64_at(rest, 8)?);
+                let simulated_s = f64::from_bits(u64_at(rest, 16)?);
+                let fell = match rest.get(24) {
+                    Some(0) => false,
+                    Some(1) => true,
+                    _ => return Err(WireError("a fall flag is not 0 or 1")),
+                };
                 let outcome = if kind == DONE_OK {
-                    if rest.len() != 24 {
+                    if rest.len() != 33 {
                         return Err(WireError("a result is not one f64"));
                     }
-                    Ok(f64::from_bits(u64_at(rest, 16)?))
+                    Ok(f64::from_bits(u64_at(rest, 25)?))
                 } else {
-                    Err(text(&rest[16..])?)
+                    Err(text(&rest[25..])?)
                 };
                 Msg::Done {
                     id,
                     seconds,
+                    fell,
+                    simulated_s,
                     outcome,
                 }
             }
@@ -185,11 +201,22 @@ mod tests {
             Msg::Done {
                 id: 9,
                 seconds: 0.0431,
+                fell: false,
+                simulated_s: 12.0,
                 outcome: Ok(0.323_743_599_596_788_56),
+            },
+            Msg::Done {
+                id: 11,
+                seconds: 0.01,
+                fell: true,
+                simulated_s: 3.217,
+                outcome: Ok(21.5),
             },
             Msg::Done {
                 id: 10,
                 seconds: 1.5,
+                fell: false,
+                simulated_s: 0.0,
                 outcome: Err("the FMU failed: doStep".into()),
             },
             Msg::Alive,
@@ -211,6 +238,8 @@ mod tests {
             &Msg::Done {
                 id: 1,
                 seconds: 0.0,
+                fell: false,
+                simulated_s: 12.0,
                 outcome: Ok(nan),
             }
             .encode(),
@@ -229,6 +258,8 @@ mod tests {
             &[TASK, 1, 2][..],
             &[TASK, 0, 0, 0, 0, 0, 0, 0, 0, 1][..],
             &[DONE_OK, 0, 0, 0, 0, 0, 0, 0, 0][..],
+            &[[DONE_OK].as_slice(), &[0; 24], &[2], &[0; 8]].concat()[..],
+            &[[DONE_OK].as_slice(), &[0; 24], &[1], &[0; 7]].concat()[..],
             &[STOP, 0][..],
             &[READY, 1, 0, 0, 0][..],
             &[FAILED, 0xff, 0xfe][..],
