@@ -349,6 +349,7 @@ impl Mpi {
         // Without the handler the launcher's SIGTERM ends rank 0 silently; failing to install it only loses
         // the message. (SIGINT stays with the session's Ctrl-C handler.)
         let _ = signal_hook::flag::register(signal_hook::consts::SIGTERM, term.clone());
+        let _ = register_death_notice(ranks, hint);
         let mut stats = FeedStats::default();
         let mut longest_eval = 0.0f64;
         let mut next_id = 0u64;
@@ -438,20 +439,17 @@ impl Mpi {
                 }
             }
             if term.load(Ordering::SeqCst) {
+                // The signal handler has named the dead ranks of this node, if any.
                 let here = host_name();
-                let gone: Vec<String> = ranks
+                let gone = ranks
                     .iter()
-                    .filter(|r| r.host == here && !Path::new(&format!("/proc/{}", r.pid)).exists())
-                    .map(|r| format!("MPI rank {} ({}) has died", r.rank, r.describe()))
-                    .collect();
-                let what = if gone.is_empty() {
-                    "the MPI job was ended from outside (a rank on another node died, or the job was cancelled; \
-                     the launcher's message names the rank)"
-                        .to_string()
-                } else {
-                    format!("{}; the launcher is ending the job", gone.join(", "))
-                };
-                eprintln!("error: {what}. {hint}");
+                    .any(|r| r.host == here && !Path::new(&format!("/proc/{}", r.pid)).exists());
+                if !gone {
+                    eprintln!(
+                        "error: the MPI job was ended from outside (a rank on another node died, or the job was \
+                         cancelled; the launcher's message names the rank). {hint}"
+                    );
+                }
                 std::process::exit(143);
             }
             if busy {
@@ -469,6 +467,42 @@ impl Mpi {
         eprintln!("error: {what}. {hint}");
         self.link.abort(3)
     }
+}
+
+/// On the launcher's SIGTERM, writes at once (in the signal handler, before the launcher's SIGKILL and
+/// before this process's threads get a core on a loaded node) which ranks of this node have no process any
+/// more. Only async-signal-safe calls: `access` on `/proc/PID` and `write` of messages prepared here.
+fn register_death_notice(ranks: &[Rank], hint: &str) -> std::io::Result<()> {
+    let here = host_name();
+    let notices: Vec<(std::ffi::CString, Vec<u8>)> = ranks
+        .iter()
+        .filter(|r| r.host == here)
+        .filter_map(|r| {
+            let path = std::ffi::CString::new(format!("/proc/{}", r.pid)).ok()?;
+            let msg = format!(
+                "error: MPI rank {} ({}) has died; the launcher is ending the job. {hint}\n",
+                r.rank,
+                r.describe()
+            );
+            Some((path, msg.into_bytes()))
+        })
+        .collect();
+    let written = Arc::new(AtomicBool::new(false));
+    let action = move || {
+        if written.swap(true, Ordering::SeqCst) {
+            return;
+        }
+        for (path, msg) in &notices {
+            // SAFETY: access(2) and write(2) are async-signal-safe; the buffers live as long as the handler.
+            unsafe {
+                if libc::access(path.as_ptr(), libc::F_OK) != 0 {
+                    libc::write(2, msg.as_ptr().cast(), msg.len());
+                }
+            }
+        }
+    };
+    // SAFETY: the action only makes async-signal-safe calls and touches no lock or allocation.
+    unsafe { signal_hook::low_level::register(signal_hook::consts::SIGTERM, action) }.map(|_| ())
 }
 
 /// The name of this node.
