@@ -208,6 +208,16 @@ fn file_uri(path: &Path) -> String {
     uri
 }
 
+/// Unpacks a zip archive into a new private temporary folder with the checks [`Fmu::open`] applies
+/// (no `../`, no absolute paths, no links, no duplicate entries, bounded size); the folder is removed
+/// when the returned handle is dropped. The SSP master ([`crate::ssp`]) unpacks `.ssp` files with it.
+pub fn extract_archive(
+    path: impl AsRef<Path>,
+    options: &OpenOptions,
+) -> Result<tempfile::TempDir, FmiError> {
+    archive::extract(path.as_ref(), options)
+}
+
 /// Index of the first value that is NaN or infinite, for masters that must reject such FMU outputs
 /// (report it with [`FmiError::NonFinite`]).
 pub fn first_non_finite(values: &[f64]) -> Option<usize> {
