@@ -69,6 +69,10 @@ pub struct OptimizeArgs {
     /// The CPG FMU to optimize (e.g. target/fmu/cpg.fmu, built by `cargo xtask fmu`).
     #[arg(long, value_name = "FILE")]
     pub fmu: Option<PathBuf>,
+    /// Optimize through an SSP system instead (e.g. target/fmu/crawl.ssp): the gait parameters of the
+    /// component that has them, the metrics from the plant component's outputs; writes best.ssp too.
+    #[arg(long, value_name = "FILE", conflicts_with = "fmu")]
+    pub ssp: Option<PathBuf>,
     /// Constraint handling.
     #[arg(long, value_enum, default_value = "tournament")]
     pub method: MethodArg,
@@ -134,8 +138,12 @@ pub struct OptimizeArgs {
 #[derive(Args, Debug)]
 pub struct SimulateArgs {
     /// The CPG FMU.
-    #[arg(long, value_name = "FILE")]
-    pub fmu: PathBuf,
+    #[arg(long, value_name = "FILE", required_unless_present = "ssp")]
+    pub fmu: Option<PathBuf>,
+    /// Simulate an SSP system instead (e.g. target/fmu/crawl.ssp); --set then takes component.name
+    /// (e.g. --set cpg.muFL=400 --set ers7.engine=tree) and the metrics are the plant FMU's outputs.
+    #[arg(long, value_name = "FILE", conflicts_with = "fmu")]
+    pub ssp: Option<PathBuf>,
     /// Set a parameter (repeatable), e.g. --set muFL=900 --set OFL=-10.
     #[arg(long = "set", value_name = "NAME=VALUE")]
     pub set: Vec<String>,
@@ -155,8 +163,11 @@ pub struct SimulateArgs {
 #[derive(Args, Debug)]
 pub struct BenchArgs {
     /// The CPG FMU.
-    #[arg(long, value_name = "FILE")]
-    pub fmu: PathBuf,
+    #[arg(long, value_name = "FILE", required_unless_present = "ssp")]
+    pub fmu: Option<PathBuf>,
+    /// Time runs through an SSP system instead (e.g. target/fmu/crawl.ssp).
+    #[arg(long, value_name = "FILE", conflicts_with = "fmu")]
+    pub ssp: Option<PathBuf>,
     /// Methods to time.
     #[arg(long, value_enum, default_value = "both")]
     pub method: MethodArg,

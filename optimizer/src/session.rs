@@ -4,7 +4,8 @@
 //! Files in the output folder:
 //! - `checkpoint.json`: everything needed to continue (`--resume DIR`), written atomically after every
 //!   generation, so a Ctrl-C or a kill loses at most the generation in progress;
-//! - `generations.csv`, `summary.md`, `fitness.svg`, `best.json`, `best.fmu` (rewritten as runs finish).
+//! - `generations.csv`, `summary.md`, `fitness.svg`, `best.json`, `best.fmu` (and with `--ssp` `best.ssp`;
+//!   rewritten as runs finish).
 
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -14,7 +15,8 @@ use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 
-use crate::evaluate::{GaitEvaluator, fitness_inputs};
+use crate::backend::GaitBackend;
+use crate::evaluate::fitness_inputs;
 use crate::ga::{ConstraintHandling, Ga, GaConfig, GaState};
 use crate::gait::{GaitProblem, PARAMETERS};
 use crate::report::{self, GaitSummary, GenerationRow, RunSummary};
@@ -47,6 +49,10 @@ pub struct Settings {
     /// The physics engine of the plant (sessions from before the choice existed used Rapier).
     #[serde(default)]
     pub engine: PlantEngine,
+    /// Evaluate through this SSP system (`--ssp`) instead of `fmu` on the in-process plant; `fmu` then
+    /// holds the same path.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ssp: Option<PathBuf>,
 }
 
 /// The plant's physics engine, as chosen on the command line (`--engine`) and stored in a
@@ -250,11 +256,9 @@ pub struct RunControl {
 }
 
 /// Metrics of a chromosome as the report shows them.
-pub fn gait_summary(ev: &GaitEvaluator, x: &[f64]) -> Result<GaitSummary> {
+pub fn gait_summary(ev: &dyn GaitBackend, x: &[f64]) -> Result<GaitSummary> {
     let m = ev.simulate(x)?;
-    let fitness = ev
-        .fitness()
-        .of(&fitness_inputs(&m, ev.master_config().duration));
+    let fitness = ev.fitness().of(&fitness_inputs(&m, ev.duration()));
     Ok(GaitSummary {
         velocity: m.velocity,
         vibration: m.vibration,
@@ -277,8 +281,9 @@ fn header(s: &Settings, threads: usize) -> String {
         PlantEngine::Tree => "; tree physics engine",
     };
     format!(
-        "FMU `{}`; methods {}; {} run(s) of population {} x {} generations; {} s evaluations; seed {}; \
+        "{} `{}`; methods {}; {} run(s) of population {} x {} generations; {} s evaluations; seed {}; \
          seed gait {}{plant}{engine}; {} thread(s).",
+        if s.ssp.is_some() { "SSP system" } else { "FMU" },
         s.fmu.display(),
         s.methods_label(),
         s.runs,
@@ -292,7 +297,11 @@ fn header(s: &Settings, threads: usize) -> String {
 }
 
 /// Writes every result file from the checkpoint.
-pub fn write_results(dir: &Path, ck: &Checkpoint, ev: &GaitEvaluator) -> Result<Option<BestGait>> {
+pub fn write_results(
+    dir: &Path,
+    ck: &Checkpoint,
+    ev: &dyn GaitBackend,
+) -> Result<Option<BestGait>> {
     let runs = ck.all_runs();
     report::write_generations_csv(&dir.join("generations.csv"), &runs)?;
     let md = report::summary_markdown(
@@ -331,12 +340,12 @@ pub fn write_results(dir: &Path, ck: &Checkpoint, ev: &GaitEvaluator) -> Result<
         "best gait of {} run {} (fitness {:.6}, seed {})",
         best.method, best.run, best.fitness, best.seed
     );
-    crate::best_fmu::write_best_fmu(&ck.settings.fmu, &dir.join("best.fmu"), &params, &note)?;
+    ev.write_best(dir, &params, &note)?;
     Ok(Some(best))
 }
 
 /// Runs (or continues) the experiment of `ck` in `dir`.
-pub fn run(dir: &Path, mut ck: Checkpoint, ev: &GaitEvaluator, ctl: &RunControl) -> Result<bool> {
+pub fn run(dir: &Path, mut ck: Checkpoint, ev: &dyn GaitBackend, ctl: &RunControl) -> Result<bool> {
     fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let s = ck.settings.clone();
     let problem = GaitProblem {

@@ -1,7 +1,8 @@
 //! Project tasks, run as `cargo xtask <task>`:
 //!
 //! - `fmu`: regenerate `modelDescription/modelDescription.xml` from the CPG's variable table, build the CPG
-//!   and the plant in release and write `target/fmu/cpg.fmu` and `target/fmu/ers7.fmu`;
+//!   and the plant in release and write `target/fmu/cpg.fmu` and `target/fmu/ers7.fmu`, then the system of
+//!   both, `target/fmu/crawl.ssp` (SSP 1.0, see `crawl_ssp.rs`);
 //! - `model-description`: only regenerate `modelDescription/modelDescription.xml`.
 
 use anyhow::{Context, Result, bail};
@@ -9,6 +10,8 @@ use std::fs;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::Command;
+
+mod crawl_ssp;
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -151,6 +154,7 @@ fn package(root: &Path, p: FmuPackage) -> Result<PathBuf> {
 fn fmu() -> Result<()> {
     let root = root();
     let xml = write_model_description(&root)?;
+    let cpg_xml = xml.clone();
     package(
         &root,
         FmuPackage {
@@ -167,7 +171,7 @@ fn fmu() -> Result<()> {
         },
     )?;
     let urdf = fs::read(root.join("models/ers7.urdf")).context("reading models/ers7.urdf")?;
-    package(
+    let ers7_fmu = package(
         &root,
         FmuPackage {
             package: "plant_fmu",
@@ -182,6 +186,14 @@ fn fmu() -> Result<()> {
             resources: vec![("ers7.urdf", urdf)],
         },
     )?;
+    let out_dir = ers7_fmu
+        .parent()
+        .context("the FMU is written into a folder")?;
+    crawl_ssp::write(
+        out_dir,
+        &cpg_xml,
+        &fmi_export::model_description::xml(&ers7::variables::INFO),
+    )?;
     Ok(())
 }
 
@@ -192,7 +204,7 @@ fn main() -> Result<()> {
         "model-description" => write_model_description(&root()).map(|_| ()),
         _ => {
             eprintln!(
-                "usage: cargo xtask <task>\n\n  fmu                 build target/fmu/cpg.fmu and target/fmu/ers7.fmu (release), refresh modelDescription/\n  model-description   only refresh modelDescription/modelDescription.xml"
+                "usage: cargo xtask <task>\n\n  fmu                 build target/fmu/cpg.fmu, target/fmu/ers7.fmu (release) and target/fmu/crawl.ssp, refresh modelDescription/\n  model-description   only refresh modelDescription/modelDescription.xml"
             );
             std::process::exit(2)
         }

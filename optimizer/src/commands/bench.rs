@@ -7,12 +7,19 @@ use anyhow::Result;
 use optimizer::ga::GaConfig;
 use optimizer::session::{self, Checkpoint, RunControl, Settings, method_name};
 
-use super::evaluator;
+use super::backend;
 use crate::cli::BenchArgs;
 
 /// Times one run per method and prints the wall times.
 pub fn run(a: BenchArgs) -> Result<()> {
-    let ev = evaluator(&a.fmu, a.duration, a.threads, &[], a.plant)?;
+    let ev = backend(
+        a.fmu.as_deref(),
+        a.ssp.as_deref(),
+        a.duration,
+        a.threads,
+        &[],
+        a.plant,
+    )?;
     println!(
         "GA bench: population {} x {} generations, {} s evaluations, {} thread(s)",
         a.population,
@@ -23,7 +30,8 @@ pub fn run(a: BenchArgs) -> Result<()> {
     for method in a.method.methods() {
         let dir = tempfile::tempdir()?;
         let ck = Checkpoint::new(Settings {
-            fmu: a.fmu.clone(),
+            fmu: a.ssp.clone().or(a.fmu.clone()).unwrap_or_default(),
+            ssp: a.ssp.clone(),
             methods: vec![method],
             runs: 1,
             ga: GaConfig {
@@ -49,7 +57,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
         session::run(
             dir.path(),
             ck,
-            &ev,
+            ev.as_ref(),
             &RunControl {
                 halt_after: None,
                 progress: false,

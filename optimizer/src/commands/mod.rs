@@ -8,8 +8,10 @@ use std::path::Path;
 
 use anyhow::{Result, bail};
 
+use optimizer::backend::GaitBackend;
 use optimizer::evaluate::GaitEvaluator;
 use optimizer::gait::Fitness;
+use optimizer::ssp_eval::{SspEvaluator, SspSetup};
 use sim::master::{MasterConfig, resolve_parameters};
 use sim::plant::PlantConfig;
 
@@ -42,4 +44,53 @@ pub fn evaluator(
     let ev = GaitEvaluator::new(fmu, plant, master, Fitness::default(), threads)?;
     let fixed = resolve_parameters(ev.fmu().model_description(), fixed)?;
     Ok(ev.with_fixed(fixed))
+}
+
+/// The GA's evaluator for an SSP system (`--ssp`); `fixed` are `component.name = value` texts.
+pub fn ssp_evaluator(
+    ssp: &Path,
+    duration: f64,
+    threads: usize,
+    fixed: &[(String, String)],
+    flags: PlantFlags,
+) -> Result<SspEvaluator> {
+    if flags.rigid_abductors || flags.per_leg_multibodies {
+        bail!(
+            "--rigid-abductors and --per-leg-multibodies change the in-process plant; with --ssp the plant is the system's FMU (set its parameters with --set COMPONENT.NAME=VALUE)"
+        );
+    }
+    SspEvaluator::new(
+        &SspSetup {
+            ssp: ssp.to_path_buf(),
+            duration,
+            fixed: fixed.to_vec(),
+            engine: flags.engine,
+        },
+        Fitness::default(),
+        threads,
+    )
+}
+
+/// The evaluator of a command: the SSP system when given, else the FMU on the in-process plant.
+pub fn backend(
+    fmu: Option<&Path>,
+    ssp: Option<&Path>,
+    duration: f64,
+    threads: usize,
+    fixed: &[(String, f64)],
+    flags: PlantFlags,
+) -> Result<Box<dyn GaitBackend>> {
+    match (ssp, fmu) {
+        (Some(ssp), _) => {
+            let fixed: Vec<(String, String)> = fixed
+                .iter()
+                .map(|(k, v)| (k.clone(), format!("{v}")))
+                .collect();
+            Ok(Box::new(ssp_evaluator(
+                ssp, duration, threads, &fixed, flags,
+            )?))
+        }
+        (None, Some(fmu)) => Ok(Box::new(evaluator(fmu, duration, threads, fixed, flags)?)),
+        (None, None) => bail!("give the FMU with --fmu FILE or the system with --ssp FILE"),
+    }
 }

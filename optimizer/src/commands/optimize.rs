@@ -10,7 +10,7 @@ use optimizer::ga::{GaConfig, Survival};
 use optimizer::gait::PARAMETERS;
 use optimizer::session::{self, Checkpoint, RunControl, Settings};
 
-use super::evaluator;
+use super::backend;
 use crate::cli::{OptimizeArgs, PlantFlags, SurvivalArg, parse_assignments};
 
 /// Runs the optimization described by the arguments (or continues `--resume DIR`).
@@ -19,14 +19,21 @@ pub fn run(a: OptimizeArgs) -> Result<()> {
         let mut ck = Checkpoint::load(dir)?;
         if let Some(f) = &a.fmu {
             ck.settings.fmu = f.clone();
+            ck.settings.ssp = None;
+        }
+        if let Some(f) = &a.ssp {
+            ck.settings.fmu = f.clone();
+            ck.settings.ssp = Some(f.clone());
         }
         if let Some(runs) = a.runs {
             ck.set_runs(runs)?;
         }
         (dir.clone(), ck)
     } else {
-        let Some(fmu) = a.fmu.clone() else {
-            bail!("give the FMU to optimize with --fmu FILE (build ours with `cargo xtask fmu`)");
+        let Some(fmu) = a.ssp.clone().or(a.fmu.clone()) else {
+            bail!(
+                "give the FMU to optimize with --fmu FILE, or a system with --ssp FILE (build ours with `cargo xtask fmu`: target/fmu/cpg.fmu, target/fmu/crawl.ssp)"
+            );
         };
         let runs = a.runs.unwrap_or(1);
         if runs == 0 {
@@ -79,12 +86,14 @@ pub fn run(a: OptimizeArgs) -> Result<()> {
                 rigid_abductors: a.plant.rigid_abductors,
                 per_leg_multibodies: a.plant.per_leg_multibodies,
                 engine: a.plant.engine,
+                ssp: a.ssp.clone(),
             }),
         )
     };
     let mut ck = ck;
-    let ev = evaluator(
-        &ck.settings.fmu,
+    let ev = backend(
+        Some(&ck.settings.fmu),
+        ck.settings.ssp.as_deref(),
         ck.settings.duration,
         a.threads,
         &ck.settings.fixed,
@@ -142,7 +151,7 @@ pub fn run(a: OptimizeArgs) -> Result<()> {
         progress: std::io::stderr().is_terminal(),
     };
     let t0 = Instant::now();
-    if !session::run(&dir, ck, &ev, &ctl)? {
+    if !session::run(&dir, ck, ev.as_ref(), &ctl)? {
         eprintln!(
             "halted; continue with: optimizer --resume {}",
             dir.display()

@@ -34,6 +34,7 @@
 mod error;
 mod run;
 pub mod ssd;
+mod write;
 mod xml;
 
 use std::collections::HashMap;
@@ -46,6 +47,7 @@ pub use ssd::{
     Component, Connection, Connector, ConnectorKind, ConnectorType, Parameter, ParameterBinding,
     ParameterSet, ParameterValue, SspUnit, SystemStructure,
 };
+pub use write::{format_f64, write_archive, write_with_parameters};
 
 use crate::fmi::{
     BaseUnit, Causality, Fmu, ModelDescription, OpenOptions, ScalarVariable, StartValue,
@@ -128,6 +130,66 @@ pub struct LoadedComponent {
     pub ssd: Component,
     /// The opened FMU.
     pub fmu: Arc<Fmu>,
+    /// Items of the FMU's Enumeration types: type name -> (item name, value).
+    pub enumerations: HashMap<String, Vec<(String, i32)>>,
+}
+
+impl LoadedComponent {
+    /// The value of an Enumeration item of `var`'s declared type, by item name.
+    pub fn enumeration_value(&self, var: &ScalarVariable, item: &str) -> Option<i32> {
+        let items = self.enumerations.get(var.declared_type.as_deref()?)?;
+        items.iter().find(|(n, _)| n == item).map(|(_, v)| *v)
+    }
+
+    /// The item names of `var`'s declared Enumeration type, for messages.
+    pub fn enumeration_items(&self, var: &ScalarVariable) -> String {
+        var.declared_type
+            .as_deref()
+            .and_then(|t| self.enumerations.get(t))
+            .map(|items| {
+                items
+                    .iter()
+                    .map(|(n, v)| format!("{n} = {v}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            })
+            .unwrap_or_else(|| "none declared".into())
+    }
+}
+
+/// Enumeration types of a model description (the importer's parser keeps no items), read from the
+/// extracted `modelDescription.xml`.
+fn enumerations(fmu: &Fmu) -> HashMap<String, Vec<(String, i32)>> {
+    std::fs::read_to_string(fmu.extracted_dir().join("modelDescription.xml"))
+        .map(|text| enumeration_types(&text))
+        .unwrap_or_default()
+}
+
+/// The Enumeration types of a `modelDescription.xml` text: type name -> (item name, value), in
+/// document order (empty if the text does not parse).
+pub fn enumeration_types(model_description: &str) -> HashMap<String, Vec<(String, i32)>> {
+    let mut out = HashMap::new();
+    let Ok(root) = xml::parse(model_description) else {
+        return out;
+    };
+    for types in root.children_named("TypeDefinitions") {
+        for t in types.children_named("SimpleType") {
+            let (Some(name), Some(e)) = (t.attr("name"), t.child("Enumeration")) else {
+                continue;
+            };
+            let items = e
+                .children_named("Item")
+                .filter_map(|i| {
+                    Some((
+                        i.attr("name")?.to_string(),
+                        i.attr("value")?.trim().parse().ok()?,
+                    ))
+                })
+                .collect();
+            out.insert(name.to_string(), items);
+        }
+    }
+    out
 }
 
 /// An opened SSP: extracted, parsed, its FMUs loaded and its connections resolved.
@@ -278,6 +340,7 @@ impl Ssp {
             })?;
             components.push(LoadedComponent {
                 ssd: c.clone(),
+                enumerations: enumerations(&fmu),
                 fmu,
             });
         }
@@ -437,11 +500,24 @@ impl Ssp {
                     problem: format!("'{text}' is not a number"),
                 })?)
             }
-            VariableType::Integer | VariableType::Enumeration => {
+            VariableType::Integer => {
                 Value::Integer(parse_integer(text).ok_or_else(|| SspError::Parameter {
                     name: name.into(),
                     problem: format!("'{text}' is not a whole number (the variable is an Integer)"),
                 })?)
+            }
+            VariableType::Enumeration => {
+                let c = &self.components[component];
+                let v = parse_integer(text)
+                    .or_else(|| c.enumeration_value(var, text.trim()))
+                    .ok_or_else(|| SspError::Parameter {
+                        name: name.into(),
+                        problem: format!(
+                            "'{text}' is not an item of this Enumeration ({})",
+                            c.enumeration_items(var)
+                        ),
+                    })?;
+                Value::Integer(v)
             }
             VariableType::Boolean => Value::Boolean(match text.trim() {
                 "true" | "1" => true,
@@ -860,12 +936,17 @@ impl Ssp {
                         ParameterValue::Boolean(b) => Value::Boolean(*b),
                         ParameterValue::String(s) => Value::String(s.clone()),
                         ParameterValue::Enumeration(item) => {
-                            return Err(SspError::Parameter {
-                                name,
-                                problem: format!(
-                                    "Enumeration value '{item}' given by item name: give it as <ssv:Integer value=\"N\"/>"
-                                ),
-                            });
+                            let c = &self.components[component];
+                            let v = c.enumeration_value(var, item).ok_or_else(|| {
+                                SspError::Parameter {
+                                    name: name.clone(),
+                                    problem: format!(
+                                        "'{item}' is not an item of its Enumeration ({})",
+                                        c.enumeration_items(var)
+                                    ),
+                                }
+                            })?;
+                            Value::Integer(v)
                         }
                     };
                     let value = match (value, var.var_type) {
