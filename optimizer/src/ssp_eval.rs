@@ -289,7 +289,13 @@ impl SspEvaluator {
         x: &[f64],
         observer: &mut dyn FnMut(f64, &[f64]),
     ) -> Result<GaitMetrics> {
-        self.run(x, Some(observer))
+        self.run(x, Some((true, observer)))
+    }
+
+    /// Simulates one chromosome and counts the duty factors from the plant's contact outputs (read at
+    /// every communication point, which costs a little; [`SspEvaluator::simulate`] leaves them NaN).
+    pub fn simulate_with_duty_factors(&self, x: &[f64]) -> Result<GaitMetrics> {
+        self.run(x, Some((false, &mut |_, _| {})))
     }
 
     /// `component.connector` of every output connector the SSD declares: what `simulate_observed`
@@ -308,7 +314,7 @@ impl SspEvaluator {
             .collect()
     }
 
-    fn run(&self, x: &[f64], observer: Option<&mut Observer<'_>>) -> Result<GaitMetrics> {
+    fn run(&self, x: &[f64], observer: Option<(bool, &mut Observer<'_>)>) -> Result<GaitMetrics> {
         let params = self.params_of(x)?;
         let taken = self.workers.lock().expect("not poisoned").pop();
         let mut worker = match taken {
@@ -324,7 +330,7 @@ impl SspEvaluator {
             None => worker
                 .run(&self.config, &params, &self.probes, Some(self.fallen), None)
                 .map(|o| (o, None)),
-            Some(obs) => self.run_observed(&mut worker, &params, obs),
+            Some((record, obs)) => self.run_observed(&mut worker, &params, record, obs),
         };
         // A worker whose FMUs failed is still reusable: the next evaluation resets it.
         self.workers.lock().expect("not poisoned").push(worker);
@@ -336,12 +342,15 @@ impl SspEvaluator {
         &self,
         worker: &mut SystemInstance,
         params: &[ResolvedParameter],
+        record: bool,
         obs: &mut dyn FnMut(f64, &[f64]),
     ) -> Result<(sim::ssp::RunOutcome, Option<[f64; 4]>), sim::ssp::SspError> {
         let mut probes = self.probes.clone();
         let first_recorded = probes.len();
-        for name in self.recorded() {
-            probes.push(self.ssp.probe(&name)?);
+        if record {
+            for name in self.recorded() {
+                probes.push(self.ssp.probe(&name)?);
+            }
         }
         let every = (self.master.metrics.sample_interval / self.config.step).round() as u64;
         let (mut samples, mut contact) = (0u64, [0u64; 4]);

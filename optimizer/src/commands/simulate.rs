@@ -250,7 +250,7 @@ fn run_ssp(a: &SimulateArgs, path: &std::path::Path) -> Result<()> {
     );
     let t0 = Instant::now();
     let metrics = match &a.csv {
-        None => ev.simulate_observed(&x, &mut |_, _| {})?,
+        None => ev.simulate_with_duty_factors(&x)?,
         Some(csv_path) => {
             let mut w = csv::Writer::from_path(csv_path)
                 .with_context(|| format!("creating {}", csv_path.display()))?;
