@@ -156,8 +156,26 @@ pub struct SimulateArgs {
     /// Write the trajectory (every 1 ms step) to this CSV file.
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
+    /// With --ssp: the communication step in seconds [default: the smallest stepSize the FMUs'
+    /// DefaultExperiments give, else 0.001].
+    #[arg(long, value_name = "SECONDS", requires = "ssp")]
+    pub step: Option<f64>,
+    /// With --ssp: how values move between components each step. jacobi: every consumer gets its
+    /// producers' outputs at t, then all step (what the in-process master does); gauss-seidel: components
+    /// step in connection order, each with the newest outputs.
+    #[arg(long, value_enum, default_value_t = ExchangeArg::Jacobi, requires = "ssp")]
+    pub exchange: ExchangeArg,
     #[command(flatten)]
     pub plant: PlantFlags,
+}
+
+/// `--exchange` of `simulate --ssp`.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
+pub enum ExchangeArg {
+    /// Outputs at t to every consumer, then every component steps.
+    Jacobi,
+    /// Components step one after the other in connection order.
+    GaussSeidel,
 }
 
 #[derive(Args, Debug)]

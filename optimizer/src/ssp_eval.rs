@@ -53,6 +53,10 @@ pub struct SspSetup {
     pub fixed: Vec<(String, String)>,
     /// The plant's engine, set as the plant component's `engine` parameter when it has one.
     pub engine: PlantEngine,
+    /// Communication step (s); `None` = the smallest DefaultExperiment stepSize of the FMUs, else 1 ms.
+    pub step: Option<f64>,
+    /// Exchange scheme (Jacobi reproduces the in-process master).
+    pub exchange: Exchange,
 }
 
 /// Evaluates gaits through an SSP system.
@@ -181,12 +185,16 @@ impl SspEvaluator {
         for (name, value) in &setup.fixed {
             fixed.push(ssp.resolve_assignment(name, value)?);
         }
-        let step = ssp.default_step_size().unwrap_or(1e-3);
+        let step = match setup.step {
+            Some(h) if h > 0.0 && h.is_finite() => h,
+            Some(h) => bail!("--step must be a positive number of seconds, got {h}"),
+            None => ssp.default_step_size().unwrap_or(1e-3),
+        };
         let config = RunConfig {
             start: 0.0,
             stop: setup.duration,
             step,
-            exchange: Exchange::Jacobi,
+            exchange: setup.exchange,
         };
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)

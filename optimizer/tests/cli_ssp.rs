@@ -153,6 +153,33 @@ fn simulate_ssp_refuses_bad_names_and_values() {
     }
 }
 
+#[test]
+fn simulate_ssp_refuses_a_step_the_plant_cannot_take() {
+    let out = Command::new(env!("CARGO_BIN_EXE_optimizer"))
+        .args([
+            "simulate",
+            "--ssp",
+            crawl_ssp().to_str().unwrap(),
+            "--duration",
+            "0.03",
+            "--step",
+            "0.0015",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        err.contains("component 'ers7'") && err.contains("multiple"),
+        "{err}"
+    );
+    assert_eq!(
+        err.matches("fmi2DoStep returned").count(),
+        1,
+        "said once: {err}"
+    );
+}
+
 fn require_fmpy() {
     let out = Command::new("python3")
         .args(["-c", "import fmpy; print(fmpy.__version__)"])

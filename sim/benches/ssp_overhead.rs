@@ -68,8 +68,14 @@ fn main() {
     }
     let (ta, tb) = (median(a), median(b));
     println!("one 12 s evaluation, tree engine, median of {rounds} rounds:");
-    println!("  in-process (cpg.fmu + linked plant)    {:.1} ms", 1e3 * ta);
-    println!("  SSP (crawl.ssp: cpg.fmu + ers7.fmu)     {:.1} ms", 1e3 * tb);
+    println!(
+        "  in-process (cpg.fmu + linked plant)    {:.1} ms",
+        1e3 * ta
+    );
+    println!(
+        "  SSP (crawl.ssp: cpg.fmu + ers7.fmu)     {:.1} ms",
+        1e3 * tb
+    );
     println!("  ratio SSP / in-process                  {:.3}", tb / ta);
     let (ma, mb) = (ma.unwrap(), mb.unwrap());
     println!("  in-process velocity/vibration/wsm      {ma:?}");

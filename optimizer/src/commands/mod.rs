@@ -14,6 +14,7 @@ use optimizer::gait::Fitness;
 use optimizer::ssp_eval::{SspEvaluator, SspSetup};
 use sim::master::{MasterConfig, resolve_parameters};
 use sim::plant::PlantConfig;
+use sim::ssp::Exchange;
 
 use crate::cli::PlantFlags;
 
@@ -54,6 +55,19 @@ pub fn ssp_evaluator(
     fixed: &[(String, String)],
     flags: PlantFlags,
 ) -> Result<SspEvaluator> {
+    ssp_evaluator_with(ssp, duration, threads, fixed, flags, None, Exchange::Jacobi)
+}
+
+/// [`ssp_evaluator`] with a chosen communication step and exchange scheme.
+pub fn ssp_evaluator_with(
+    ssp: &Path,
+    duration: f64,
+    threads: usize,
+    fixed: &[(String, String)],
+    flags: PlantFlags,
+    step: Option<f64>,
+    exchange: Exchange,
+) -> Result<SspEvaluator> {
     if flags.rigid_abductors || flags.per_leg_multibodies {
         bail!(
             "--rigid-abductors and --per-leg-multibodies change the in-process plant; with --ssp the plant is the system's FMU (set its parameters with --set COMPONENT.NAME=VALUE)"
@@ -65,6 +79,8 @@ pub fn ssp_evaluator(
             duration,
             fixed: fixed.to_vec(),
             engine: flags.engine,
+            step,
+            exchange,
         },
         Fitness::default(),
         threads,

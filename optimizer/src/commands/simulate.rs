@@ -6,8 +6,8 @@ use anyhow::{Context, Result, bail};
 
 use sim::metrics::GaitMetrics;
 
-use super::{evaluator, ssp_evaluator};
-use crate::cli::{SimulateArgs, parse_assignments};
+use super::{evaluator, ssp_evaluator, ssp_evaluator_with};
+use crate::cli::{ExchangeArg, SimulateArgs, parse_assignments};
 
 /// The `parameters` of a best.json.
 fn best_json_parameters(a: &SimulateArgs) -> Result<Vec<(String, f64)>> {
@@ -240,13 +240,18 @@ fn run_ssp(a: &SimulateArgs, path: &std::path::Path) -> Result<()> {
         .map(|(k, v)| (k.clone(), format!("{v}")))
         .collect();
     fixed.extend(sets.into_iter().filter(|(k, _)| !gait_names.contains(k)));
-    let ev = ssp_evaluator(path, a.duration, 1, &fixed, a.plant)?;
+    let exchange = match a.exchange {
+        ExchangeArg::Jacobi => sim::ssp::Exchange::Jacobi,
+        ExchangeArg::GaussSeidel => sim::ssp::Exchange::GaussSeidel,
+    };
+    let ev = ssp_evaluator_with(path, a.duration, 1, &fixed, a.plant, a.step, exchange)?;
     eprintln!(
-        "system {}: gait parameters of '{}', metrics from '{}', {} s steps",
+        "system {}: gait parameters of '{}', metrics from '{}', {} s steps, {:?} exchange",
         path.display(),
         ev.gait_component(),
         ev.plant_component(),
-        ev.step()
+        ev.step(),
+        exchange
     );
     let t0 = Instant::now();
     let metrics = match &a.csv {

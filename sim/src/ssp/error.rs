@@ -9,13 +9,12 @@ use crate::fmi::FmiError;
 #[derive(Debug, thiserror::Error)]
 pub enum SspError {
     /// The `.ssp` archive could not be extracted (not a zip, unsafe entry, too large, ...).
-    #[error("cannot unpack the SSP {archive}: {source}")]
+    #[error("cannot unpack the SSP {archive}: {error}")]
     Archive {
         /// The `.ssp` file.
         archive: PathBuf,
-        /// What the archive checks reported.
-        #[source]
-        source: FmiError,
+        /// What the archive checks reported (in the message, not as a separate source).
+        error: FmiError,
     },
     /// The archive has no `SystemStructure.ssd` at its root.
     #[error(
@@ -26,13 +25,12 @@ pub enum SspError {
         archive: PathBuf,
     },
     /// A file could not be read.
-    #[error("I/O error on {path}: {source}")]
+    #[error("I/O error on {path}: {error}")]
     Io {
         /// The file.
         path: PathBuf,
-        /// The underlying error.
-        #[source]
-        source: std::io::Error,
+        /// The underlying error (in the message).
+        error: std::io::Error,
     },
     /// An SSD or SSV file is not well-formed XML.
     #[error("malformed XML in {file} at line {line}, column {column}: {message}")]
@@ -93,13 +91,12 @@ pub enum SspError {
         component_type: String,
     },
     /// Loading or calling a component's FMU failed.
-    #[error("component '{component}': {source}")]
+    #[error("component '{component}': {error}")]
     Fmi {
         /// The component.
         component: String,
-        /// The importer's error.
-        #[source]
-        source: FmiError,
+        /// The importer's error (in the message).
+        error: FmiError,
     },
     /// Two components have the same name.
     #[error("two components are named '{0}': component names must be unique in a system")]

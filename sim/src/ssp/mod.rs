@@ -309,17 +309,17 @@ impl Ssp {
     pub fn open_with(path: impl AsRef<Path>, options: &OpenOptions) -> Result<Ssp, SspError> {
         let path = path.as_ref().to_path_buf();
         let dir =
-            crate::fmi::extract_archive(&path, options).map_err(|source| SspError::Archive {
+            crate::fmi::extract_archive(&path, options).map_err(|error| SspError::Archive {
                 archive: path.clone(),
-                source,
+                error,
             })?;
         let ssd_path = dir.path().join(SSD_NAME);
         if !ssd_path.is_file() {
             return Err(SspError::MissingSsd { archive: path });
         }
-        let text = std::fs::read_to_string(&ssd_path).map_err(|source| SspError::Io {
+        let text = std::fs::read_to_string(&ssd_path).map_err(|error| SspError::Io {
             path: ssd_path.clone(),
-            source,
+            error,
         })?;
         let structure = SystemStructure::parse(&text, SSD_NAME)?;
         let mut components: Vec<LoadedComponent> = vec![];
@@ -334,9 +334,9 @@ impl Ssp {
                 });
             }
             let file = archive_path(dir.path(), &c.name, &c.source)?;
-            let fmu = Fmu::open_with(&file, options).map_err(|source| SspError::Fmi {
+            let fmu = Fmu::open_with(&file, options).map_err(|error| SspError::Fmi {
                 component: c.name.clone(),
-                source,
+                error,
             })?;
             components.push(LoadedComponent {
                 ssd: c.clone(),
@@ -881,9 +881,9 @@ impl Ssp {
                             let file =
                                 archive_path(self.dir.path(), owner.unwrap_or("system"), src)?;
                             let text =
-                                std::fs::read_to_string(&file).map_err(|source| SspError::Io {
+                                std::fs::read_to_string(&file).map_err(|error| SspError::Io {
                                     path: file.clone(),
-                                    source,
+                                    error,
                                 })?;
                             let s = ParameterSet::parse(&text, src)?;
                             cache.insert(src.clone(), s.clone());

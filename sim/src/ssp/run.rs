@@ -364,9 +364,9 @@ impl SystemInstance {
             instances.push(
                 c.fmu
                     .instantiate(&format!("{prefix}{}", c.ssd.name))
-                    .map_err(|source| SspError::Fmi {
+                    .map_err(|error| SspError::Fmi {
                         component: c.ssd.name.clone(),
-                        source,
+                        error,
                     })?,
             );
         }
@@ -394,9 +394,9 @@ impl SystemInstance {
     }
 
     fn fmi<T>(&self, component: usize, r: Result<T, FmiError>) -> Result<T, SspError> {
-        r.map_err(|source| SspError::Fmi {
+        r.map_err(|error| SspError::Fmi {
             component: self.names[component].clone(),
-            source,
+            error,
         })
     }
 
@@ -600,10 +600,10 @@ impl SystemInstance {
                 ValueKind::Integer => inst.set_integer(&b.vrs, &b.ints),
                 ValueKind::Boolean => inst.set_boolean(&b.vrs, &b.bools),
             };
-            if let Err(source) = r {
+            if let Err(error) = r {
                 return Err(SspError::Fmi {
                     component: self.names[b.component].clone(),
-                    source,
+                    error,
                 });
             }
         }

@@ -300,16 +300,16 @@ impl ParameterSet {
 }
 
 fn io(path: &Path) -> impl FnOnce(std::io::Error) -> SspError + '_ {
-    move |source| SspError::Io {
+    move |error| SspError::Io {
         path: path.to_path_buf(),
-        source,
+        error,
     }
 }
 
 fn zip_err(path: &Path) -> impl Fn(zip::result::ZipError) -> SspError + '_ {
     move |e| SspError::Io {
         path: path.to_path_buf(),
-        source: std::io::Error::other(e),
+        error: std::io::Error::other(e),
     }
 }
 
@@ -342,7 +342,7 @@ pub fn write_archive(dst: &Path, ssd: &str, files: &[(String, Vec<u8>)]) -> Resu
     let tmp = w.finish().map_err(zip_err(dst))?;
     tmp.persist(dst).map_err(|e| SspError::Io {
         path: dst.to_path_buf(),
-        source: e.error,
+        error: e.error,
     })?;
     Ok(())
 }
@@ -519,7 +519,7 @@ pub fn write_with_parameters(
     let tmp = w.finish().map_err(zip_err(dst))?;
     tmp.persist(dst).map_err(|e| SspError::Io {
         path: dst.to_path_buf(),
-        source: e.error,
+        error: e.error,
     })?;
     Ok(())
 }
