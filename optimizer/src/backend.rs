@@ -28,6 +28,10 @@ pub trait GaitBackend: Evaluator {
     fn threads(&self) -> usize;
     /// Simulations run so far.
     fn simulations(&self) -> u64;
+    /// Simulations so far whose robot fell.
+    fn falls(&self) -> u64;
+    /// Simulated time run so far (s), summed over the simulations (a fall ends one early).
+    fn simulated_seconds(&self) -> f64;
     /// Writes the files carrying the best parameters into `dir` (`best.fmu`; with an SSP also `best.ssp`).
     fn write_best(&self, dir: &Path, params: &[(String, f64)], note: &str) -> Result<()>;
 }
@@ -50,6 +54,12 @@ impl GaitBackend for GaitEvaluator {
     }
     fn simulations(&self) -> u64 {
         GaitEvaluator::simulations(self)
+    }
+    fn falls(&self) -> u64 {
+        GaitEvaluator::falls(self)
+    }
+    fn simulated_seconds(&self) -> f64 {
+        GaitEvaluator::simulated_seconds(self)
     }
     fn write_best(&self, dir: &Path, params: &[(String, f64)], note: &str) -> Result<()> {
         crate::best_fmu::write_best_fmu(
@@ -79,6 +89,12 @@ impl GaitBackend for SspEvaluator {
     }
     fn simulations(&self) -> u64 {
         SspEvaluator::simulations(self)
+    }
+    fn falls(&self) -> u64 {
+        SspEvaluator::falls(self)
+    }
+    fn simulated_seconds(&self) -> f64 {
+        SspEvaluator::simulated_seconds(self)
     }
     fn write_best(&self, dir: &Path, params: &[(String, f64)], note: &str) -> Result<()> {
         SspEvaluator::write_best(self, dir, params, note)

@@ -77,6 +77,9 @@ pub struct SspEvaluator {
     pool: rayon::ThreadPool,
     workers: Mutex<Vec<SystemInstance>>,
     simulations: AtomicU64,
+    falls: AtomicU64,
+    /// Simulated time run so far (us).
+    simulated_us: AtomicU64,
 }
 
 fn has_output(ssp: &Ssp, c: usize, name: &str, ty: VariableType) -> bool {
@@ -218,6 +221,8 @@ impl SspEvaluator {
             pool,
             workers: Mutex::new(vec![]),
             simulations: AtomicU64::new(0),
+            falls: AtomicU64::new(0),
+            simulated_us: AtomicU64::new(0),
             ssp,
         };
         // Fail now, not in a worker thread, if the system cannot be instantiated.
@@ -254,6 +259,16 @@ impl SspEvaluator {
     /// Simulations run so far.
     pub fn simulations(&self) -> u64 {
         self.simulations.load(Ordering::Relaxed)
+    }
+
+    /// Simulations so far whose robot fell.
+    pub fn falls(&self) -> u64 {
+        self.falls.load(Ordering::Relaxed)
+    }
+
+    /// Simulated time run so far (s), summed over the simulations (a fall ends one early).
+    pub fn simulated_seconds(&self) -> f64 {
+        self.simulated_us.load(Ordering::Relaxed) as f64 * 1e-6
     }
 
     /// The fitness settings.
@@ -343,7 +358,14 @@ impl SspEvaluator {
         // A worker whose FMUs failed is still reusable: the next evaluation resets it.
         self.workers.lock().expect("not poisoned").push(worker);
         let (outcome, duty) = result?;
-        Ok(self.metrics(&outcome.values, outcome.end_time, duty))
+        let m = self.metrics(&outcome.values, outcome.end_time, duty);
+        if m.fall.is_some() {
+            self.falls.fetch_add(1, Ordering::Relaxed);
+        }
+        let run = crate::evaluate::simulated_time(&m, self.master.duration);
+        self.simulated_us
+            .fetch_add((run * 1e6).round() as u64, Ordering::Relaxed);
+        Ok(m)
     }
 
     fn run_observed(

@@ -6,25 +6,39 @@ pub mod simulate;
 
 use std::path::Path;
 
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 
 use optimizer::backend::GaitBackend;
 use optimizer::evaluate::GaitEvaluator;
 use optimizer::gait::Fitness;
+use optimizer::session::{PlantEngine, UrdfFile, gait_problem, urdf_source};
 use optimizer::ssp_eval::{SspEvaluator, SspSetup};
 use sim::master::{MasterConfig, resolve_parameters};
 use sim::plant::PlantConfig;
 use sim::ssp::Exchange;
 
-use crate::cli::PlantFlags;
+/// The plant a command simulates.
+pub struct PlantSetup<'a> {
+    /// J2 rigid at 0.
+    pub rigid_abductors: bool,
+    /// One multibody per leg.
+    pub per_leg_multibodies: bool,
+    /// The physics engine.
+    pub engine: PlantEngine,
+    /// The robot (`None`: the built-in ERS-7).
+    pub urdf: Option<&'a UrdfFile>,
+}
 
-/// The GA's evaluator for an FMU with the plant options and fixed parameters of a command.
+/// The GA's evaluator for an FMU with the plant, fixed parameters and fitness of a command. The robot is
+/// checked here, for the plant and for the gait constraints, so a bad `--urdf` is refused before anything
+/// runs.
 pub fn evaluator(
     fmu: &Path,
     duration: f64,
     threads: usize,
     fixed: &[(String, f64)],
-    flags: PlantFlags,
+    plant: &PlantSetup,
+    fitness: Fitness,
 ) -> Result<GaitEvaluator> {
     if !fmu.exists() {
         bail!(
@@ -36,41 +50,53 @@ pub fn evaluator(
         duration,
         ..MasterConfig::default()
     };
+    let urdf = urdf_source(plant.urdf);
+    if let Some(u) = plant.urdf {
+        urdf.load().with_context(|| {
+            format!(
+                "--urdf {} is not a robot this tool can use",
+                u.path.display()
+            )
+        })?;
+        gait_problem(plant.urdf, vec![]).with_context(|| {
+            format!(
+                "--urdf {} does not fit the gait constraints",
+                u.path.display()
+            )
+        })?;
+    }
     let plant = PlantConfig {
-        rigid_abductors: flags.rigid_abductors,
-        per_leg_multibodies: flags.per_leg_multibodies,
-        engine: flags.engine.to_sim(),
+        rigid_abductors: plant.rigid_abductors,
+        per_leg_multibodies: plant.per_leg_multibodies,
+        engine: plant.engine.to_sim(),
+        urdf,
         ..PlantConfig::default()
     };
-    let ev = GaitEvaluator::new(fmu, plant, master, Fitness::default(), threads)?;
+    let ev = GaitEvaluator::new(fmu, plant, master, fitness, threads)?;
     let fixed = resolve_parameters(ev.fmu().model_description(), fixed)?;
     Ok(ev.with_fixed(fixed))
 }
 
-/// The GA's evaluator for an SSP system (`--ssp`); `fixed` are `component.name = value` texts.
+/// Reads `--urdf FILE` if given.
+pub fn read_urdf(path: Option<&Path>) -> Result<Option<UrdfFile>> {
+    path.map(UrdfFile::read).transpose()
+}
+
+/// The GA's evaluator for an SSP system (`--ssp`); `fixed` are `component.name = value` texts; `step`
+/// `None` is the FMUs' DefaultExperiment step.
 pub fn ssp_evaluator(
     ssp: &Path,
     duration: f64,
     threads: usize,
     fixed: &[(String, String)],
-    flags: PlantFlags,
-) -> Result<SspEvaluator> {
-    ssp_evaluator_with(ssp, duration, threads, fixed, flags, None, Exchange::Jacobi)
-}
-
-/// [`ssp_evaluator`] with a chosen communication step and exchange scheme.
-pub fn ssp_evaluator_with(
-    ssp: &Path,
-    duration: f64,
-    threads: usize,
-    fixed: &[(String, String)],
-    flags: PlantFlags,
+    plant: &PlantSetup,
+    fitness: Fitness,
     step: Option<f64>,
     exchange: Exchange,
 ) -> Result<SspEvaluator> {
-    if flags.rigid_abductors || flags.per_leg_multibodies {
+    if plant.rigid_abductors || plant.per_leg_multibodies || plant.urdf.is_some() {
         bail!(
-            "--rigid-abductors and --per-leg-multibodies change the in-process plant; with --ssp the plant is the system's FMU (set its parameters with --set COMPONENT.NAME=VALUE)"
+            "--rigid-abductors, --per-leg-multibodies and --urdf change the in-process plant; with --ssp the plant is the system's FMU (set its parameters with --set COMPONENT.NAME=VALUE)"
         );
     }
     SspEvaluator::new(
@@ -78,23 +104,25 @@ pub fn ssp_evaluator_with(
             ssp: ssp.to_path_buf(),
             duration,
             fixed: fixed.to_vec(),
-            engine: flags.engine,
+            engine: plant.engine,
             step,
             exchange,
         },
-        Fitness::default(),
+        fitness,
         threads,
     )
 }
 
-/// The evaluator of a command: the SSP system when given, else the FMU on the in-process plant.
+/// The evaluator of a command: the SSP system when given (Jacobi, the FMUs' step), else the FMU on the
+/// in-process plant.
 pub fn backend(
     fmu: Option<&Path>,
     ssp: Option<&Path>,
     duration: f64,
     threads: usize,
     fixed: &[(String, f64)],
-    flags: PlantFlags,
+    plant: &PlantSetup,
+    fitness: Fitness,
 ) -> Result<Box<dyn GaitBackend>> {
     match (ssp, fmu) {
         (Some(ssp), _) => {
@@ -103,10 +131,19 @@ pub fn backend(
                 .map(|(k, v)| (k.clone(), format!("{v}")))
                 .collect();
             Ok(Box::new(ssp_evaluator(
-                ssp, duration, threads, &fixed, flags,
+                ssp,
+                duration,
+                threads,
+                &fixed,
+                plant,
+                fitness,
+                None,
+                Exchange::Jacobi,
             )?))
         }
-        (None, Some(fmu)) => Ok(Box::new(evaluator(fmu, duration, threads, fixed, flags)?)),
+        (None, Some(fmu)) => Ok(Box::new(evaluator(
+            fmu, duration, threads, fixed, plant, fitness,
+        )?)),
         (None, None) => bail!("give the FMU with --fmu FILE or the system with --ssp FILE"),
     }
 }

@@ -1,15 +1,20 @@
 //! `optimizer simulate`: one gait on the plant, its metrics, optionally its trajectory as CSV.
 
+use std::io::Write;
+use std::path::Path;
 use std::time::Instant;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 
-use sim::metrics::GaitMetrics;
+use optimizer::evaluate::{GaitEvaluator, simulated_time};
+use optimizer::report::fall_text;
+use sim::metrics::{FallDetector, GaitMetrics};
+use sim::ssp::Exchange;
 
-use super::{evaluator, ssp_evaluator, ssp_evaluator_with};
-use crate::cli::{ExchangeArg, SimulateArgs, parse_assignments};
+use super::{PlantSetup, evaluator, read_urdf, ssp_evaluator};
+use crate::cli::{ExchangeArg, SimulateArgs, check_duration, parse_assignments};
 
-/// The `parameters` of a best.json.
+/// The `parameters` of a `--params` best.json.
 fn best_json_parameters(a: &SimulateArgs) -> Result<Vec<(String, f64)>> {
     let mut values: Vec<(String, f64)> = vec![];
     if let Some(p) = &a.params {
@@ -38,12 +43,7 @@ fn best_json_parameters(a: &SimulateArgs) -> Result<Vec<(String, f64)>> {
 
 /// Simulates the gait the arguments describe and prints its metrics.
 pub fn run(a: SimulateArgs) -> Result<()> {
-    if a.duration.is_nan() || a.duration <= 0.0 {
-        bail!(
-            "--duration must be a positive number of seconds, got {}",
-            a.duration
-        );
-    }
+    check_duration(a.duration)?;
     if let Some(ssp) = a.ssp.clone() {
         return run_ssp(&a, &ssp);
     }
@@ -53,7 +53,14 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         .context("give the FMU with --fmu FILE or the system with --ssp FILE")?;
     let mut values = best_json_parameters(&a)?;
     values.extend(parse_assignments(&a.set)?);
-    let ev = evaluator(&fmu, a.duration, 1, &values, a.plant)?;
+    let urdf = read_urdf(a.plant.urdf.as_deref())?;
+    let plant = PlantSetup {
+        rigid_abductors: a.plant.rigid_abductors,
+        per_leg_multibodies: a.plant.per_leg_multibodies,
+        engine: a.plant.engine,
+        urdf: urdf.as_ref(),
+    };
+    let ev = evaluator(&fmu, a.duration, 1, &values, &plant, a.fitness.fitness()?)?;
     // The chromosome is the FMU's start values; the --set/--params values are applied before it, so put them
     // into the chromosome too.
     let x: Vec<f64> = ev
@@ -72,58 +79,7 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     let t0 = Instant::now();
     let metrics = match &a.csv {
         None => ev.simulate(&x)?,
-        Some(path) => {
-            let mut w = csv::Writer::from_path(path)
-                .with_context(|| format!("creating {}", path.display()))?;
-            let mut header = vec!["time".to_string()];
-            for kind in ["target", "angle"] {
-                for j in ["hip", "knee"] {
-                    for leg in sim::plant::LEGS {
-                        header.push(format!("{kind}_{j}_{leg}"));
-                    }
-                }
-            }
-            for h in [
-                "trunk_x", "trunk_y", "trunk_z", "roll", "pitch", "yaw", "com_x", "com_y",
-            ] {
-                header.push(h.into());
-            }
-            for leg in sim::plant::LEGS {
-                header.push(format!("contact_{leg}"));
-            }
-            w.write_record(&header)?;
-            let mut err = None;
-            let mut row: Vec<String> = Vec::with_capacity(header.len());
-            let m = ev.simulate_observed(&x, &mut |f| {
-                row.clear();
-                row.push(format!("{:.3}", f.time));
-                for j in [f.targets, f.angles] {
-                    for v in j.hip.iter().chain(j.knee.iter()) {
-                        row.push(format!("{:.6}", v));
-                    }
-                }
-                let s = f.sensors;
-                for v in s
-                    .trunk_position
-                    .iter()
-                    .chain(s.orientation.iter())
-                    .chain(s.com[..2].iter())
-                {
-                    row.push(format!("{:.6}", v));
-                }
-                for c in s.paw_contact {
-                    row.push(if c { "1".into() } else { "0".into() });
-                }
-                if let Err(e) = w.write_record(&row) {
-                    err.get_or_insert(e);
-                }
-            })?;
-            if let Some(e) = err {
-                return Err(e).with_context(|| format!("writing {}", path.display()));
-            }
-            w.flush()?;
-            m
-        }
+        Some(path) => write_trajectory(&ev, &x, path)?,
     };
     let wall = t0.elapsed().as_secs_f64();
     let names: Vec<&str> = ev
@@ -131,7 +87,16 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         .iter()
         .map(|p| p.name.as_str())
         .collect();
-    report(&a, &names, &x, &metrics, ev.fitness_of(&metrics), wall);
+    let fall = ev.master_config().metrics.fall;
+    report(
+        &a,
+        &names,
+        &x,
+        &metrics,
+        ev.fitness_of(&metrics),
+        &fall,
+        wall,
+    );
     Ok(())
 }
 
@@ -142,6 +107,7 @@ fn report(
     x: &[f64],
     metrics: &GaitMetrics,
     fitness: f64,
+    fall: &FallDetector,
     wall: f64,
 ) {
     println!("parameters:");
@@ -175,22 +141,24 @@ fn report(
     }
     match metrics.fall {
         None => println!("  fall               no"),
-        Some(f) => println!(
-            "  fall               yes, at {:.2} s: {:?}",
-            f.time, f.reason
-        ),
+        Some(f) => println!("  fall               {}", fall_text(&f, fall)),
     }
     // The exact values too, so a best.json (and the --ssp path) can be checked against a re-simulation.
-    println!("  fitness            {fitness:.4}  (exactly {fitness:?})");
+    println!("  fitness, lower is better  {fitness:.4}  (exactly {fitness:?})");
     println!(
         "  exact              velocity {:?} vibration {:?} wsm {:?}",
         metrics.velocity, metrics.vibration, metrics.wsm_mean
     );
+    // Real time: the simulated time actually run (a fall ends the simulation early).
+    let simulated = simulated_time(metrics, a.duration);
     eprintln!(
-        "simulated {:.1} s in {:.2} s wall ({:.1}x real time)",
-        metrics.duration,
-        wall,
-        metrics.duration / wall
+        "simulated {simulated:.2} s{} in {wall:.2} s wall ({:.1}x real time)",
+        if metrics.fall.is_some() {
+            " (until the fall)"
+        } else {
+            ""
+        },
+        simulated / wall.max(1e-9)
     );
     if let Some(p) = &a.csv {
         eprintln!("trajectory: {}", p.display());
@@ -200,7 +168,7 @@ fn report(
 /// `simulate --ssp`: the system's gait component gets the gait parameters (from `--params`, `--set
 /// COMPONENT.NAME=VALUE` or its start values), the other `--set` values go to their components, and the
 /// metrics are the plant component's outputs. The CSV has every output connector the SSD declares.
-fn run_ssp(a: &SimulateArgs, path: &std::path::Path) -> Result<()> {
+fn run_ssp(a: &SimulateArgs, path: &Path) -> Result<()> {
     let json = best_json_parameters(a)?;
     let mut sets: Vec<(String, String)> = vec![];
     for s in &a.set {
@@ -209,8 +177,20 @@ fn run_ssp(a: &SimulateArgs, path: &std::path::Path) -> Result<()> {
             .with_context(|| format!("'{s}' is not COMPONENT.NAME=VALUE"))?;
         sets.push((k.trim().to_string(), v.trim().to_string()));
     }
+    let exchange = match a.exchange {
+        ExchangeArg::Jacobi => Exchange::Jacobi,
+        ExchangeArg::GaussSeidel => Exchange::GaussSeidel,
+    };
+    let urdf = read_urdf(a.plant.urdf.as_deref())?;
+    let plant = PlantSetup {
+        rigid_abductors: a.plant.rigid_abductors,
+        per_leg_multibodies: a.plant.per_leg_multibodies,
+        engine: a.plant.engine,
+        urdf: urdf.as_ref(),
+    };
+    let fitness = a.fitness.fitness()?;
     // Which component holds the gait parameters: open once without the --set values to find out.
-    let probe = ssp_evaluator(path, a.duration, 1, &[], a.plant)?;
+    let probe = ssp_evaluator(path, a.duration, 1, &[], &plant, fitness, a.step, exchange)?;
     let gait = probe.gait_component().to_string();
     let specs = probe.parameter_specs().to_vec();
     drop(probe);
@@ -240,11 +220,9 @@ fn run_ssp(a: &SimulateArgs, path: &std::path::Path) -> Result<()> {
         .map(|(k, v)| (k.clone(), format!("{v}")))
         .collect();
     fixed.extend(sets.into_iter().filter(|(k, _)| !gait_names.contains(k)));
-    let exchange = match a.exchange {
-        ExchangeArg::Jacobi => sim::ssp::Exchange::Jacobi,
-        ExchangeArg::GaussSeidel => sim::ssp::Exchange::GaussSeidel,
-    };
-    let ev = ssp_evaluator_with(path, a.duration, 1, &fixed, a.plant, a.step, exchange)?;
+    let ev = ssp_evaluator(
+        path, a.duration, 1, &fixed, &plant, fitness, a.step, exchange,
+    )?;
     eprintln!(
         "system {}: gait parameters of '{}', metrics from '{}', {} s steps, {:?} exchange",
         path.display(),
@@ -283,6 +261,102 @@ fn run_ssp(a: &SimulateArgs, path: &std::path::Path) -> Result<()> {
     };
     let wall = t0.elapsed().as_secs_f64();
     let names: Vec<&str> = specs.iter().map(|p| p.name.as_str()).collect();
-    report(a, &names, &x, &metrics, ev.fitness_of(&metrics), wall);
+    let fall = sim::master::MasterConfig::default().metrics.fall;
+    report(
+        a,
+        &names,
+        &x,
+        &metrics,
+        ev.fitness_of(&metrics),
+        &fall,
+        wall,
+    );
     Ok(())
+}
+
+/// What `--csv` writes: the comment lines at the top of the file, then one column per entry of
+/// [`csv_header`].
+const CSV_COMMENT: &str = "\
+# gaitfmu trajectory (optimizer simulate --csv): one row per 1 ms co-simulation step, the state at the start of the step.
+# Read it with e.g. pandas.read_csv(path, comment='#') or numpy.genfromtxt(path, delimiter=',', names=True).
+# Legs FL FR HL HR (fore/hind, left/right); joints hip = J1, abductor = J2, knee = J3, in the ERS-7 convention
+# (fore hip + swings the paw forward, hind hip + backward, abductor + outward, knee + flexes).
+# time            s    simulation time
+# target_J_LEG    deg  servo set point the CPG FMU sent (the abductor is held at 0)
+# angle_J_LEG     deg  measured joint angle
+# trunk_x/_y/_z   m    trunk frame origin (between the four hips); world frame: x forward (initial heading), y left, z up
+# roll/pitch/yaw  deg  trunk orientation, R = Rz(yaw) Ry(pitch) Rx(roll); + pitch is nose down, + roll lowers the right side
+# com_x/_y/_z     m    whole-robot centre of mass
+# paw_LEG_x/_y/_z m    paw sphere centre (the stick figure: hips from the trunk pose, paws here, knees from the angles)
+# contact_LEG     1/0  the paw touches the ground (within 1 mm)
+";
+
+/// The trajectory file's column names.
+pub fn csv_header() -> Vec<String> {
+    let mut header = vec!["time".to_string()];
+    for kind in ["target", "angle"] {
+        for j in ["hip", "abductor", "knee"] {
+            for leg in sim::plant::LEGS {
+                header.push(format!("{kind}_{j}_{leg}"));
+            }
+        }
+    }
+    for h in [
+        "trunk_x", "trunk_y", "trunk_z", "roll", "pitch", "yaw", "com_x", "com_y", "com_z",
+    ] {
+        header.push(h.into());
+    }
+    for leg in sim::plant::LEGS {
+        for axis in ["x", "y", "z"] {
+            header.push(format!("paw_{leg}_{axis}"));
+        }
+    }
+    for leg in sim::plant::LEGS {
+        header.push(format!("contact_{leg}"));
+    }
+    header
+}
+
+/// Simulates `x`, writing every step to the CSV file `path`.
+fn write_trajectory(ev: &GaitEvaluator, x: &[f64], path: &Path) -> Result<GaitMetrics> {
+    let mut file =
+        std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
+    file.write_all(CSV_COMMENT.as_bytes())
+        .with_context(|| format!("writing {}", path.display()))?;
+    let mut w = csv::Writer::from_writer(std::io::BufWriter::new(file));
+    let header = csv_header();
+    w.write_record(&header)?;
+    let mut err = None;
+    let mut row: Vec<String> = Vec::with_capacity(header.len());
+    let m = ev.simulate_observed(x, &mut |f| {
+        row.clear();
+        row.push(format!("{:.3}", f.time));
+        for j in [f.targets, f.angles] {
+            for v in j.hip.iter().chain(j.abductor.iter()).chain(j.knee.iter()) {
+                row.push(format!("{:.4}", v.to_degrees()));
+            }
+        }
+        let s = f.sensors;
+        for v in &s.trunk_position {
+            row.push(format!("{v:.6}"));
+        }
+        for v in &s.orientation {
+            row.push(format!("{:.4}", v.to_degrees()));
+        }
+        for v in s.com.iter().chain(s.paw_position.iter().flatten()) {
+            row.push(format!("{v:.6}"));
+        }
+        for c in s.paw_contact {
+            row.push(if c { "1".into() } else { "0".into() });
+        }
+        if let Err(e) = w.write_record(&row) {
+            err.get_or_insert(e);
+        }
+    })?;
+    if let Some(e) = err {
+        return Err(e).with_context(|| format!("writing {}", path.display()));
+    }
+    w.flush()
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(m)
 }
