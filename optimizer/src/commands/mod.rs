@@ -82,17 +82,12 @@ pub fn read_urdf(path: Option<&Path>) -> Result<Option<UrdfFile>> {
     path.map(UrdfFile::read).transpose()
 }
 
-/// The GA's evaluator for an SSP system (`--ssp`); `fixed` are `component.name = value` texts; `step`
-/// `None` is the FMUs' DefaultExperiment step.
+/// The GA's evaluator for an SSP system (`--ssp`); `setup.engine` is replaced by the plant options'.
 pub fn ssp_evaluator(
-    ssp: &Path,
-    duration: f64,
-    threads: usize,
-    fixed: &[(String, String)],
+    setup: SspSetup,
     plant: &PlantSetup,
     fitness: Fitness,
-    step: Option<f64>,
-    exchange: Exchange,
+    threads: usize,
 ) -> Result<SspEvaluator> {
     if plant.rigid_abductors || plant.per_leg_multibodies || plant.urdf.is_some() {
         bail!(
@@ -101,12 +96,8 @@ pub fn ssp_evaluator(
     }
     SspEvaluator::new(
         &SspSetup {
-            ssp: ssp.to_path_buf(),
-            duration,
-            fixed: fixed.to_vec(),
             engine: plant.engine,
-            step,
-            exchange,
+            ..setup
         },
         fitness,
         threads,
@@ -130,16 +121,15 @@ pub fn backend(
                 .iter()
                 .map(|(k, v)| (k.clone(), format!("{v}")))
                 .collect();
-            Ok(Box::new(ssp_evaluator(
-                ssp,
+            let setup = SspSetup {
+                ssp: ssp.to_path_buf(),
                 duration,
-                threads,
-                &fixed,
-                plant,
-                fitness,
-                None,
-                Exchange::Jacobi,
-            )?))
+                fixed,
+                engine: plant.engine,
+                step: None,
+                exchange: Exchange::Jacobi,
+            };
+            Ok(Box::new(ssp_evaluator(setup, plant, fitness, threads)?))
         }
         (None, Some(fmu)) => Ok(Box::new(evaluator(
             fmu, duration, threads, fixed, plant, fitness,

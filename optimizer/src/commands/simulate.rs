@@ -8,6 +8,7 @@ use anyhow::{Context, Result};
 
 use optimizer::evaluate::{GaitEvaluator, simulated_time};
 use optimizer::report::fall_text;
+use optimizer::ssp_eval::SspSetup;
 use sim::metrics::{FallDetector, GaitMetrics};
 use sim::ssp::Exchange;
 
@@ -190,7 +191,15 @@ fn run_ssp(a: &SimulateArgs, path: &Path) -> Result<()> {
     };
     let fitness = a.fitness.fitness()?;
     // Which component holds the gait parameters: open once without the --set values to find out.
-    let probe = ssp_evaluator(path, a.duration, 1, &[], &plant, fitness, a.step, exchange)?;
+    let setup = |fixed: Vec<(String, String)>| SspSetup {
+        ssp: path.to_path_buf(),
+        duration: a.duration,
+        fixed,
+        engine: plant.engine,
+        step: a.step,
+        exchange,
+    };
+    let probe = ssp_evaluator(setup(vec![]), &plant, fitness, 1)?;
     let gait = probe.gait_component().to_string();
     let specs = probe.parameter_specs().to_vec();
     drop(probe);
@@ -220,9 +229,7 @@ fn run_ssp(a: &SimulateArgs, path: &Path) -> Result<()> {
         .map(|(k, v)| (k.clone(), format!("{v}")))
         .collect();
     fixed.extend(sets.into_iter().filter(|(k, _)| !gait_names.contains(k)));
-    let ev = ssp_evaluator(
-        path, a.duration, 1, &fixed, &plant, fitness, a.step, exchange,
-    )?;
+    let ev = ssp_evaluator(setup(fixed), &plant, fitness, 1)?;
     eprintln!(
         "system {}: gait parameters of '{}', metrics from '{}', {} s steps, {:?} exchange",
         path.display(),
