@@ -10,10 +10,11 @@ cargo xtask fmu
 cargo clippy --workspace --all-targets -- -D warnings
 # --include-ignored: the fmpy cross-checks in sim's tests need the venv's python on PATH.
 PATH="$PWD/.venv/bin:$PATH" cargo test --workspace -- --include-ignored
-.venv/bin/pytest -q tests
-# The release binary (what ./run.sh runs) needs nothing from the checkout: copied with the FMU to an empty
-# folder outside it, it simulates a gait there (the ERS-7 URDF is built in).
+# The release binary: what ./run.sh runs, and what the pytest suite drives (crawl.ssp against simulate --ssp).
 cargo build --release -p optimizer
+.venv/bin/pytest -q tests
+# The release binary needs nothing from the checkout: copied with the FMU to an empty folder outside it, it
+# simulates a gait there (the ERS-7 URDF is built in).
 reloc=$(mktemp -d)
 trap 'rm -rf "$reloc"' EXIT
 cp target/release/optimizer target/fmu/cpg.fmu "$reloc/"

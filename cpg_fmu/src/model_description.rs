@@ -31,6 +31,7 @@ pub const INFO: ModelInfo<Quantity> = ModelInfo {
     can_get_and_set_state: true,
     can_serialize_state: true,
     max_steps_parameter: "max_internal_steps",
+    outputs_depend_on_inputs: true,
 };
 
 /// The GUID: a hash of the whole model description (see [`fmi_export::model_description::guid`]).

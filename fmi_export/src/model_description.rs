@@ -179,7 +179,12 @@ fn render<Q>(info: &ModelInfo<Q>, guid: &str) -> String {
         }
         let _ = writeln!(w, "    <{section}>");
         for i in &outputs {
-            let _ = writeln!(w, r#"      <Unknown index="{i}"/>"#);
+            let deps = if section == "Outputs" && !info.outputs_depend_on_inputs {
+                r#" dependencies="""#
+            } else {
+                ""
+            };
+            let _ = writeln!(w, r#"      <Unknown index="{i}"{deps}/>"#);
         }
         let _ = writeln!(w, "    </{section}>");
     }

@@ -174,6 +174,11 @@ pub struct ModelInfo<Q: 'static> {
     /// Name of the fixed Real parameter that bounds the internal steps of one `fmi2DoStep` (see
     /// [`crate::Model::internal_steps`]).
     pub max_steps_parameter: &'static str,
+    /// Whether an output may change with an input within the same communication point (direct
+    /// feedthrough). When false, `ModelStructure/Outputs` says `dependencies=""` for every output, so a
+    /// master may close a loop through this FMU without an algebraic loop (a plant whose outputs are
+    /// its state, say). When true nothing is declared, which by FMI 2.0 means "depends on every input".
+    pub outputs_depend_on_inputs: bool,
 }
 
 impl<Q> ModelInfo<Q> {

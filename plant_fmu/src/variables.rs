@@ -277,6 +277,7 @@ pub const INFO: ModelInfo<Quantity> = ModelInfo {
     can_get_and_set_state: false,
     can_serialize_state: false,
     max_steps_parameter: "max_internal_steps",
+    outputs_depend_on_inputs: false,
 };
 
 /// The variable of a quantity (every quantity has one row).
