@@ -268,8 +268,8 @@ impl Checkpoint {
         Ok(c)
     }
 
-    /// What the checkpoint holds, for people: "1 of 2 runs finished; repair run 1 saved after generation
-    /// 12 of 50".
+    /// What the checkpoint holds, for people: "1 of 2 run(s) finished; repair run 1 saved with 12 of 50
+    /// generations done".
     pub fn describe(&self) -> String {
         let s = &self.settings;
         let mut text = format!(
@@ -279,7 +279,7 @@ impl Checkpoint {
         );
         if let Some(c) = &self.current {
             text.push_str(&format!(
-                "; {} run {} saved after generation {} of {}",
+                "; {} run {} saved with {} of {} generations done",
                 method_name(c.method),
                 c.run + 1,
                 c.state.completed_generations,

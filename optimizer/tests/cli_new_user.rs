@@ -537,7 +537,7 @@ fn ctrl_c_saves_and_prints_the_resume_command() {
     // What was saved, exactly, and the command that continues.
     assert!(
         err.contains(&format!(
-            "interrupted; saved in {o}/checkpoint.json: 0 of 1 run(s) finished; tournament run 1 saved after generation {done} of 200"
+            "interrupted; saved in {o}/checkpoint.json: 0 of 1 run(s) finished; tournament run 1 saved with {done} of 200 generations done"
         )),
         "{err}"
     );
