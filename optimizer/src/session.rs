@@ -352,14 +352,16 @@ impl RunControl {
         self.stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst))
     }
 
-    /// Saves the checkpoint and records what it holds.
-    fn save(&self, ck: &Checkpoint, dir: &Path) -> Result<()> {
-        let _held = self.saved.as_ref().map(|m| m.lock());
+    /// Saves the checkpoint, records what it holds, and writes the result files `then` writes, all while
+    /// holding [`RunControl::saved`], so an immediate stop never leaves a file half written.
+    fn save(&self, ck: &Checkpoint, dir: &Path, then: impl FnOnce() -> Result<()>) -> Result<()> {
+        let held = self.saved.as_ref().map(|m| m.lock());
         ck.save(dir)?;
-        if let Some(Ok(mut text)) = _held {
+        if let Some(Ok(mut text)) = held {
             *text = ck.describe();
+            return then();
         }
-        Ok(())
+        then()
     }
 }
 
@@ -513,7 +515,7 @@ pub fn run(dir: &Path, mut ck: Checkpoint, ev: &GaitEvaluator, ctl: &RunControl)
         ck.hand_tuned = Some(gait_summary(ev, &hand).context("simulating the hand-tuned gait")?);
         eta.add_time(t0.elapsed().as_secs_f64(), ev.simulated_seconds() - sim0);
         ck.progress = Some(eta.clone());
-        ctl.save(&ck, dir)?;
+        ctl.save(&ck, dir, || Ok(()))?;
     }
     let pb = if ctl.progress {
         ProgressBar::new(total)
@@ -622,8 +624,9 @@ pub fn run(dir: &Path, mut ck: Checkpoint, ev: &GaitEvaluator, ctl: &RunControl)
                     elapsed_s: elapsed,
                 });
                 ck.progress = Some(eta.clone());
-                ctl.save(&ck, dir)?;
-                report::write_generations_csv(&dir.join("generations.csv"), &ck.all_runs())?;
+                ctl.save(&ck, dir, || {
+                    report::write_generations_csv(&dir.join("generations.csv"), &ck.all_runs())
+                })?;
             }
             let result = ga.result();
             let t0 = Instant::now();
@@ -651,8 +654,7 @@ pub fn run(dir: &Path, mut ck: Checkpoint, ev: &GaitEvaluator, ctl: &RunControl)
                 best,
             });
             ck.progress = Some(eta.clone());
-            ctl.save(&ck, dir)?;
-            write_results(dir, &ck, ev)?;
+            ctl.save(&ck, dir, || write_results(dir, &ck, ev).map(|_| ()))?;
             wrote_results = true;
         }
     }

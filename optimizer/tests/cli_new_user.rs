@@ -583,3 +583,69 @@ fn the_binary_runs_from_a_folder_outside_the_checkout() {
     let stdout = text(&out.stdout);
     assert!(num(value(&stdout, "velocity")).is_finite(), "{stdout}");
 }
+
+#[test]
+fn a_second_ctrl_c_stops_at_once_and_keeps_the_saved_checkpoint() {
+    let dir = scratch("sigint_twice");
+    let out_dir = dir.join("out");
+    let o = out_dir.to_str().unwrap();
+    let fmu = cpg_fmu();
+    // Generations of 24 gaits x 2 s: long enough that the second Ctrl-C arrives mid-generation.
+    let child = Command::new(BIN)
+        .args([
+            "--fmu",
+            fmu.to_str().unwrap(),
+            "--engine",
+            "tree",
+            "--population",
+            "24",
+            "--generations",
+            "50",
+            "--duration",
+            "2",
+            "--out",
+            o,
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    while !out_dir.join("checkpoint.json").exists() {
+        assert!(t0.elapsed() < Duration::from_secs(180), "no checkpoint");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let saved = Checkpoint::load(&out_dir).unwrap();
+    let done = saved.current.as_ref().unwrap().state.completed_generations;
+    let int = || {
+        let ok = Command::new("kill")
+            .args(["-INT", &child.id().to_string()])
+            .status()
+            .unwrap()
+            .success();
+        assert!(ok);
+    };
+    int();
+    std::thread::sleep(Duration::from_millis(300));
+    int();
+    let out = child.wait_with_output().unwrap();
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(err.contains("press Ctrl-C again to stop now"), "{err}");
+    assert!(
+        err.contains(&format!("continue with:  {BIN} --resume {o}")),
+        "{err}"
+    );
+    // The checkpoint on disk is whole and is the one the message describes.
+    let ck = Checkpoint::load(&out_dir).unwrap();
+    let now = ck.current.as_ref().unwrap().state.completed_generations;
+    assert!(now == done || now == done + 1, "{done} -> {now}");
+    // The second press stopped it at once (a generation takes about 25 s here), with the same account.
+    assert!(
+        err.contains(&format!(
+            "stopped at once (the generation in progress is lost); saved in {o}/checkpoint.json: 0 of 1 run(s) finished; tournament run 1 saved with {now} of 50 generations done"
+        )),
+        "{err}"
+    );
+}

@@ -50,6 +50,7 @@ fn shell_quote(word: &str) -> String {
 fn install_ctrl_c(dir: &Path, stop: Arc<AtomicBool>, saved: Arc<Mutex<String>>) -> Result<()> {
     let presses = AtomicUsize::new(0);
     let resume = resume_command(dir);
+    let checkpoint = dir.join("checkpoint.json").display().to_string();
     ctrlc::set_handler(move || {
         if presses.fetch_add(1, Ordering::SeqCst) == 0 {
             stop.store(true, Ordering::SeqCst);
@@ -59,7 +60,9 @@ fn install_ctrl_c(dir: &Path, stop: Arc<AtomicBool>, saved: Arc<Mutex<String>>) 
         } else {
             // Waits for a save in progress, so the checkpoint described is the one on disk.
             let text = saved.lock().map(|t| t.clone()).unwrap_or_default();
-            eprintln!("\ninterrupted; saved: {text}\ncontinue with:  {resume}");
+            eprintln!(
+                "\nstopped at once (the generation in progress is lost); saved in {checkpoint}: {text}\ncontinue with:  {resume}"
+            );
             std::process::exit(i32::from(INTERRUPTED));
         }
     })
