@@ -274,8 +274,8 @@ impl Checkpoint {
         Ok(c)
     }
 
-    /// What the checkpoint holds, for people: "1 of 2 runs finished; repair run 1 saved after generation
-    /// 12 of 50".
+    /// What the checkpoint holds, for people: "1 of 2 run(s) finished; repair run 1 saved with 12 of 50
+    /// generations done".
     pub fn describe(&self) -> String {
         let s = &self.settings;
         let mut text = format!(
@@ -285,7 +285,7 @@ impl Checkpoint {
         );
         if let Some(c) = &self.current {
             text.push_str(&format!(
-                "; {} run {} saved after generation {} of {}",
+                "; {} run {} saved with {} of {} generations done",
                 method_name(c.method),
                 c.run + 1,
                 c.state.completed_generations,
@@ -358,14 +358,16 @@ impl RunControl {
         self.stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst))
     }
 
-    /// Saves the checkpoint and records what it holds.
-    fn save(&self, ck: &Checkpoint, dir: &Path) -> Result<()> {
-        let _held = self.saved.as_ref().map(|m| m.lock());
+    /// Saves the checkpoint, records what it holds, and writes the result files `then` writes, all while
+    /// holding [`RunControl::saved`], so an immediate stop never leaves a file half written.
+    fn save(&self, ck: &Checkpoint, dir: &Path, then: impl FnOnce() -> Result<()>) -> Result<()> {
+        let held = self.saved.as_ref().map(|m| m.lock());
         ck.save(dir)?;
-        if let Some(Ok(mut text)) = _held {
+        if let Some(Ok(mut text)) = held {
             *text = ck.describe();
+            return then();
         }
-        Ok(())
+        then()
     }
 }
 
@@ -522,7 +524,7 @@ pub fn run(dir: &Path, mut ck: Checkpoint, ev: &dyn GaitBackend, ctl: &RunContro
         ck.hand_tuned = Some(gait_summary(ev, &hand).context("simulating the hand-tuned gait")?);
         eta.add_time(t0.elapsed().as_secs_f64(), ev.simulated_seconds() - sim0);
         ck.progress = Some(eta.clone());
-        ctl.save(&ck, dir)?;
+        ctl.save(&ck, dir, || Ok(()))?;
     }
     let pb = if ctl.progress {
         ProgressBar::new(total)
@@ -631,8 +633,9 @@ pub fn run(dir: &Path, mut ck: Checkpoint, ev: &dyn GaitBackend, ctl: &RunContro
                     elapsed_s: elapsed,
                 });
                 ck.progress = Some(eta.clone());
-                ctl.save(&ck, dir)?;
-                report::write_generations_csv(&dir.join("generations.csv"), &ck.all_runs())?;
+                ctl.save(&ck, dir, || {
+                    report::write_generations_csv(&dir.join("generations.csv"), &ck.all_runs())
+                })?;
             }
             let result = ga.result();
             let t0 = Instant::now();
@@ -660,8 +663,7 @@ pub fn run(dir: &Path, mut ck: Checkpoint, ev: &dyn GaitBackend, ctl: &RunContro
                 best,
             });
             ck.progress = Some(eta.clone());
-            ctl.save(&ck, dir)?;
-            write_results(dir, &ck, ev)?;
+            ctl.save(&ck, dir, || write_results(dir, &ck, ev).map(|_| ()))?;
             wrote_results = true;
         }
     }
