@@ -13,10 +13,11 @@ cargo clippy -p optimizer --features mpi --all-targets -- -D warnings
 PATH="$PWD/.venv/bin:$PATH" cargo test --workspace -- --include-ignored
 # The optimizer on MPI (feature `mpi`): its protocol's unit tests and the mpirun sessions of cli_mpi.rs.
 cargo test -p optimizer --features mpi --lib --test cli_mpi
-.venv/bin/pytest -q tests
-# The release binary (what ./run.sh runs) needs nothing from the checkout: copied with the FMU to an empty
-# folder outside it, it simulates a gait there (the ERS-7 URDF is built in).
+# The release binary: what ./run.sh runs, and what the pytest suite drives (crawl.ssp against simulate --ssp).
 cargo build --release -p optimizer
+.venv/bin/pytest -q tests
+# The release binary needs nothing from the checkout: copied with the FMU to an empty folder outside it, it
+# simulates a gait there (the ERS-7 URDF is built in).
 reloc=$(mktemp -d)
 trap 'rm -rf "$reloc"' EXIT
 cp target/release/optimizer target/fmu/cpg.fmu "$reloc/"

@@ -8,7 +8,8 @@
 //! - `checkpoint.json` and `runs/METHOD-RUN.json`: everything needed to continue (`--resume DIR`), written
 //!   atomically after every generation, so a Ctrl-C or a kill loses at most the generations in progress
 //!   (see [`Checkpoint`]);
-//! - `generations.csv`, `summary.md`, `fitness.svg`, `best.json`, `best.fmu` (rewritten as runs finish).
+//! - `generations.csv`, `summary.md`, `fitness.svg`, `best.json`, `best.fmu` (and with `--ssp` `best.ssp`;
+//!   rewritten as runs finish).
 
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -21,7 +22,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 use sim::plant::UrdfSource;
 
-use crate::evaluate::{GaitEvaluator, Workers, fitness_inputs};
+use crate::backend::GaitBackend;
+use crate::evaluate::{Workers, fitness_inputs};
 use crate::ga::{ConstraintHandling, EvalError, Evaluator, Ga, GaConfig, GaState};
 use crate::gait::{Fitness, GaitProblem, PARAMETERS};
 use crate::progress::{EtaEstimator, duration_text, median};
@@ -55,6 +57,10 @@ pub struct Settings {
     /// The physics engine of the plant (sessions from before the choice existed used Rapier).
     #[serde(default)]
     pub engine: PlantEngine,
+    /// Evaluate through this SSP system (`--ssp`) instead of `fmu` on the in-process plant; `fmu` then
+    /// holds the same path.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ssp: Option<PathBuf>,
     /// The robot (`--urdf FILE`), kept whole in the session so a resume does not need the file;
     /// `None` is the built-in ERS-7 model.
     #[serde(default)]
@@ -260,8 +266,8 @@ impl Checkpoint {
         }
     }
 
-    /// What the checkpoint holds, for people: "1 of 2 runs finished; repair run 1 saved after generation
-    /// 12 of 50".
+    /// What the checkpoint holds, for people: "1 of 2 run(s) finished; repair run 1 saved with 12 of 50
+    /// generations done".
     pub fn describe(&self) -> String {
         let s = &self.settings;
         let mut text = format!(
@@ -271,7 +277,7 @@ impl Checkpoint {
         );
         for c in &self.current {
             text.push_str(&format!(
-                "; {} run {} saved after generation {} of {}",
+                "; {} run {} saved with {} of {} generations done",
                 method_name(c.method),
                 c.run + 1,
                 c.state.completed_generations,
@@ -458,11 +464,9 @@ pub fn parallel_runs(workers: usize, population: usize) -> usize {
 }
 
 /// Metrics of a chromosome as the report shows them.
-pub fn gait_summary(ev: &GaitEvaluator, x: &[f64]) -> Result<GaitSummary> {
+pub fn gait_summary(ev: &dyn GaitBackend, x: &[f64]) -> Result<GaitSummary> {
     let m = ev.simulate(x)?;
-    let fitness = ev
-        .fitness()
-        .of(&fitness_inputs(&m, ev.master_config().duration));
+    let fitness = ev.fitness().of(&fitness_inputs(&m, ev.duration()));
     Ok(GaitSummary {
         velocity: m.velocity,
         vibration: m.vibration,
@@ -500,8 +504,9 @@ fn header(s: &Settings, workers: &str) -> String {
         )
     };
     format!(
-        "FMU `{}`; robot {robot}; methods {}; {} run(s) of population {} x {} generations; {} s evaluations; seed {}; \
+        "{} `{}`; robot {robot}; methods {}; {} run(s) of population {} x {} generations; {} s evaluations; seed {}; \
          seed gait {}{plant}{engine}; {workers}.\n\n{fitness}",
+        if s.ssp.is_some() { "SSP system" } else { "FMU" },
         s.fmu.display(),
         s.methods_label(),
         s.runs,
@@ -513,8 +518,14 @@ fn header(s: &Settings, workers: &str) -> String {
     )
 }
 
-/// Writes every result file from the checkpoint; `workers` says how the work was spread ("2 thread(s)").
-pub fn write_results(dir: &Path, ck: &Checkpoint, workers: &str) -> Result<Option<BestGait>> {
+/// Writes every result file from the checkpoint (the best-parameter files through `ev`); `workers` says
+/// how the work was spread ("2 thread(s)").
+pub fn write_results(
+    dir: &Path,
+    ck: &Checkpoint,
+    ev: &dyn GaitBackend,
+    workers: &str,
+) -> Result<Option<BestGait>> {
     let runs = ck.all_runs();
     report::write_generations_csv(&dir.join("generations.csv"), &runs)?;
     let md = report::summary_markdown(
@@ -553,7 +564,7 @@ pub fn write_results(dir: &Path, ck: &Checkpoint, workers: &str) -> Result<Optio
         "best gait of {} run {} (fitness {:.6}, seed {})",
         best.method, best.run, best.fitness, best.seed
     );
-    crate::best_fmu::write_best_fmu(&ck.settings.fmu, &dir.join("best.fmu"), &params, &note)?;
+    ev.write_best(dir, &params, &note)?;
     Ok(Some(best))
 }
 
@@ -563,7 +574,7 @@ struct Shared<'a> {
     settings: Settings,
     problem: GaitProblem,
     hand: Vec<f64>,
-    ev: &'a GaitEvaluator,
+    ev: &'a dyn GaitBackend,
     workers: &'a dyn Workers,
     ck: Mutex<Checkpoint>,
     /// The runs still to start, in the session's order.
@@ -663,7 +674,7 @@ enum RunEnd {
 pub fn run(
     dir: &Path,
     mut ck: Checkpoint,
-    ev: &GaitEvaluator,
+    ev: &dyn GaitBackend,
     workers: &dyn Workers,
     ctl: &RunControl,
 ) -> Result<bool> {
@@ -785,7 +796,7 @@ pub fn run(
     }
     if nothing_to_do {
         // Resuming a finished session: nothing ran, so (re)write the files from the checkpoint.
-        write_results(dir, &ck, &workers.describe())?;
+        write_results(dir, &ck, ev, &workers.describe())?;
     }
     Ok(true)
 }
@@ -933,11 +944,11 @@ fn run_one(sh: &Shared, method: ConstraintHandling, run: usize) -> Result<RunEnd
                 ck.sort();
             }
         }
-        if let Some(Ok(mut text)) = saved {
-            *text = ck.describe();
-        }
         if sh.csv_every_generation {
             report::write_generations_csv(&sh.dir.join("generations.csv"), &ck.all_runs())?;
+        }
+        if let Some(Ok(mut text)) = saved {
+            *text = ck.describe();
         }
         drop(ck);
         let mut serial = sh.serial.lock().expect("not poisoned");
@@ -974,10 +985,13 @@ fn run_one(sh: &Shared, method: ConstraintHandling, run: usize) -> Result<RunEnd
         clock.add_time_since_tick(sh.workers);
         ck.progress = Some(clock.eta.clone());
     }
-    save_described(sh.ctl, &ck, || ck.save_main(sh.dir))?;
+    // The result files too while the save lock is held, so an immediate stop never leaves one half written.
+    save_described(sh.ctl, &ck, || {
+        ck.save_main(sh.dir)?;
+        write_results(sh.dir, &ck, sh.ev, &sh.workers.describe()).map(|_| ())
+    })?;
     // Finished runs live in checkpoint.json; a run file left behind by a kill here is ignored on resume.
     let _ = fs::remove_file(run_file(sh.dir, method, run));
-    write_results(sh.dir, &ck, &sh.workers.describe())?;
     Ok(RunEnd::Finished)
 }
 

@@ -7,7 +7,7 @@ use anyhow::Result;
 use optimizer::ga::GaConfig;
 use optimizer::session::{self, Checkpoint, RunControl, Settings, method_name};
 
-use super::{PlantSetup, evaluator, read_urdf};
+use super::{PlantSetup, backend, read_urdf};
 use crate::cli::{BenchArgs, check_duration};
 
 /// Times one run per method and prints the wall times.
@@ -21,7 +21,15 @@ pub fn run(a: BenchArgs) -> Result<()> {
         engine: a.plant.engine,
         urdf: urdf.as_ref(),
     };
-    let ev = evaluator(&a.fmu, a.duration, a.threads, &[], &plant, fitness)?;
+    let ev = backend(
+        a.fmu.as_deref(),
+        a.ssp.as_deref(),
+        a.duration,
+        a.threads,
+        &[],
+        &plant,
+        fitness,
+    )?;
     println!(
         "GA bench: population {} x {} generations, {} s evaluations, {} thread(s)",
         a.population,
@@ -32,7 +40,8 @@ pub fn run(a: BenchArgs) -> Result<()> {
     for method in a.method.methods() {
         let dir = tempfile::tempdir()?;
         let ck = Checkpoint::new(Settings {
-            fmu: a.fmu.clone(),
+            fmu: a.ssp.clone().or(a.fmu.clone()).unwrap_or_default(),
+            ssp: a.ssp.clone(),
             methods: vec![method],
             runs: 1,
             ga: GaConfig {
@@ -57,7 +66,13 @@ pub fn run(a: BenchArgs) -> Result<()> {
         });
         let sims0 = ev.simulations();
         let t0 = Instant::now();
-        session::run(dir.path(), ck, &ev, &ev, &RunControl::default())?;
+        session::run(
+            dir.path(),
+            ck,
+            ev.as_ref(),
+            ev.as_ref(),
+            &RunControl::default(),
+        )?;
         let wall = t0.elapsed().as_secs_f64();
         let sims = ev.simulations() - sims0;
         println!(

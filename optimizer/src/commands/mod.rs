@@ -6,11 +6,14 @@ pub mod simulate;
 
 use std::path::Path;
 
-use anyhow::Result;
+use anyhow::{Result, bail};
 
+use optimizer::backend::GaitBackend;
 use optimizer::evaluate::{EvalSetup, GaitEvaluator};
 use optimizer::gait::Fitness;
 use optimizer::session::{PlantEngine, UrdfFile};
+use optimizer::ssp_eval::{SspEvaluator, SspSetup};
+use sim::ssp::Exchange;
 
 /// The plant a command simulates.
 pub struct PlantSetup<'a> {
@@ -51,4 +54,60 @@ pub fn evaluator(
 /// Reads `--urdf FILE` if given.
 pub fn read_urdf(path: Option<&Path>) -> Result<Option<UrdfFile>> {
     path.map(UrdfFile::read).transpose()
+}
+
+/// The GA's evaluator for an SSP system (`--ssp`); `setup.engine` is replaced by the plant options'.
+pub fn ssp_evaluator(
+    setup: SspSetup,
+    plant: &PlantSetup,
+    fitness: Fitness,
+    threads: usize,
+) -> Result<SspEvaluator> {
+    if plant.rigid_abductors || plant.per_leg_multibodies || plant.urdf.is_some() {
+        bail!(
+            "--rigid-abductors, --per-leg-multibodies and --urdf change the in-process plant; with --ssp the plant is the system's FMU (set its parameters with --set COMPONENT.NAME=VALUE)"
+        );
+    }
+    SspEvaluator::new(
+        &SspSetup {
+            engine: plant.engine,
+            ..setup
+        },
+        fitness,
+        threads,
+    )
+}
+
+/// The evaluator of a command: the SSP system when given (Jacobi, the FMUs' step), else the FMU on the
+/// in-process plant.
+pub fn backend(
+    fmu: Option<&Path>,
+    ssp: Option<&Path>,
+    duration: f64,
+    threads: usize,
+    fixed: &[(String, f64)],
+    plant: &PlantSetup,
+    fitness: Fitness,
+) -> Result<Box<dyn GaitBackend>> {
+    match (ssp, fmu) {
+        (Some(ssp), _) => {
+            let fixed: Vec<(String, String)> = fixed
+                .iter()
+                .map(|(k, v)| (k.clone(), format!("{v}")))
+                .collect();
+            let setup = SspSetup {
+                ssp: ssp.to_path_buf(),
+                duration,
+                fixed,
+                engine: plant.engine,
+                step: None,
+                exchange: Exchange::Jacobi,
+            };
+            Ok(Box::new(ssp_evaluator(setup, plant, fitness, threads)?))
+        }
+        (None, Some(fmu)) => Ok(Box::new(evaluator(
+            fmu, duration, threads, fixed, plant, fitness,
+        )?)),
+        (None, None) => bail!("give the FMU with --fmu FILE or the system with --ssp FILE"),
+    }
 }

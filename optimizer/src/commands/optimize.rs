@@ -9,12 +9,13 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 
-use optimizer::evaluate::{GaitEvaluator, Workers};
+use optimizer::backend::GaitBackend;
+use optimizer::evaluate::Workers;
 use optimizer::ga::{GaConfig, Survival};
 use optimizer::gait::PARAMETERS;
 use optimizer::session::{self, Checkpoint, RunControl, Settings};
 
-use super::{PlantSetup, evaluator, read_urdf};
+use super::{PlantSetup, backend, read_urdf};
 use crate::cli::{OptimizeArgs, SurvivalArg, check_duration, parse_assignments};
 
 /// Exit status of a session stopped by Ctrl-C (128 + SIGINT, as shells report it).
@@ -51,6 +52,7 @@ fn shell_quote(word: &str) -> String {
 fn install_ctrl_c(dir: &Path, stop: Arc<AtomicBool>, saved: Arc<Mutex<String>>) -> Result<()> {
     let presses = AtomicUsize::new(0);
     let resume = resume_command(dir);
+    let checkpoint = dir.join("checkpoint.json").display().to_string();
     ctrlc::set_handler(move || {
         if presses.fetch_add(1, Ordering::SeqCst) == 0 {
             stop.store(true, Ordering::SeqCst);
@@ -60,7 +62,9 @@ fn install_ctrl_c(dir: &Path, stop: Arc<AtomicBool>, saved: Arc<Mutex<String>>) 
         } else {
             // Waits for a save in progress, so the checkpoint described is the one on disk.
             let text = saved.lock().map(|t| t.clone()).unwrap_or_default();
-            eprintln!("\ninterrupted; saved: {text}\ncontinue with:  {resume}");
+            eprintln!(
+                "\nstopped at once (the generation in progress is lost); saved in {checkpoint}: {text}\ncontinue with:  {resume}"
+            );
             std::process::exit(i32::from(INTERRUPTED));
         }
     })
@@ -76,7 +80,7 @@ pub fn run(a: OptimizeArgs) -> Result<ExitCode> {
         return run_mpi(a);
     }
     let (dir, ck, ev) = prepare(&a)?;
-    execute(&a, &dir, ck, &ev, &ev)
+    execute(&a, &dir, ck, ev.as_ref(), ev.as_ref())
 }
 
 /// `--mpi` on a build without MPI.
@@ -114,13 +118,24 @@ fn run_mpi(a: OptimizeArgs) -> Result<ExitCode> {
                 .unwrap_or_else(|| "optimizer".into())
         );
         let (dir, ck, ev) = prepare(&a)?;
-        return execute(&a, &dir, ck, &ev, &ev);
+        return execute(&a, &dir, ck, ev.as_ref(), ev.as_ref());
     }
     if mpi.rank() != 0 {
         mpi.serve(a.threads)?;
         return Ok(ExitCode::SUCCESS);
     }
-    let (dir, ck, ev) = match prepare(&a) {
+    let prepared = prepare(&a).and_then(|(dir, ck, ev)| {
+        if ck.settings.ssp.is_some() {
+            bail!(
+                "--mpi does not take an SSP system yet (--ssp): optimize the FMU with --fmu, or drop --mpi"
+            );
+        }
+        // Rank 0's own evaluator (the same settings the worker ranks get).
+        drop(ev);
+        let local = EvalSetup::of(&ck.settings).build(a.threads)?;
+        Ok((dir, ck, local))
+    });
+    let (dir, ck, ev) = match prepared {
         Ok(p) => p,
         Err(e) => {
             mpi.stop_workers();
@@ -145,7 +160,7 @@ fn run_mpi(a: OptimizeArgs) -> Result<ExitCode> {
 }
 
 /// The session's folder and checkpoint (new, or read for `--resume`) and rank 0's evaluator.
-fn prepare(a: &OptimizeArgs) -> Result<(PathBuf, Checkpoint, GaitEvaluator)> {
+fn prepare(a: &OptimizeArgs) -> Result<(PathBuf, Checkpoint, Box<dyn GaitBackend>)> {
     let (dir, ck) = if let Some(dir) = &a.resume {
         if a.plant.urdf.is_some() || a.fitness.any() {
             bail!(
@@ -155,14 +170,21 @@ fn prepare(a: &OptimizeArgs) -> Result<(PathBuf, Checkpoint, GaitEvaluator)> {
         let mut ck = Checkpoint::load(dir)?;
         if let Some(f) = &a.fmu {
             ck.settings.fmu = f.clone();
+            ck.settings.ssp = None;
+        }
+        if let Some(f) = &a.ssp {
+            ck.settings.fmu = f.clone();
+            ck.settings.ssp = Some(f.clone());
         }
         if let Some(runs) = a.runs {
             ck.set_runs(runs)?;
         }
         (dir.clone(), ck)
     } else {
-        let Some(fmu) = a.fmu.clone() else {
-            bail!("give the FMU to optimize with --fmu FILE (build ours with `cargo xtask fmu`)");
+        let Some(fmu) = a.ssp.clone().or(a.fmu.clone()) else {
+            bail!(
+                "give the FMU to optimize with --fmu FILE, or a system with --ssp FILE (build ours with `cargo xtask fmu`: target/fmu/cpg.fmu, target/fmu/crawl.ssp)"
+            );
         };
         let runs = a.runs.unwrap_or(1);
         if runs == 0 {
@@ -214,12 +236,14 @@ fn prepare(a: &OptimizeArgs) -> Result<(PathBuf, Checkpoint, GaitEvaluator)> {
                 engine: a.plant.engine,
                 urdf,
                 fitness,
+                ssp: a.ssp.clone(),
             }),
         )
     };
     let mut ck = ck;
-    let ev = evaluator(
-        &ck.settings.fmu,
+    let ev = backend(
+        Some(&ck.settings.fmu),
+        ck.settings.ssp.as_deref(),
         ck.settings.duration,
         a.threads,
         &ck.settings.fixed,
@@ -270,7 +294,7 @@ fn execute(
     a: &OptimizeArgs,
     dir: &Path,
     ck: Checkpoint,
-    ev: &GaitEvaluator,
+    ev: &dyn GaitBackend,
     workers: &dyn Workers,
 ) -> Result<ExitCode> {
     let s = &ck.settings;
