@@ -586,6 +586,8 @@ struct Shared<'a> {
     stop: AtomicBool,
     /// Rewrite generations.csv after every generation (one run at a time, as the files were always written).
     csv_every_generation: bool,
+    /// `checkpoint.json` exists (a run file alone is not a checkpoint).
+    main_saved: AtomicBool,
     pb: ProgressBar,
     serial: Mutex<SerialTime>,
     clock: Mutex<Clock>,
@@ -705,15 +707,20 @@ pub fn run(
         e
     });
     eta.set_total_generations(total);
+    // A resumed session's settings may have changed (--runs, --fmu) and a version-1 checkpoint becomes
+    // version 2: save now. A new session's checkpoint appears with its first result (as it always did).
+    let mut save_now = dir.join(CHECKPOINT).exists();
     if s.seed_gait && ck.hand_tuned.is_none() {
         let t0 = Instant::now();
         let sim0 = ev.simulated_seconds();
         ck.hand_tuned = Some(gait_summary(ev, &hand).context("simulating the hand-tuned gait")?);
         eta.add_time(t0.elapsed().as_secs_f64(), ev.simulated_seconds() - sim0);
+        save_now = true;
     }
     ck.progress = Some(eta.clone());
-    // The settings may have changed (--runs, --fmu) and a version-1 checkpoint becomes version 2.
-    save_described(ctl, &ck, || ck.save(dir))?;
+    if save_now {
+        save_described(ctl, &ck, || ck.save(dir))?;
+    }
     let pb = if ctl.progress {
         ProgressBar::new(total)
     } else {
@@ -749,6 +756,7 @@ pub fn run(
         halt_after: ctl.halt_after,
         stop: AtomicBool::new(false),
         csv_every_generation: threads == 1,
+        main_saved: AtomicBool::new(save_now),
         pb,
         serial: Mutex::new(SerialTime::default()),
         clock: Mutex::new(Clock {
@@ -933,6 +941,9 @@ fn run_one(sh: &Shared, method: ConstraintHandling, run: usize) -> Result<RunEnd
         let saved = sh.ctl.saved.as_ref().map(|m| m.lock());
         // This run's own file: no other run waits for the write (only for the lock to update the list).
         save_run(sh.dir, &current)?;
+        if !sh.main_saved.swap(true, Ordering::SeqCst) {
+            ck.save_main(sh.dir)?;
+        }
         match ck
             .current
             .iter_mut()
