@@ -20,6 +20,9 @@ pub const JOINT_OUTPUTS: [&str; 8] = [
     "hip_FL", "hip_FR", "hip_HL", "hip_HR", "knee_FL", "knee_FR", "knee_HL", "knee_HR",
 ];
 
+/// The CPG's optional Boolean outputs saying which legs it commands in stance, legs in [`LEGS`] order.
+pub const STANCE_OUTPUTS: [&str; 4] = ["stance_FL", "stance_FR", "stance_HL", "stance_HR"];
+
 /// Everything that can stop an evaluation.
 #[derive(Debug, thiserror::Error)]
 pub enum MasterError {
@@ -100,6 +103,8 @@ pub struct CpgPorts {
     pub vrs: [u32; 8],
     /// `rad = factor * value + offset` per output.
     pub to_rad: [(f64, f64); 8],
+    /// Value references of [`STANCE_OUTPUTS`] when the FMU has all four as Boolean outputs.
+    pub stance_vrs: Option<[u32; 4]>,
 }
 
 impl CpgPorts {
@@ -140,7 +145,21 @@ impl CpgPorts {
             vrs[i] = var.value_reference;
             to_rad[i] = md.si_factor(var)?;
         }
-        Ok(CpgPorts { vrs, to_rad })
+        let mut stance = [0; 4];
+        let mut has_stance = true;
+        for (i, name) in STANCE_OUTPUTS.iter().enumerate() {
+            match md.variable(name) {
+                Some(v) if v.var_type == VariableType::Boolean && v.causality == Causality::Output => {
+                    stance[i] = v.value_reference
+                }
+                _ => has_stance = false,
+            }
+        }
+        Ok(CpgPorts {
+            vrs,
+            to_rad,
+            stance_vrs: has_stance.then_some(stance),
+        })
     }
 }
 
@@ -228,7 +247,7 @@ impl Default for MasterConfig {
 }
 
 /// What the master sees at each 1 ms step, for trajectory recording (see [`CoSimulation::evaluate_observed`]).
-#[derive(Debug, Clone, Copy)]
+#[derive(Clone, Copy)]
 pub struct Frame<'a> {
     /// Time at the start of the step (s).
     pub time: f64,
@@ -238,6 +257,23 @@ pub struct Frame<'a> {
     pub sensors: &'a Sensors,
     /// Measured joint angles before the step (rad).
     pub angles: &'a JointTargets,
+    /// The CPG's commanded stance per leg at this time (its Boolean outputs [`STANCE_OUTPUTS`]),
+    /// `None` if the FMU has no such outputs.
+    pub stance: Option<&'a [bool; 4]>,
+    /// The plant, for further read-outs (e.g. [`Plant::link_poses`]).
+    pub plant: &'a Plant,
+}
+
+impl std::fmt::Debug for Frame<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Frame")
+            .field("time", &self.time)
+            .field("targets", self.targets)
+            .field("sensors", self.sensors)
+            .field("angles", self.angles)
+            .field("stance", &self.stance)
+            .finish_non_exhaustive()
+    }
 }
 
 /// One CPG FMU instance and one plant, evaluated together.
@@ -248,6 +284,7 @@ pub struct CoSimulation {
     config: MasterConfig,
     recorder: MetricsRecorder,
     outputs: [f64; 8],
+    stance: [bool; 4],
 }
 
 impl CoSimulation {
@@ -273,6 +310,7 @@ impl CoSimulation {
             recorder: MetricsRecorder::new(config.metrics),
             config,
             outputs: [0.0; 8],
+            stance: [false; 4],
         })
     }
 
@@ -363,12 +401,22 @@ impl CoSimulation {
             }
             self.read_targets(t, &mut targets)?;
             if let Some(obs) = observer.as_deref_mut() {
+                // The stance outputs are read only for an observer: evaluations do not need them.
+                let stance = match self.ports.stance_vrs {
+                    Some(vrs) => {
+                        self.instance.get_boolean(&vrs, &mut self.stance)?;
+                        Some(&self.stance)
+                    }
+                    None => None,
+                };
                 let (sensors, angles) = (self.plant.sense(), self.plant.joint_angles());
                 obs(&Frame {
                     time: t,
                     targets: &targets,
                     sensors: &sensors,
                     angles: &angles,
+                    stance,
+                    plant: &self.plant,
                 });
             }
             self.plant.set_targets(&targets)?;

@@ -159,6 +159,18 @@ pub enum PlantError {
         /// The value given.
         value: f64,
     },
+    /// A caller-provided buffer has the wrong length.
+    #[error(
+        "{what} needs a buffer of {expected} entries, got {got}; size it with Plant::link_count()"
+    )]
+    BufferSize {
+        /// What the buffer is for.
+        what: &'static str,
+        /// The length needed.
+        expected: usize,
+        /// The length given.
+        got: usize,
+    },
     /// The simulation produced a non-finite state.
     #[error(
         "the simulation diverged at t = {time} s ({what} is not finite); call reset(), and consider a smaller dt or more solver iterations"
@@ -234,6 +246,41 @@ pub struct Sensors {
     /// Whether each paw touches the ground: the paw sphere is within
     /// [`PlantConfig::contact_distance`] of the ground plane (or penetrates it).
     pub paw_contact: [bool; 4],
+}
+
+/// The world pose of one URDF link frame (see [`Plant::link_poses`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LinkPose {
+    /// Origin of the link frame in the world (m).
+    pub position: [f64; 3],
+    /// Orientation of the link frame as a unit quaternion `[x, y, z, w]` (the order three.js
+    /// and glTF use).
+    pub rotation: [f64; 4],
+}
+
+impl Default for LinkPose {
+    fn default() -> Self {
+        LinkPose {
+            position: [0.0; 3],
+            rotation: [0.0, 0.0, 0.0, 1.0],
+        }
+    }
+}
+
+/// How a link hangs from its parent, for the link poses an engine does not simulate as a body
+/// (an upper leg merged into its shoulder by `rigid_abductors`).
+#[derive(Clone, Copy, Debug)]
+struct LinkJoint {
+    /// The link (index into the URDF's links).
+    link: usize,
+    /// Its parent link, `None` for the trunk.
+    parent: Option<usize>,
+    /// The joint origin in the parent's frame.
+    origin: nalgebra::Isometry3<f64>,
+    /// The joint axis (unit, joint frame); zero for a fixed joint.
+    axis: nalgebra::Vector3<f64>,
+    /// The driven joint `(leg, j)` it is, if any.
+    driven: Option<(usize, usize)>,
 }
 
 /// Servo gains of the PD position servos (implicit, torque based).
@@ -522,6 +569,10 @@ trait Dynamics: Send {
     fn com(&self) -> [f64; 3];
     /// Paw sphere centre of leg `leg` (m).
     fn paw_position(&self, leg: usize) -> [f64; 3];
+    /// World pose (rotation, frame origin) of URDF link `link` (index into the URDF's
+    /// links), or `None` for a link the engine does not hold as a body of its own (merged
+    /// into its parent); the plant then derives it from the parent.
+    fn link_pose(&self, link: usize) -> Option<(nalgebra::Matrix3<f64>, nalgebra::Vector3<f64>)>;
     /// See [`Plant::trunk_part_spread`].
     fn trunk_part_spread(&self) -> (f64, f64) {
         (0.0, 0.0)
@@ -536,6 +587,8 @@ pub struct Plant {
     /// `[leg][joint]`.
     joints: [[JointSlot; 3]; 4],
     paw_radius: [f64; 4],
+    /// Every URDF link with its joint, parents before children.
+    link_joints: Vec<LinkJoint>,
     targets: JointTargets,
     /// Servo references (rate limited towards `targets`), `[leg][joint]`.
     refs: [[f64; 3]; 4],
@@ -599,6 +652,7 @@ impl Plant {
             engine,
             joints,
             paw_radius: std::array::from_fn(|i| spec.paws[i].radius),
+            link_joints: link_joints(&spec),
             targets: cfg.initial_pose,
             refs: [[0.0; 3]; 4],
             vrefs: [[0.0; 3]; 4],
@@ -837,8 +891,122 @@ impl Plant {
         (s.lower, s.upper)
     }
 
+    /// Number of links in the URDF: the length of the buffer [`Plant::link_poses`] fills.
+    pub fn link_count(&self) -> usize {
+        self.spec.robot.links.len()
+    }
+
+    /// Names of the URDF links, in the order of [`Plant::link_poses`].
+    pub fn link_names(&self) -> impl Iterator<Item = &str> {
+        self.spec.robot.links.iter().map(|l| l.name.as_str())
+    }
+
+    /// Fills `out` (one entry per URDF link, in the URDF's order, see [`Plant::link_count`])
+    /// with every link frame's world pose, read from the engine's bodies; a link the engine
+    /// merged into its parent (the upper legs with `rigid_abductors`) is placed from its
+    /// parent through its joint. Allocation-free.
+    pub fn link_poses(&self, out: &mut [LinkPose]) -> Result<(), PlantError> {
+        if out.len() != self.link_count() {
+            return Err(PlantError::BufferSize {
+                what: "Plant::link_poses",
+                expected: self.link_count(),
+                got: out.len(),
+            });
+        }
+        use nalgebra::{Isometry3, Rotation3, Translation3, Unit, UnitQuaternion};
+        let iso = |p: &LinkPose| {
+            let [x, y, z, w] = p.rotation;
+            Isometry3::from_parts(
+                Translation3::new(p.position[0], p.position[1], p.position[2]),
+                UnitQuaternion::new_unchecked(nalgebra::Quaternion::new(w, x, y, z)),
+            )
+        };
+        for lj in &self.link_joints {
+            let pose = match (self.engine.link_pose(lj.link), lj.parent) {
+                (Some((r, p)), _) => Isometry3::from_parts(
+                    Translation3::from(p),
+                    UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r)),
+                ),
+                (None, Some(parent)) => {
+                    let q = lj.driven.map_or(0.0, |(leg, j)| self.engine.joint_angle(leg, j));
+                    let spin = match Unit::try_new(lj.axis, 1e-12) {
+                        Some(axis) => UnitQuaternion::from_axis_angle(&axis, q),
+                        None => UnitQuaternion::identity(),
+                    };
+                    iso(&out[parent]) * lj.origin * spin
+                }
+                (None, None) => Isometry3::identity(),
+            };
+            let t = pose.translation.vector;
+            let q = pose.rotation.into_inner();
+            out[lj.link] = LinkPose {
+                position: [t.x, t.y, t.z],
+                rotation: [q.i, q.j, q.k, q.w],
+            };
+        }
+        Ok(())
+    }
+
     /// The checked robot description (URDF joints, paws, total mass).
     pub fn spec(&self) -> &RobotSpec {
         &self.spec
     }
+}
+
+/// The URDF's links with their joints, parents before children (breadth first from the trunk).
+fn link_joints(spec: &RobotSpec) -> Vec<LinkJoint> {
+    use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+    let robot = &spec.robot;
+    let index = |name: &str| robot.links.iter().position(|l| l.name == name);
+    let mut out: Vec<LinkJoint> = Vec::with_capacity(robot.links.len());
+    if let Some(root) = index(model::TRUNK_LINK) {
+        out.push(LinkJoint {
+            link: root,
+            parent: None,
+            origin: Isometry3::identity(),
+            axis: Vector3::zeros(),
+            driven: None,
+        });
+    }
+    let mut head = 0;
+    while head < out.len() {
+        let parent = out[head].link;
+        head += 1;
+        for j in &robot.joints {
+            if j.parent.link != robot.links[parent].name {
+                continue;
+            }
+            let Some(child) = index(&j.child.link) else {
+                continue;
+            };
+            if out.iter().any(|l| l.link == child) {
+                continue;
+            }
+            let [x, y, z] = j.origin.xyz.0;
+            let [r, p, yw] = j.origin.rpy.0;
+            let driven = (0..4)
+                .flat_map(|leg| (0..3).map(move |k| (leg, k)))
+                .find(|&(leg, k)| spec.joints[leg][k].name == j.name);
+            let movable = matches!(
+                j.joint_type,
+                rapier3d_urdf::urdf_rs::JointType::Revolute
+                    | rapier3d_urdf::urdf_rs::JointType::Continuous
+            );
+            out.push(LinkJoint {
+                link: child,
+                parent: Some(parent),
+                origin: Isometry3::from_parts(
+                    Translation3::new(x, y, z),
+                    UnitQuaternion::from_euler_angles(r, p, yw),
+                ),
+                axis: if movable {
+                    Vector3::from(j.axis.xyz.0)
+                } else {
+                    Vector3::zeros()
+                },
+                driven,
+            });
+        }
+    }
+    out
 }

@@ -58,6 +58,8 @@ pub(super) struct RapierEngine {
     /// (body, mass, local centre of mass) of every link, for the whole-robot CoM.
     masses: Vec<(RigidBodyHandle, f64, Vector)>,
     total_mass: f64,
+    /// URDF link index -> its body (`None` for a link merged into its parent).
+    link_bodies: Vec<Option<RigidBodyHandle>>,
 }
 
 fn v3(v: Vector) -> [f64; 3] {
@@ -137,6 +139,13 @@ impl RapierEngine {
             .filter_map(|l| {
                 link_index_of(&l.name).map(|i| (i, l.inertial.mass.value, l.inertial.origin.xyz.0))
             })
+            .collect();
+        // The loader link of every URDF link (`None` for one merged away).
+        let link_loader_i: Vec<Option<usize>> = spec
+            .robot
+            .links
+            .iter()
+            .map(|l| link_index_of(&l.name))
             .collect();
         let part_i: Vec<usize> = if cfg.per_leg_multibodies {
             (0..4)
@@ -223,6 +232,10 @@ impl RapierEngine {
             })
             .collect();
 
+        let link_bodies: Vec<Option<RigidBodyHandle>> = link_loader_i
+            .iter()
+            .map(|i| i.map(|i| handles[i].body))
+            .collect();
         let mut robot_multibodies = Vec::new();
         for &part in &trunk_parts {
             let mb = multibodies
@@ -299,6 +312,7 @@ impl RapierEngine {
             paw_radius: std::array::from_fn(|i| spec.paws[i].radius),
             masses,
             total_mass: spec.total_mass,
+            link_bodies,
             cfg: cfg.clone(),
         };
         engine.pose_initial();
@@ -541,6 +555,18 @@ impl Dynamics for RapierEngine {
 
     fn paw_position(&self, leg: usize) -> [f64; 3] {
         v3(self.world.bodies[self.paw_body[leg]].position() * self.paw_center[leg])
+    }
+
+    fn link_pose(&self, link: usize) -> Option<(Matrix3<f64>, Vector3<f64>)> {
+        let h = (*self.link_bodies.get(link)?)?;
+        let pos = self.world.bodies[h].position();
+        let r = pos.rotation;
+        let cols = [r * Vector::X, r * Vector::Y, r * Vector::Z];
+        let t = v3(pos.translation);
+        Some((
+            Matrix3::from_fn(|row, col| cols[col][row] as f64),
+            Vector3::new(t[0], t[1], t[2]),
+        ))
     }
 
     fn trunk_part_spread(&self) -> (f64, f64) {

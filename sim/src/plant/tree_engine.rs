@@ -27,6 +27,8 @@ pub(super) struct TreeEngine {
     tau: Vec<f64>,
     /// Implicit joint damping per joint: `dt kp + kd + joint_damping`, constant.
     damp: Vec<f64>,
+    /// URDF link index -> tree link (`None` for a link merged into its parent).
+    tree_link: Vec<Option<usize>>,
 }
 
 impl TreeEngine {
@@ -104,7 +106,24 @@ impl TreeEngine {
                 }
             }
         }
+        // The trunk is the tree's root; every other link the tree holds is moved by a joint.
+        let tree_link = spec
+            .robot
+            .links
+            .iter()
+            .map(|l| {
+                if l.name == model::TRUNK_LINK {
+                    return Some(0);
+                }
+                (0..4)
+                    .flat_map(|leg| (0..3).map(move |j| (leg, j)))
+                    .find(|&(leg, j)| spec.joints[leg][j].child == l.name)
+                    .and_then(|(leg, j)| index[leg][j])
+                    .map(|k| sim.link_of_joint(k))
+            })
+            .collect();
         Ok(TreeEngine {
+            tree_link,
             sim,
             slots: *slots,
             index,
@@ -164,6 +183,12 @@ impl Dynamics for TreeEngine {
 
     fn com(&self) -> [f64; 3] {
         self.sim.com().into()
+    }
+
+    fn link_pose(&self, link: usize) -> Option<(Matrix3<f64>, Vector3<f64>)> {
+        let i = (*self.tree_link.get(link)?)?;
+        let (r, p) = self.sim.link_pose(i);
+        Some((*r, *p))
     }
 
     fn paw_position(&self, leg: usize) -> [f64; 3] {
