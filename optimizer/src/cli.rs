@@ -34,6 +34,9 @@ pub enum Command {
     Simulate(SimulateArgs),
     /// Time one GA run per method and print the wall times.
     Bench(BenchArgs),
+    /// Re-simulate the best gait of each method of a finished session and write its replay pages
+    /// (best.html, best-<method>.html) and the results page index.html into the session folder.
+    Replay(ReplayArgs),
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
@@ -148,8 +151,26 @@ pub struct SimulateArgs {
     /// Write the trajectory (every 1 ms step) to this CSV file.
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
+    /// Write the replay page (the robot in 3D, gait diagram, joint and stability plots; one self-contained
+    /// HTML file, frames every 10 ms) to this file.
+    #[arg(long, value_name = "FILE.html")]
+    pub replay: Option<PathBuf>,
     #[command(flatten)]
     pub plant: PlantFlags,
+}
+
+#[derive(Args, Debug)]
+pub struct ReplayArgs {
+    /// A results folder written by the optimizer (it needs checkpoint.json; without it best.json and
+    /// summary.md are used).
+    #[arg(value_name = "RESULTS_DIR")]
+    pub dir: PathBuf,
+    /// The CPG FMU, if not the one the session names (paths in a session are relative to where it ran).
+    #[arg(long, value_name = "FILE")]
+    pub fmu: Option<PathBuf>,
+    /// Re-simulate on this engine instead of the session's.
+    #[arg(long, value_enum)]
+    pub engine: Option<PlantEngine>,
 }
 
 #[derive(Args, Debug)]

@@ -153,6 +153,19 @@ impl GaitEvaluator {
         self.with_worker(|w| w.evaluate_observed(&self.params_of(x), observer))
     }
 
+    /// The checked robot description of the plant the evaluations use (for the replay page's geometry).
+    pub fn robot_spec(&self) -> Result<sim::plant::model::RobotSpec> {
+        if let Some(w) = self.workers.lock().expect("not poisoned").last() {
+            return Ok(w.plant().spec().clone());
+        }
+        Ok(self.new_worker()?.plant().spec().clone())
+    }
+
+    /// The plant settings of every evaluation.
+    pub fn plant_config(&self) -> &PlantConfig {
+        &self.plant
+    }
+
     fn with_worker(
         &self,
         f: impl FnOnce(&mut CoSimulation) -> Result<GaitMetrics, MasterError>,

@@ -3,8 +3,9 @@
 //! ```text
 //! optimizer --fmu cpg.fmu [--method tournament|repair|both] [--population 50] [--generations 50] [--runs 1]
 //!           [--seed N] [--duration 12] [--seed-gait] [--threads N] [--out DIR] [--resume DIR]
-//! optimizer simulate --fmu cpg.fmu [--set muFL=900 ...] [--params best.json] [--duration 12] [--csv FILE]
+//! optimizer simulate --fmu cpg.fmu [--set muFL=900 ...] [--params best.json] [--duration 12] [--csv FILE] [--replay FILE.html]
 //! optimizer bench --fmu cpg.fmu [--population 50] [--generations 50] [--duration 12]
+//! optimizer replay RESULTS_DIR [--fmu cpg.fmu] [--engine tree]
 //! ```
 
 mod cli;
@@ -21,6 +22,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Some(Command::Simulate(a)) => commands::simulate::run(a),
         Some(Command::Bench(a)) => commands::bench::run(a),
+        Some(Command::Replay(a)) => commands::replay::run(a),
         None => commands::optimize::run(cli.optimize),
     };
     match result {

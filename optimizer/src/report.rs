@@ -1,5 +1,8 @@
 //! Results in the paper's form: `generations.csv`, `summary.md` (Tables 2 and 3) and `fitness.svg` (Figure 2).
 
+pub mod replay;
+pub mod results_page;
+
 use anyhow::{Context, Result};
 use plotters::prelude::*;
 use serde::{Deserialize, Serialize};

@@ -4,7 +4,9 @@
 //! Files in the output folder:
 //! - `checkpoint.json`: everything needed to continue (`--resume DIR`), written atomically after every
 //!   generation, so a Ctrl-C or a kill loses at most the generation in progress;
-//! - `generations.csv`, `summary.md`, `fitness.svg`, `best.json`, `best.fmu` (rewritten as runs finish).
+//! - `generations.csv`, `summary.md`, `fitness.svg`, `best.json`, `best.fmu`, `best.html` (the replay page
+//!   of the best gait; with both methods also `best-tournament.html` and `best-repair.html`) and `index.html`
+//!   (the results page), rewritten as runs finish.
 
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -17,6 +19,7 @@ use serde::{Deserialize, Serialize};
 use crate::evaluate::{GaitEvaluator, fitness_inputs};
 use crate::ga::{ConstraintHandling, Ga, GaConfig, GaState};
 use crate::gait::{GaitProblem, PARAMETERS};
+use crate::report::replay::{ReplayHeader, ReplayRecorder};
 use crate::report::{self, GaitSummary, GenerationRow, RunSummary};
 
 /// What defines an experiment (stored in the checkpoint; a resumed session uses these).
@@ -207,7 +210,8 @@ impl Checkpoint {
         write_atomic(&dir.join(CHECKPOINT), &serde_json::to_vec(self)?)
     }
 
-    fn all_runs(&self) -> Vec<RunSummary> {
+    /// The finished runs and the one in progress.
+    pub fn all_runs(&self) -> Vec<RunSummary> {
         let mut runs = self.finished.clone();
         if let Some(c) = &self.current {
             runs.push(RunSummary {
@@ -263,6 +267,173 @@ pub fn gait_summary(ev: &GaitEvaluator, x: &[f64]) -> Result<GaitSummary> {
         fitness,
         fell: m.fall.is_some(),
     })
+}
+
+/// Re-simulates chromosome `x` with a [`ReplayRecorder`] observing, and returns the recorder, the metrics and
+/// the page header (title and subtitle as given; parameters with their FMU units, metrics, fitness).
+pub fn record_replay(
+    ev: &GaitEvaluator,
+    x: &[f64],
+    title: &str,
+    subtitle: &str,
+) -> Result<(ReplayRecorder, ReplayHeader)> {
+    let spec = ev.robot_spec()?;
+    let duration = ev.master_config().duration;
+    let mut rec = ReplayRecorder::new(&spec, ev.plant_config().dt, duration);
+    let metrics = ev.simulate_observed(x, &mut |f| rec.observe(f))?;
+    let header = replay_header(ev, x, &metrics, title, subtitle);
+    Ok((rec, header))
+}
+
+/// The header of a replay page for chromosome `x` with measured `metrics`.
+pub fn replay_header(
+    ev: &GaitEvaluator,
+    x: &[f64],
+    metrics: &sim::metrics::GaitMetrics,
+    title: &str,
+    subtitle: &str,
+) -> ReplayHeader {
+    let md = ev.fmu().model_description();
+    ReplayHeader {
+        title: title.to_string(),
+        subtitle: subtitle.to_string(),
+        parameters: ev
+            .parameter_specs()
+            .iter()
+            .zip(x)
+            .map(|(p, v)| {
+                let unit = md
+                    .variable(&p.name)
+                    .and_then(|var| md.unit_of(var))
+                    .unwrap_or("")
+                    .to_string();
+                (p.name.clone(), *v, unit)
+            })
+            .collect(),
+        metrics: *metrics,
+        fitness: ev.fitness_of(metrics),
+    }
+}
+
+/// What a replay page's subtitle says about the simulation settings.
+pub fn replay_subtitle(s: &Settings, what: &str) -> String {
+    format!(
+        "{what}; FMU {}; {} engine; {} s at 1 ms, frames every 10 ms",
+        s.fmu.display(),
+        match s.engine {
+            PlantEngine::Rapier => "Rapier",
+            PlantEngine::Tree => "tree",
+        },
+        s.duration
+    )
+}
+
+/// Writes `best.html` (the replay of the session's best gait) and, for a session with more than one method,
+/// `best-<method>.html` for each method's best. Returns the files written.
+pub fn write_replays(dir: &Path, ck: &Checkpoint, ev: &GaitEvaluator) -> Result<Vec<PathBuf>> {
+    let mut bests: Vec<&RunSummary> = vec![];
+    for m in &ck.settings.methods {
+        let name = method_name(*m);
+        if let Some(r) = ck
+            .finished
+            .iter()
+            .filter(|r| r.method == name && r.best.is_some() && r.best_params.is_some())
+            .min_by(|a, b| a.best.unwrap().fitness.total_cmp(&b.best.unwrap().fitness))
+        {
+            bests.push(r);
+        }
+    }
+    bests.sort_by(|a, b| a.best.unwrap().fitness.total_cmp(&b.best.unwrap().fitness));
+    let mut written = vec![];
+    for (i, r) in bests.iter().enumerate() {
+        let params = r.best_params.as_ref().expect("filtered");
+        let x: Vec<f64> = PARAMETERS
+            .iter()
+            .map(|n| {
+                params
+                    .iter()
+                    .find(|(k, _)| k == n)
+                    .map(|(_, v)| *v)
+                    .with_context(|| {
+                        format!(
+                            "the checkpoint's best gait of {} run {} lacks {n}",
+                            r.method, r.run
+                        )
+                    })
+            })
+            .collect::<Result<_>>()?;
+        let title = format!(
+            "Best {} gait (run {}, seed {})",
+            r.method, r.run, ck.settings.ga.seed
+        );
+        let sub = replay_subtitle(
+            &ck.settings,
+            &format!("{} run(s) per method", ck.settings.runs),
+        );
+        let (rec, header) = record_replay(ev, &x, &title, &sub)?;
+        let mut names = vec![];
+        if i == 0 {
+            names.push("best.html".to_string());
+        }
+        if ck.settings.methods.len() > 1 {
+            names.push(format!("best-{}.html", r.method));
+        }
+        let html = rec.html(&header)?;
+        for n in names {
+            let path = dir.join(n);
+            write_atomic(&path, html.as_bytes())?;
+            written.push(path);
+        }
+    }
+    Ok(written)
+}
+
+/// Writes `index.html` (summary.md, fitness.svg and the replays, see [`report::results_page`]) from the
+/// files in `dir`; `replays` are the pages [`write_replays`] wrote.
+pub fn write_index(dir: &Path, replays: &[PathBuf]) -> Result<PathBuf> {
+    let summary = fs::read_to_string(dir.join("summary.md")).unwrap_or_default();
+    let figure = fs::read_to_string(dir.join("fitness.svg")).unwrap_or_default();
+    let names: Vec<String> = replays
+        .iter()
+        .filter_map(|p| p.file_name()?.to_str().map(String::from))
+        .collect();
+    // With several methods, show each method's page (best.html is a copy of one of them).
+    let shown: Vec<(String, String)> = names
+        .iter()
+        .filter(|n| names.len() == 1 || n.as_str() != "best.html")
+        .map(|n| {
+            let label = match n
+                .strip_prefix("best-")
+                .and_then(|m| m.strip_suffix(".html"))
+            {
+                Some(m) => format!("best {m} gait"),
+                None => "best gait".to_string(),
+            };
+            (label, n.clone())
+        })
+        .collect();
+    let title = format!(
+        "Gait optimization results: {}",
+        dir.file_name()
+            .and_then(|n| n.to_str())
+            .unwrap_or("session")
+    );
+    let path = dir.join("index.html");
+    let page = report::results_page::results_page(&title, &summary, &figure, &shown);
+    write_atomic(&path, page.as_bytes())?;
+    Ok(path)
+}
+
+/// Writes the pages of a session folder: `fitness.svg`, the replays ([`write_replays`]) and `index.html`.
+/// Returns the files written.
+pub fn write_pages(dir: &Path, ck: &Checkpoint, ev: &GaitEvaluator) -> Result<Vec<PathBuf>> {
+    let svg = dir.join("fitness.svg");
+    report::fitness_svg(&svg, &ck.all_runs())?;
+    let mut written = vec![svg];
+    let replays = write_replays(dir, ck, ev)?;
+    written.push(write_index(dir, &replays)?);
+    written.extend(replays);
+    Ok(written)
 }
 
 fn header(s: &Settings, threads: usize) -> String {
@@ -332,6 +503,9 @@ pub fn write_results(dir: &Path, ck: &Checkpoint, ev: &GaitEvaluator) -> Result<
         best.method, best.run, best.fitness, best.seed
     );
     crate::best_fmu::write_best_fmu(&ck.settings.fmu, &dir.join("best.fmu"), &params, &note)?;
+    let replays =
+        write_replays(dir, ck, ev).context("writing the replay of the best gait (best.html)")?;
+    write_index(dir, &replays)?;
     Ok(Some(best))
 }
 

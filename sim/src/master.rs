@@ -149,7 +149,9 @@ impl CpgPorts {
         let mut has_stance = true;
         for (i, name) in STANCE_OUTPUTS.iter().enumerate() {
             match md.variable(name) {
-                Some(v) if v.var_type == VariableType::Boolean && v.causality == Causality::Output => {
+                Some(v)
+                    if v.var_type == VariableType::Boolean && v.causality == Causality::Output =>
+                {
                     stance[i] = v.value_reference
                 }
                 _ => has_stance = false,

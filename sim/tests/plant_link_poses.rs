@@ -53,11 +53,23 @@ fn check(engine: Engine, rigid: bool, tol: f64) {
     let trunk = iso(&out[idx("trunk")]);
     let tp = trunk.translation.vector;
     for k in 0..3 {
-        assert!((tp[k] - s.trunk_position[k]).abs() < 1e-9, "{engine:?} trunk {tp} vs {:?}", s.trunk_position);
+        assert!(
+            (tp[k] - s.trunk_position[k]).abs() < 1e-9,
+            "{engine:?} trunk {tp} vs {:?}",
+            s.trunk_position
+        );
     }
     let (r, pch, y) = trunk.rotation.euler_angles();
-    for (a, b) in [(r, s.orientation[0]), (pch, s.orientation[1]), (y, s.orientation[2])] {
-        assert!((a - b).abs() < 1e-6, "{engine:?} trunk rpy {r} {pch} {y} vs {:?}", s.orientation);
+    for (a, b) in [
+        (r, s.orientation[0]),
+        (pch, s.orientation[1]),
+        (y, s.orientation[2]),
+    ] {
+        assert!(
+            (a - b).abs() < 1e-6,
+            "{engine:?} trunk rpy {r} {pch} {y} vs {:?}",
+            s.orientation
+        );
     }
     // Every other link: its parent's pose through the joint, by the measured angle.
     let mut checked = 0;
@@ -65,8 +77,14 @@ fn check(engine: Engine, rigid: bool, tol: f64) {
         let parent = iso(&out[idx(&j.parent.link)]);
         let child = iso(&out[idx(&j.child.link)]);
         let (leg, jj) = (
-            ["FL", "FR", "HL", "HR"].iter().position(|l| j.name.starts_with(l)).unwrap(),
-            ["_J1", "_J2", "_J3"].iter().position(|e| j.name.ends_with(e)).unwrap(),
+            ["FL", "FR", "HL", "HR"]
+                .iter()
+                .position(|l| j.name.starts_with(l))
+                .unwrap(),
+            ["_J1", "_J2", "_J3"]
+                .iter()
+                .position(|e| j.name.ends_with(e))
+                .unwrap(),
         );
         let q = angles.get(leg, jj);
         if rigid && jj == 1 {
@@ -84,7 +102,11 @@ fn check(engine: Engine, rigid: bool, tol: f64) {
             * UnitQuaternion::from_axis_angle(&Unit::new_normalize(Vector3::from(j.axis.xyz.0)), q);
         let dp = (fk.translation.vector - child.translation.vector).norm();
         let da = fk.rotation.angle_to(&child.rotation);
-        assert!(dp < tol && da < tol, "{engine:?} rigid={rigid} {}: {dp} m, {da} rad", j.name);
+        assert!(
+            dp < tol && da < tol,
+            "{engine:?} rigid={rigid} {}: {dp} m, {da} rad",
+            j.name
+        );
         checked += 1;
     }
     assert_eq!(checked, 12);
@@ -92,13 +114,22 @@ fn check(engine: Engine, rigid: bool, tol: f64) {
     for (leg, paw) in p.spec().paws.iter().enumerate() {
         let w = iso(&out[idx(&paw.link)]) * nalgebra::Point3::from(paw.center);
         for k in 0..3 {
-            assert!((w[k] - s.paw_position[leg][k]).abs() < tol, "{engine:?} paw {leg}");
+            assert!(
+                (w[k] - s.paw_position[leg][k]).abs() < tol,
+                "{engine:?} paw {leg}"
+            );
         }
     }
     // A wrong buffer is an error naming the size, not a panic.
     let mut short = vec![LinkPose::default(); 3];
     match p.link_poses(&mut short) {
-        Err(e @ PlantError::BufferSize { expected: 13, got: 3, .. }) => {
+        Err(
+            e @ PlantError::BufferSize {
+                expected: 13,
+                got: 3,
+                ..
+            },
+        ) => {
             assert!(e.to_string().contains("link_count"), "{e}")
         }
         other => panic!("{other:?}"),

@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod optimize;
+pub mod replay;
 pub mod simulate;
 
 use std::path::Path;

@@ -1,8 +1,14 @@
-//! `optimizer simulate`: one gait on the plant, its metrics, optionally its trajectory as CSV.
+//! `optimizer simulate`: one gait on the plant, its metrics, optionally its trajectory as CSV and its replay
+//! page (`--replay FILE.html`), both from the same observed frames.
 
+use std::path::Path;
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
+
+use optimizer::report::replay::ReplayRecorder;
+use optimizer::session::{PlantEngine, replay_header};
+use sim::master::Frame;
 
 use super::evaluator;
 use crate::cli::{SimulateArgs, parse_assignments};
@@ -55,61 +61,34 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         })
         .collect();
     let t0 = Instant::now();
-    let metrics = match &a.csv {
-        None => ev.simulate(&x)?,
-        Some(path) => {
-            let mut w = csv::Writer::from_path(path)
-                .with_context(|| format!("creating {}", path.display()))?;
-            let mut header = vec!["time".to_string()];
-            for kind in ["target", "angle"] {
-                for j in ["hip", "knee"] {
-                    for leg in sim::plant::LEGS {
-                        header.push(format!("{kind}_{j}_{leg}"));
-                    }
-                }
-            }
-            for h in [
-                "trunk_x", "trunk_y", "trunk_z", "roll", "pitch", "yaw", "com_x", "com_y",
-            ] {
-                header.push(h.into());
-            }
-            for leg in sim::plant::LEGS {
-                header.push(format!("contact_{leg}"));
-            }
-            w.write_record(&header)?;
-            let mut err = None;
-            let mut row: Vec<String> = Vec::with_capacity(header.len());
-            let m = ev.simulate_observed(&x, &mut |f| {
-                row.clear();
-                row.push(format!("{:.3}", f.time));
-                for j in [f.targets, f.angles] {
-                    for v in j.hip.iter().chain(j.knee.iter()) {
-                        row.push(format!("{:.6}", v));
-                    }
-                }
-                let s = f.sensors;
-                for v in s
-                    .trunk_position
-                    .iter()
-                    .chain(s.orientation.iter())
-                    .chain(s.com[..2].iter())
-                {
-                    row.push(format!("{:.6}", v));
-                }
-                for c in s.paw_contact {
-                    row.push(if c { "1".into() } else { "0".into() });
-                }
-                if let Err(e) = w.write_record(&row) {
-                    err.get_or_insert(e);
-                }
-            })?;
-            if let Some(e) = err {
-                return Err(e).with_context(|| format!("writing {}", path.display()));
-            }
-            w.flush()?;
-            m
-        }
+    let mut csv = match &a.csv {
+        None => None,
+        Some(path) => Some(CsvTrajectory::create(path)?),
     };
+    let mut replay = match &a.replay {
+        None => None,
+        Some(_) => Some(ReplayRecorder::new(
+            &ev.robot_spec()?,
+            ev.plant_config().dt,
+            a.duration,
+        )),
+    };
+    let metrics = if csv.is_none() && replay.is_none() {
+        ev.simulate(&x)?
+    } else {
+        ev.simulate_observed(&x, &mut |f| {
+            if let Some(c) = csv.as_mut() {
+                c.observe(f);
+            }
+            if let Some(r) = replay.as_mut() {
+                r.observe(f);
+            }
+        })?
+    };
+    if let (Some(c), Some(path)) = (csv, &a.csv) {
+        c.finish()
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
     let wall = t0.elapsed().as_secs_f64();
     let fitness = ev.fitness_of(&metrics);
     println!("parameters:");
@@ -155,5 +134,95 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     if let Some(p) = &a.csv {
         eprintln!("trajectory: {}", p.display());
     }
+    if let (Some(rec), Some(path)) = (replay, &a.replay) {
+        let source = match (&a.params, a.set.is_empty()) {
+            (Some(p), _) => format!("parameters from {}", p.display()),
+            (None, false) => "the FMU's start values with --set".to_string(),
+            (None, true) => "the FMU's start values".to_string(),
+        };
+        let title = format!("Gait replay: {}", a.fmu.display());
+        let subtitle = format!(
+            "{source}; {} engine; {} s at 1 ms, frames every 10 ms",
+            match a.plant.engine {
+                PlantEngine::Rapier => "Rapier",
+                PlantEngine::Tree => "tree",
+            },
+            a.duration
+        );
+        let header = replay_header(&ev, &x, &metrics, &title, &subtitle);
+        rec.write_html(path, &header)?;
+        eprintln!("replay page: {}", path.display());
+    }
     Ok(())
+}
+
+/// `--csv`: one row per 1 ms step (time, set points, angles, trunk pose, CoM, contacts).
+struct CsvTrajectory {
+    w: csv::Writer<std::fs::File>,
+    row: Vec<String>,
+    err: Option<csv::Error>,
+}
+
+impl CsvTrajectory {
+    fn create(path: &Path) -> Result<CsvTrajectory> {
+        let mut w =
+            csv::Writer::from_path(path).with_context(|| format!("creating {}", path.display()))?;
+        let mut header = vec!["time".to_string()];
+        for kind in ["target", "angle"] {
+            for j in ["hip", "knee"] {
+                for leg in sim::plant::LEGS {
+                    header.push(format!("{kind}_{j}_{leg}"));
+                }
+            }
+        }
+        for h in [
+            "trunk_x", "trunk_y", "trunk_z", "roll", "pitch", "yaw", "com_x", "com_y",
+        ] {
+            header.push(h.into());
+        }
+        for leg in sim::plant::LEGS {
+            header.push(format!("contact_{leg}"));
+        }
+        w.write_record(&header)
+            .with_context(|| format!("writing {}", path.display()))?;
+        Ok(CsvTrajectory {
+            w,
+            row: Vec::with_capacity(header.len()),
+            err: None,
+        })
+    }
+
+    fn observe(&mut self, f: &Frame) {
+        let row = &mut self.row;
+        row.clear();
+        row.push(format!("{:.3}", f.time));
+        for j in [f.targets, f.angles] {
+            for v in j.hip.iter().chain(j.knee.iter()) {
+                row.push(format!("{:.6}", v));
+            }
+        }
+        let s = f.sensors;
+        for v in s
+            .trunk_position
+            .iter()
+            .chain(s.orientation.iter())
+            .chain(s.com[..2].iter())
+        {
+            row.push(format!("{:.6}", v));
+        }
+        for c in s.paw_contact {
+            row.push(if c { "1".into() } else { "0".into() });
+        }
+        if let Err(e) = self.w.write_record(&*row) {
+            self.err.get_or_insert(e);
+        }
+    }
+
+    fn finish(mut self) -> Result<()> {
+        if let Some(e) = self.err {
+            return Err(e.into());
+        }
+        self.w.flush()?;
+        Ok(())
+    }
 }

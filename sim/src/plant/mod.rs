@@ -928,7 +928,9 @@ impl Plant {
                     UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r)),
                 ),
                 (None, Some(parent)) => {
-                    let q = lj.driven.map_or(0.0, |(leg, j)| self.engine.joint_angle(leg, j));
+                    let q = lj
+                        .driven
+                        .map_or(0.0, |(leg, j)| self.engine.joint_angle(leg, j));
                     let spin = match Unit::try_new(lj.axis, 1e-12) {
                         Some(axis) => UnitQuaternion::from_axis_angle(&axis, q),
                         None => UnitQuaternion::identity(),

@@ -9,7 +9,10 @@
 
 use std::path::{Path, PathBuf};
 
-use rapier3d_urdf::urdf_rs::{self, Geometry, JointType, Robot};
+use rapier3d_urdf::urdf_rs::{Geometry, JointType, Robot};
+
+/// The URDF parser the model is read with, for code that reads [`RobotSpec::robot`].
+pub use rapier3d_urdf::urdf_rs;
 
 use super::{LEGS, PlantError};
 
