@@ -329,7 +329,7 @@
       const measured = el("g", { class: "gait-row", "data-leg": leg, "data-x0": X(0), "data-x1": X(tEnd + dtFrame) }, svg);
       bars(measured, (i) => contact[4 * i + k], y0 + 3, 14, "stance measured", X);
       if (stance) {
-        const cmd = el("g", { class: "gait-cmd-row", "data-leg": leg }, svg);
+        const cmd = el("g", { class: "gait-cmd-row", "data-leg": leg, "data-x0": X(0), "data-x1": X(tEnd + dtFrame) }, svg);
         bars(cmd, (i) => stance[4 * i + k], y0 + 19, 4, "stance commanded", X);
       }
     });
@@ -489,5 +489,6 @@
       return [(v.x + 1) / 2 * view.clientWidth, (1 - v.y) / 2 * view.clientHeight];
     },
   };
+  performance.mark("replay-ready");
   document.body.dataset.ready = "1";
 })();
