@@ -4,7 +4,6 @@ pub mod replay;
 pub mod results_page;
 
 use anyhow::{Context, Result};
-use plotters::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -219,112 +218,283 @@ pub fn summary_markdown(
     s
 }
 
-/// `fitness.svg`: per method, the best and the mean fitness per generation averaged over the runs, with bars
-/// from the minimum to the maximum over the runs (the paper's Figure 2).
+/// Per generation of one method: each run's best, population mean (feasible members) and feasible share.
+struct GenerationStats {
+    best: Vec<f64>,
+    mean: Vec<f64>,
+    feasible: Vec<f64>,
+}
+
+fn avg(v: &[f64]) -> Option<f64> {
+    (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+}
+
+/// A "nice" tick step (1, 2, 2.5 or 5 x 10^k) giving about `count` ticks over `range`.
+fn nice_step(range: f64, count: f64) -> f64 {
+    let raw = (range / count).max(1e-12);
+    let p = 10f64.powf(raw.log10().floor());
+    for m in [1.0, 2.0, 2.5, 5.0, 10.0] {
+        if m * p >= raw {
+            return m * p;
+        }
+    }
+    10.0 * p
+}
+
+fn svg_num(x: f64) -> String {
+    format!("{x:.2}")
+}
+
+/// `fitness.svg`, the paper's Figure 2: one panel per method with, per generation, the best fitness averaged
+/// over the runs (solid), min/max bars of the runs' best (only with two or more runs), and the mean fitness
+/// of the feasible population averaged over the runs (dashed); under each a small panel with the feasible
+/// share. Linear axes; the fitness axis is fitted to the best curve and its bars, so the mean, which fallen
+/// gaits' penalties (20 and more) push far above, is clipped at the top, and the panel says so.
 pub fn fitness_svg(path: &Path, runs: &[RunSummary]) -> Result<()> {
+    std::fs::write(path, fitness_svg_text(runs))
+        .with_context(|| format!("writing {}", path.display()))
+}
+
+/// The text of [`fitness_svg`].
+pub fn fitness_svg_text(runs: &[RunSummary]) -> String {
     let mut methods: Vec<&str> = runs.iter().map(|r| r.method.as_str()).collect();
-    methods.sort();
+    methods.sort_by_key(|m| match *m {
+        "tournament" => 0,
+        "repair" => 1,
+        _ => 2,
+    });
     methods.dedup();
     let generations = runs.iter().map(|r| r.rows.len()).max().unwrap_or(0);
-    // series[method] = per generation (best values over runs, mean values over runs)
-    let mut series = vec![];
+    let stats: Vec<(String, usize, Vec<GenerationStats>)> = methods
+        .iter()
+        .map(|m| {
+            let of: Vec<&RunSummary> = runs.iter().filter(|r| r.method == *m).collect();
+            let per_gen = (0..generations)
+                .map(|g| {
+                    let rows: Vec<&GenerationRow> =
+                        of.iter().filter_map(|r| r.rows.get(g)).collect();
+                    GenerationStats {
+                        best: rows.iter().filter_map(|r| r.best).collect(),
+                        mean: rows.iter().filter_map(|r| r.mean).collect(),
+                        feasible: rows.iter().map(|r| r.feasible_share).collect(),
+                    }
+                })
+                .collect();
+            (m.to_string(), of.len(), per_gen)
+        })
+        .collect();
+    // One fitness range for all panels (so they compare), fitted to the best curves and their bars.
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for m in &methods {
-        let mut per_gen = vec![];
-        for g in 0..generations {
-            let best: Vec<f64> = runs
-                .iter()
-                .filter(|r| r.method == *m)
-                .filter_map(|r| r.rows.get(g).and_then(|row| row.best))
-                .collect();
-            let mean: Vec<f64> = runs
-                .iter()
-                .filter(|r| r.method == *m)
-                .filter_map(|r| r.rows.get(g).and_then(|row| row.mean))
-                .collect();
-            for v in best.iter().chain(mean.iter()) {
+    for (_, _, per_gen) in &stats {
+        for g in per_gen {
+            for v in &g.best {
                 lo = lo.min(*v);
                 hi = hi.max(*v);
             }
-            per_gen.push((best, mean));
         }
-        series.push((m.to_string(), per_gen));
     }
-    if !(lo.is_finite() && lo > 0.0) {
-        lo = 0.1;
-        hi = 1.0;
+    if !(lo.is_finite() && hi.is_finite()) {
+        (lo, hi) = (0.0, 1.0);
     }
-    // Fitness is positive; fallen gaits score ~20x the good ones, so a log axis keeps both readable.
-    let (lo, hi) = (lo / 1.1, (hi * 1.1).max(lo * 1.5));
-    let root = SVGBackend::new(path, (900, 560)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| anyhow::anyhow!("{e}"))?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(
-            "Fitness per generation (best and mean, min/max over runs)",
-            ("sans-serif", 20),
-        )
-        .margin(15)
-        .x_label_area_size(40)
-        .y_label_area_size(60)
-        .build_cartesian_2d(0f64..(generations.max(2) - 1) as f64, (lo..hi).log_scale())
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
-    chart
-        .configure_mesh()
-        .x_desc("generation")
-        .y_desc("fitness (lower is better, log scale)")
-        .draw()
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
-    let colors = [
-        RGBColor(200, 40, 40),
-        RGBColor(30, 90, 200),
-        RGBColor(30, 150, 60),
-    ];
-    for (i, (m, per_gen)) in series.iter().enumerate() {
-        let c = colors[i % colors.len()];
-        let avg = |v: &Vec<f64>| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
-        let best_line: Vec<(f64, f64)> = per_gen
-            .iter()
-            .enumerate()
-            .filter_map(|(g, (b, _))| avg(b).map(|y| (g as f64, y)))
-            .collect();
-        let mean_line: Vec<(f64, f64)> = per_gen
-            .iter()
-            .enumerate()
-            .filter_map(|(g, (_, mm))| avg(mm).map(|y| (g as f64, y)))
-            .collect();
-        chart
-            .draw_series(LineSeries::new(best_line, c.stroke_width(2)))
-            .map_err(|e| anyhow::anyhow!("{e}"))?
-            .label(format!("{m}: best"))
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
-        chart
-            .draw_series(LineSeries::new(mean_line, c.mix(0.5).stroke_width(1)))
-            .map_err(|e| anyhow::anyhow!("{e}"))?
-            .label(format!("{m}: mean"))
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.mix(0.5)));
-        let bars = per_gen.iter().enumerate().filter_map(|(g, (b, _))| {
-            if b.len() < 2 {
-                return None;
+    if hi - lo < 1e-9 {
+        (lo, hi) = (
+            lo - 0.05 * lo.abs().max(1e-3),
+            hi + 0.05 * hi.abs().max(1e-3),
+        );
+    }
+    let step = nice_step(hi - lo, 5.0);
+    let (y_lo, y_hi) = ((lo / step).floor() * step, (hi / step).ceil() * step);
+
+    let n_panels = stats.len().max(1);
+    let (pw, ml, mr, gap) = (470.0, 62.0, 16.0, 70.0);
+    let width = ml + n_panels as f64 * pw + (n_panels as f64 - 1.0) * gap + mr;
+    let (top, main_h, mid, share_h, bottom) = (70.0, 330.0, 52.0, 90.0, 46.0);
+    let height = top + main_h + mid + share_h + bottom;
+    let mut s = String::new();
+    s.push_str(&format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" viewBox=\"0 0 {w} {h}\" font-family=\"DejaVu Sans, sans-serif\" font-size=\"12\">\n\
+         <rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n\
+         <text x=\"{cx}\" y=\"24\" text-anchor=\"middle\" font-size=\"17\" font-weight=\"bold\">Fitness per generation (lower is better)</text>\n",
+        w = svg_num(width),
+        h = svg_num(height),
+        cx = svg_num(width / 2.0)
+    ));
+    let gmax = (generations.max(2) - 1) as f64;
+    let gstep = nice_step(gmax, 10.0).max(1.0).round();
+    let colors = ["#c62828", "#1e5ac8", "#1e963c"];
+    for (k, (method, n_runs, per_gen)) in stats.iter().enumerate() {
+        let x0 = ml + k as f64 * (pw + gap);
+        let x = |g: f64| x0 + pw * g / gmax;
+        let y = |v: f64| top + main_h * (1.0 - (v - y_lo) / (y_hi - y_lo));
+        let ys = |v: f64| top + main_h + mid + share_h * (1.0 - v);
+        let c = colors[k % colors.len()];
+        let clip = format!("clip-{k}");
+        s.push_str(&format!(
+            "<g class=\"panel\" data-method=\"{method}\" data-y-scale=\"linear\" data-runs=\"{n_runs}\">\n\
+             <clipPath id=\"{clip}\"><rect x=\"{x0}\" y=\"{t}\" width=\"{pw}\" height=\"{mh}\"/></clipPath>\n\
+             <text x=\"{cx}\" y=\"{ty}\" text-anchor=\"middle\" font-size=\"14\" font-weight=\"bold\">{method} ({n_runs} run{pl})</text>\n\
+             <rect class=\"plot-area\" x=\"{x0}\" y=\"{t}\" width=\"{pw}\" height=\"{mh}\" fill=\"none\" stroke=\"#555\"/>\n",
+            x0 = svg_num(x0),
+            t = svg_num(top),
+            mh = svg_num(main_h),
+            cx = svg_num(x0 + pw / 2.0),
+            ty = svg_num(top - 10.0),
+            pl = if *n_runs == 1 { "" } else { "s" },
+        ));
+        // Fitness ticks.
+        let mut v = y_lo;
+        let mut i = 0;
+        while v <= y_hi + 1e-9 * step {
+            let yy = y(v);
+            let dec = (-(step.log10().floor())).max(0.0) as usize;
+            s.push_str(&format!(
+                "<g class=\"y-tick\" data-value=\"{v}\" data-y=\"{yy:.3}\"><line x1=\"{a}\" x2=\"{b}\" y1=\"{yy:.3}\" y2=\"{yy:.3}\" stroke=\"#e4e4e4\"/><text x=\"{tx}\" y=\"{yt}\" text-anchor=\"end\">{label}</text></g>\n",
+                a = svg_num(x0),
+                b = svg_num(x0 + pw),
+                tx = svg_num(x0 - 5.0),
+                yt = svg_num(yy + 4.0),
+                label = format!("{v:.dec$}"),
+            ));
+            i += 1;
+            v = y_lo + i as f64 * step;
+        }
+        // Generation ticks (integers), on both panels.
+        let mut g = 0.0;
+        while g <= gmax + 1e-9 {
+            let xx = x(g);
+            s.push_str(&format!(
+                "<g class=\"x-tick\" data-value=\"{g}\"><line x1=\"{xx:.2}\" x2=\"{xx:.2}\" y1=\"{a}\" y2=\"{b}\" stroke=\"#e4e4e4\"/><line x1=\"{xx:.2}\" x2=\"{xx:.2}\" y1=\"{c1}\" y2=\"{c2}\" stroke=\"#e4e4e4\"/><text x=\"{xx:.2}\" y=\"{ty}\" text-anchor=\"middle\">{g}</text></g>\n",
+                a = svg_num(top),
+                b = svg_num(top + main_h),
+                c1 = svg_num(ys(1.0)),
+                c2 = svg_num(ys(0.0)),
+                ty = svg_num(ys(0.0) + 16.0),
+            ));
+            g += gstep;
+        }
+        // Min/max bars of the runs' best.
+        if *n_runs >= 2 {
+            s.push_str(&format!("<g class=\"minmax\" stroke=\"{c}\" stroke-opacity=\"0.45\" clip-path=\"url(#{clip})\">"));
+            for (g, st) in per_gen.iter().enumerate() {
+                if st.best.len() < 2 {
+                    continue;
+                }
+                let a = st.best.iter().cloned().fold(f64::INFINITY, f64::min);
+                let b = st.best.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+                let xx = x(g as f64);
+                s.push_str(&format!(
+                    "<line x1=\"{xx:.2}\" x2=\"{xx:.2}\" y1=\"{:.2}\" y2=\"{:.2}\"/><line x1=\"{:.2}\" x2=\"{:.2}\" y1=\"{:.2}\" y2=\"{:.2}\"/><line x1=\"{:.2}\" x2=\"{:.2}\" y1=\"{:.2}\" y2=\"{:.2}\"/>",
+                    y(a), y(b), xx - 2.5, xx + 2.5, y(a), y(a), xx - 2.5, xx + 2.5, y(b), y(b)
+                ));
             }
-            let lo = b.iter().cloned().fold(f64::INFINITY, f64::min);
-            let hi = b.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-            Some(PathElement::new(
-                vec![(g as f64, lo), (g as f64, hi)],
-                c.mix(0.6).stroke_width(1),
-            ))
-        });
-        chart
-            .draw_series(bars)
-            .map_err(|e| anyhow::anyhow!("{e}"))?;
+            s.push_str("</g>\n");
+        }
+        let line = |vals: &dyn Fn(&GenerationStats) -> Option<f64>, yf: &dyn Fn(f64) -> f64| {
+            let mut d = String::new();
+            for (g, st) in per_gen.iter().enumerate() {
+                if let Some(v) = vals(st) {
+                    d.push_str(&format!(
+                        "{}{:.2} {:.2}",
+                        if d.is_empty() { "M" } else { " L" },
+                        x(g as f64),
+                        yf(v)
+                    ));
+                }
+            }
+            d
+        };
+        let mean_d = line(&|st| avg(&st.mean), &y);
+        s.push_str(&format!(
+            "<path class=\"mean\" d=\"{mean_d}\" fill=\"none\" stroke=\"{c}\" stroke-width=\"1.5\" stroke-dasharray=\"6 4\" clip-path=\"url(#{clip})\"/>\n"
+        ));
+        let best_d = line(&|st| avg(&st.best), &y);
+        s.push_str(&format!(
+            "<path class=\"best\" d=\"{best_d}\" fill=\"none\" stroke=\"{c}\" stroke-width=\"2.2\"/>\n"
+        ));
+        // What the clipping hides.
+        let above: Vec<f64> = per_gen
+            .iter()
+            .filter_map(|st| avg(&st.mean))
+            .filter(|v| *v > y_hi)
+            .collect();
+        let n_mean = per_gen.iter().filter(|st| !st.mean.is_empty()).count();
+        let note = if above.is_empty() {
+            String::new()
+        } else {
+            format!(
+                "mean above the axis in {} of {} generations (up to {:.1}: fallen gaits score 20+)",
+                above.len(),
+                n_mean,
+                above.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
+            )
+        };
+        // Legend.
+        let lx = x0 + pw - 236.0;
+        let ly = top + 16.0;
+        s.push_str(&format!(
+            "<g class=\"legend\"><rect x=\"{bx}\" y=\"{by}\" width=\"230\" height=\"{bh}\" fill=\"white\" fill-opacity=\"0.85\" stroke=\"#999\"/>\
+             <line x1=\"{lx}\" x2=\"{lx2}\" y1=\"{ly}\" y2=\"{ly}\" stroke=\"{c}\" stroke-width=\"2.2\"/><text x=\"{tx}\" y=\"{ly4}\">best (mean of the runs)</text>\
+             <line x1=\"{lx}\" x2=\"{lx2}\" y1=\"{ly2}\" y2=\"{ly2}\" stroke=\"{c}\" stroke-width=\"1.5\" stroke-dasharray=\"6 4\"/><text x=\"{tx}\" y=\"{ly24}\">mean of the feasible population</text>{bars}</g>\n",
+            bx = svg_num(lx - 6.0),
+            by = svg_num(ly - 12.0),
+            bh = if *n_runs >= 2 { 58 } else { 40 },
+            lx = svg_num(lx),
+            lx2 = svg_num(lx + 22.0),
+            tx = svg_num(lx + 28.0),
+            ly = svg_num(ly),
+            ly4 = svg_num(ly + 4.0),
+            ly2 = svg_num(ly + 18.0),
+            ly24 = svg_num(ly + 22.0),
+            bars = if *n_runs >= 2 {
+                format!(
+                    "<line x1=\"{a}\" x2=\"{a}\" y1=\"{b1}\" y2=\"{b2}\" stroke=\"{c}\" stroke-opacity=\"0.6\"/><text x=\"{tx}\" y=\"{t4}\">min / max of the runs' best</text>",
+                    a = svg_num(lx + 11.0),
+                    b1 = svg_num(ly + 30.0),
+                    b2 = svg_num(ly + 42.0),
+                    tx = svg_num(lx + 28.0),
+                    t4 = svg_num(ly + 40.0)
+                )
+            } else {
+                String::new()
+            }
+        ));
+        if !note.is_empty() {
+            s.push_str(&format!(
+                "<text class=\"clip-note\" x=\"{}\" y=\"{}\" font-size=\"11\" fill=\"#444\">{note}</text>\n",
+                svg_num(x0 + 4.0),
+                svg_num(top + main_h - 6.0)
+            ));
+        }
+        // Feasible share panel.
+        let share_d = line(&|st| avg(&st.feasible), &ys);
+        s.push_str(&format!(
+            "<g class=\"share-panel\"><rect x=\"{x0}\" y=\"{sy}\" width=\"{pw}\" height=\"{sh}\" fill=\"none\" stroke=\"#555\"/>\
+             <text x=\"{x0}\" y=\"{sty}\" font-size=\"12\">feasible share of the population (mean of the runs)</text>\
+             <text x=\"{tx}\" y=\"{t1}\" text-anchor=\"end\">100 %</text><text x=\"{tx}\" y=\"{t5}\" text-anchor=\"end\">50 %</text><text x=\"{tx}\" y=\"{t0}\" text-anchor=\"end\">0 %</text>\
+             <line x1=\"{x0}\" x2=\"{x1}\" y1=\"{m}\" y2=\"{m}\" stroke=\"#e4e4e4\"/>\
+             <path class=\"feasible\" d=\"{share_d}\" fill=\"none\" stroke=\"{c}\" stroke-width=\"1.8\"/></g>\n",
+            x0 = svg_num(x0),
+            x1 = svg_num(x0 + pw),
+            sy = svg_num(ys(1.0)),
+            sh = svg_num(share_h),
+            sty = svg_num(ys(1.0) - 6.0),
+            tx = svg_num(x0 - 5.0),
+            t1 = svg_num(ys(1.0) + 4.0),
+            t5 = svg_num(ys(0.5) + 4.0),
+            t0 = svg_num(ys(0.0) + 4.0),
+            m = svg_num(ys(0.5)),
+        ));
+        s.push_str(&format!(
+            "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">generation</text>\n</g>\n",
+            svg_num(x0 + pw / 2.0),
+            svg_num(height - 8.0)
+        ));
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
-    root.present().map_err(|e| anyhow::anyhow!("{e}"))?;
-    Ok(())
+    s.push_str(&format!(
+        "<text transform=\"translate(16 {}) rotate(-90)\" text-anchor=\"middle\">fitness</text>\n</svg>\n",
+        svg_num(top + main_h / 2.0)
+    ));
+    s
 }
 
 #[cfg(test)]
@@ -403,12 +573,39 @@ mod tests {
         let runs = vec![run("tournament", 0, 0.2), run("tournament", 1, 0.4)];
         fitness_svg(&dir.path().join("f.svg"), &runs).unwrap();
         let svg = std::fs::read_to_string(dir.path().join("f.svg")).unwrap();
-        assert!(svg.contains("<svg") && svg.contains("tournament: best"));
+        assert!(svg.contains("<svg") && svg.contains("data-method=\"tournament\""));
         write_generations_csv(&dir.path().join("g.csv"), &runs).unwrap();
         let csv = std::fs::read_to_string(dir.path().join("g.csv")).unwrap();
         assert_eq!(csv.lines().count(), 7);
         assert!(csv.starts_with(
             "run,method,generation,best,mean,worst,feasible_share,simulations,wall_time_s"
         ));
+    }
+
+    #[test]
+    fn figure_one_panel_per_method_and_no_minmax_claim_for_one_run() {
+        let two = fitness_svg_text(&[
+            run("tournament", 0, 0.2),
+            run("tournament", 1, 0.4),
+            run("repair", 0, 0.3),
+        ]);
+        assert_eq!(two.matches("<g class=\"panel\"").count(), 2);
+        assert!(two.contains("data-method=\"tournament\" data-y-scale=\"linear\" data-runs=\"2\""));
+        // Two tournament runs: bars and their legend; one repair run: neither.
+        let (t, r) = two.split_at(two.find("data-method=\"repair\"").unwrap());
+        assert!(t.contains("class=\"minmax\"") && t.contains("min / max of the runs' best"));
+        assert!(
+            !r.contains("class=\"minmax\"") && !r.contains("min / max"),
+            "{r}"
+        );
+        // The axis is fitted to the best values (0.2 .. 0.6 here) and the means (0.7 .. 0.9) are clipped.
+        assert!(two.contains("class=\"y-tick\" data-value=\"0.2\""), "{two}");
+        assert!(
+            two.contains("mean above the axis in 3 of 3 generations (up to 0.8"),
+            "{two}"
+        );
+        let one = fitness_svg_text(&[run("repair", 0, 0.3)]);
+        assert_eq!(one.matches("<g class=\"panel\"").count(), 1);
+        assert!(!one.contains("minmax") && one.contains("repair (1 run)"));
     }
 }
