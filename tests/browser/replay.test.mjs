@@ -188,8 +188,9 @@ test("the figure (docs/experiment/fitness.svg): two panels, linear axes, the bes
   page.on("pageerror", (e) => errors.push(String(e)));
   await page.goto(pathToFileURL(join(ROOT, "docs/experiment/fitness.svg")).href);
   const panels = await page.evaluate(() => [...document.querySelectorAll("g.panel")].map((g) => {
-    const area = g.querySelector("rect.plot-area").getBBox();
-    const best = g.querySelector("path.best").getBBox();
+    const box = (e) => { const b = e.getBBox(); return { y: b.y, height: b.height }; };
+    const area = box(g.querySelector("rect.plot-area"));
+    const best = box(g.querySelector("path.best"));
     const ticks = [...g.querySelectorAll("g.y-tick")].map((t) => ({ v: +t.dataset.value, y: +t.dataset.y }));
     const xt = [...g.querySelectorAll("g.x-tick")].map((t) => +t.dataset.value);
     return { method: g.dataset.method, area, best, ticks, xt, scale: g.dataset.yScale };
@@ -207,6 +208,24 @@ test("the figure (docs/experiment/fitness.svg): two panels, linear axes, the bes
     assert.ok(p.xt.every((v) => Number.isInteger(v)), "integer generation ticks");
     assert.ok(p.best.height >= p.area.height / 3, `${p.method}: best curve ${p.best.height} of ${p.area.height}`);
   }
+  assert.deepEqual(errors, []);
+  await page.close();
+});
+
+test("the results page docs/experiment/index.html: tables, the figure and each method's replay", async () => {
+  const page = await context.newPage();
+  const errors = [];
+  page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
+  page.on("pageerror", (e) => errors.push(String(e)));
+  await page.goto(pathToFileURL(join(ROOT, "docs/experiment/index.html")).href);
+  const r = await page.evaluate(() => ({
+    tables: document.querySelectorAll("table").length,
+    panels: document.querySelectorAll("svg g.panel").length,
+    frames: [...document.querySelectorAll("iframe")].map((f) => f.getAttribute("src")),
+  }));
+  assert.ok(r.tables >= 3, JSON.stringify(r));
+  assert.equal(r.panels, 2);
+  assert.deepEqual(r.frames.sort(), ["best-repair.html", "best-tournament.html"]);
   assert.deepEqual(errors, []);
   await page.close();
 });
