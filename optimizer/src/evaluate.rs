@@ -144,13 +144,14 @@ impl GaitEvaluator {
         self.with_worker(|w| w.evaluate(&self.params_of(x)))
     }
 
-    /// Simulates one chromosome, calling `observer` every step (for a trajectory file).
+    /// Simulates one chromosome, calling `observer` every step (for a trajectory file or a replay page).
+    /// These re-simulations for reports are not counted in [`GaitEvaluator::simulations`].
     pub fn simulate_observed(
         &self,
         x: &[f64],
         observer: &mut dyn FnMut(&sim::master::Frame),
     ) -> Result<GaitMetrics> {
-        self.with_worker(|w| w.evaluate_observed(&self.params_of(x), observer))
+        self.with_worker_counted(false, |w| w.evaluate_observed(&self.params_of(x), observer))
     }
 
     /// The checked robot description of the plant the evaluations use (for the replay page's geometry).
@@ -170,12 +171,22 @@ impl GaitEvaluator {
         &self,
         f: impl FnOnce(&mut CoSimulation) -> Result<GaitMetrics, MasterError>,
     ) -> Result<GaitMetrics> {
+        self.with_worker_counted(true, f)
+    }
+
+    fn with_worker_counted(
+        &self,
+        count: bool,
+        f: impl FnOnce(&mut CoSimulation) -> Result<GaitMetrics, MasterError>,
+    ) -> Result<GaitMetrics> {
         let taken = self.workers.lock().expect("not poisoned").pop();
         let mut worker = match taken {
             Some(w) => w,
             None => self.new_worker()?,
         };
-        self.simulations.fetch_add(1, Ordering::Relaxed);
+        if count {
+            self.simulations.fetch_add(1, Ordering::Relaxed);
+        }
         let result = f(&mut worker);
         // A worker whose FMU failed is still reusable: the next evaluation resets it.
         self.workers.lock().expect("not poisoned").push(worker);

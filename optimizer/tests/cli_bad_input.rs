@@ -376,3 +376,36 @@ fn out_onto_an_existing_session() {
         "the session was touched"
     );
 }
+
+#[test]
+fn replay_of_a_folder_that_is_not_a_session() {
+    let d = tmp();
+    let missing = d.path().join("nope");
+    let e = fails(&["replay", missing.to_str().unwrap()], 1);
+    assert_mentions(&e, &["is not a folder", "results folder"]);
+    // A folder without checkpoint.json nor best.json says which files it needs.
+    let e = fails(&["replay", d.path().to_str().unwrap()], 1);
+    assert_mentions(&e, &["best.json", "checkpoint.json"]);
+}
+
+#[test]
+fn simulate_replay_into_a_missing_folder() {
+    let fmu = cpg_fmu();
+    let d = tmp();
+    let page = d.path().join("no/such/dir/page.html");
+    let e = fails(
+        &[
+            "simulate",
+            "--fmu",
+            fmu.to_str().unwrap(),
+            "--engine",
+            "tree",
+            "--duration",
+            "0.2",
+            "--replay",
+            page.to_str().unwrap(),
+        ],
+        1,
+    );
+    assert_mentions(&e, &["page.html", "folder does not exist"]);
+}

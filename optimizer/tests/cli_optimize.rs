@@ -156,6 +156,10 @@ fn end_to_end_result_files_best_fmu_and_simulate() {
         "fitness.svg",
         "best.fmu",
         "checkpoint.json",
+        "best.html",
+        "best-tournament.html",
+        "best-repair.html",
+        "index.html",
     ] {
         assert!(dir.join(file).is_file(), "{file} missing in {d}");
     }
@@ -299,6 +303,31 @@ fn end_to_end_result_files_best_fmu_and_simulate() {
         .count();
     assert!(changed > 0, "best.fmu has the hand-tuned start values");
 
+    // best.html: the replay of best.json's gait, 2 s at 10 ms, with its fitness; `optimizer replay DIR`
+    // writes the same page again (the re-simulation is deterministic).
+    let page = std::fs::read_to_string(dir.join("best.html")).unwrap();
+    let data = replay_data(&page);
+    assert_eq!(data["frames"]["count"], 200);
+    assert_eq!(data["links"].as_array().unwrap().len(), 13);
+    let page_fitness = data["header"]["metrics"]["fitness"].as_f64().unwrap();
+    assert_eq!(page_fitness, fitness, "best.html fitness vs best.json");
+    assert!(page.len() < 3_000_000, "best.html is {} bytes", page.len());
+    std::fs::remove_file(dir.join("best.html")).unwrap();
+    optimizer_ok(&["replay", d]);
+    let again = std::fs::read_to_string(dir.join("best.html")).unwrap();
+    assert_eq!(
+        replay_data(&again),
+        data,
+        "optimizer replay wrote another best.html"
+    );
+    let index = std::fs::read_to_string(dir.join("index.html")).unwrap();
+    assert!(
+        index.contains("<iframe src=\"best-tournament.html\"")
+            && index.contains("<iframe src=\"best-repair.html\"")
+            && index.contains("class=\"panel\""),
+        "{index}"
+    );
+
     // simulate --params best.json reproduces the fitness of best.json.
     let sim = optimizer_ok(&[
         "simulate",
@@ -336,6 +365,14 @@ fn end_to_end_result_files_best_fmu_and_simulate() {
             "simulate used {name} = {printed}"
         );
     }
+}
+
+/// The JSON data embedded in a replay page.
+fn replay_data(page: &str) -> serde_json::Value {
+    let start = "<script type=\"application/json\" id=\"replay-data\">";
+    let i = page.find(start).expect("replay data") + start.len();
+    let j = i + page[i..].find("</script>").unwrap();
+    serde_json::from_str(&page[i..j]).unwrap()
 }
 
 /// The settings of the reproducibility and interruption tests: both methods, so a resumed session crosses

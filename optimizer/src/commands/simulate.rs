@@ -60,6 +60,16 @@ pub fn run(a: SimulateArgs) -> Result<()> {
                 .unwrap_or(0.5 * (p.min + p.max))
         })
         .collect();
+    if let Some(p) = &a.replay {
+        // Fail before the simulation, not after it.
+        let parent = p.parent().filter(|d| !d.as_os_str().is_empty());
+        if parent.is_some_and(|d| !d.is_dir()) {
+            bail!(
+                "cannot write the replay page {}: its folder does not exist (create it or choose another --replay FILE.html)",
+                p.display()
+            );
+        }
+    }
     let t0 = Instant::now();
     let mut csv = match &a.csv {
         None => None,
