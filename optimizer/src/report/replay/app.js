@@ -275,11 +275,12 @@
     let lx = W - R;
     for (const s of series.slice().reverse()) {
       if (!s.label) continue;
-      lx -= 6 + 5.6 * s.label.length;
-      const t = el("text", { x: lx + 17, y: 13, class: "legend" }, svg);
+      const t = el("text", { x: 0, y: 13, class: "legend" }, svg);
       t.textContent = s.label;
+      lx -= 17 + (t.getComputedTextLength() || 6.5 * s.label.length);
+      t.setAttribute("x", lx + 17);
       el("line", { x1: lx, x2: lx + 14, y1: 9, y2: 9, stroke: s.color, "stroke-width": 2, "stroke-dasharray": s.dash || "" }, svg);
-      lx -= 24;
+      lx -= 12;
     }
     addCursor(svg, X, Tp, Hh - B);
     return svg;
