@@ -241,6 +241,15 @@ fn nice_step(range: f64, count: f64) -> f64 {
     10.0 * p
 }
 
+/// A number with a fixed count of decimals, formatted in place.
+struct SvgFixed(f64, usize);
+
+impl std::fmt::Display for SvgFixed {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{:.*}", self.1, self.0)
+    }
+}
+
 fn svg_num(x: f64) -> String {
     format!("{x:.2}")
 }
@@ -353,7 +362,7 @@ pub fn fitness_svg_text(runs: &[RunSummary]) -> String {
                 b = svg_num(x0 + pw),
                 tx = svg_num(x0 - 5.0),
                 yt = svg_num(yy + 4.0),
-                label = format!("{v:.dec$}"),
+                label = SvgFixed(v, dec),
             ));
             i += 1;
             v = y_lo + i as f64 * step;
