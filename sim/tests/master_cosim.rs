@@ -316,3 +316,56 @@ fn observer_sees_every_step_with_the_fmu_outputs_in_rad() {
     let plain = cosim(&fmu, 1.0, "plain").evaluate(&p).unwrap();
     assert_bit_identical(&observed, &plain, "observed vs plain evaluation");
 }
+
+#[test]
+fn observer_sees_the_cpg_commanded_stance_and_the_plant() {
+    let fmu = cpg_fmu();
+    let p = params(&fmu, &[("omega_sw", 7.0)]);
+    let mut co = cosim(&fmu, 1.0, "stance");
+    let mut seen: Vec<Option<[bool; 4]>> = Vec::new();
+    let mut poses = vec![sim::plant::LinkPose::default(); co.plant().link_count()];
+    let trunk = co.plant().link_names().position(|n| n == "trunk").unwrap();
+    co.evaluate_observed(&p, &mut |f| {
+        seen.push(f.stance.copied());
+        f.plant.link_poses(&mut poses).unwrap();
+        assert_eq!(poses[trunk].position, f.sensors.trunk_position);
+    })
+    .unwrap();
+    assert_eq!(seen.len(), 1000);
+    // Reference: the FMU on its own, its Boolean outputs read before each step.
+    let mut inst = fmu.instantiate("stance-reference").unwrap();
+    inst.setup_experiment(None, 0.0, Some(1.0)).unwrap();
+    inst.enter_initialization_mode().unwrap();
+    for (vr, v) in &p {
+        inst.set_real(&[*vr], &[*v]).unwrap();
+    }
+    inst.exit_initialization_mode().unwrap();
+    let mut stance_steps = [0usize; 4];
+    for (k, s) in seen.iter().enumerate() {
+        let want: [bool; 4] = std::array::from_fn(|leg| {
+            inst.get_boolean_by_name(sim::master::STANCE_OUTPUTS[leg])
+                .unwrap()
+        });
+        assert_eq!(*s, Some(want), "step {k}");
+        for leg in 0..4 {
+            stance_steps[leg] += want[leg] as usize;
+        }
+        inst.do_step(k as f64 * 1e-3, 1e-3).unwrap();
+    }
+    // Over 1 s (1.1 periods at omega_sw 7) every leg is in stance for a while and lifts for a while.
+    assert!(
+        stance_steps.iter().all(|&n| n > 300 && n < 1000),
+        "{stance_steps:?}"
+    );
+
+    // An FMU without stance outputs: the frames say so.
+    let dir = tempfile::tempdir().unwrap();
+    let path = build_c_fmu(&dir.path().join("build"), &CFmuOptions::cpg(AngleUnit::Deg));
+    let c = Fmu::open(&path).unwrap();
+    let pc = params(&c, &[("amp_hip", 8.0)]);
+    let mut co = cosim(&c, 0.05, "no-stance");
+    let mut nones = 0;
+    co.evaluate_observed(&pc, &mut |f| nones += f.stance.is_none() as usize)
+        .unwrap();
+    assert_eq!(nones, 50);
+}
