@@ -37,7 +37,7 @@ before(async () => {
     "simulate", "--fmu", FMU, "--params", join(ROOT, "docs/experiment/best.json"), "--engine", "tree",
     "--replay", html, "--csv", join(dir, "best.csv"),
   ], { encoding: "utf8", stdio: ["ignore", "pipe", "pipe"] });
-  const lines = readFileSync(join(dir, "best.csv"), "utf8").trim().split("\n");
+  const lines = readFileSync(join(dir, "best.csv"), "utf8").trim().split("\n").filter((l) => !l.startsWith("#"));
   const head = lines[0].split(",");
   csvRows = lines.slice(1).map((l) => Object.fromEntries(l.split(",").map((v, i) => [head[i], +v])));
   page_url = pathToFileURL(html).href;
@@ -174,8 +174,10 @@ test("golden data: the page's trunk pose at t = 6 s equals the simulation's own 
   const row = csvRows.find((r) => Math.abs(r.time - 6) < 1e-9);
   assert.ok(row, "no CSV row at 6 s");
   assert.ok(Math.abs(f.time - 6) < 1e-6);
-  const want = [row.trunk_x, row.trunk_y, row.trunk_z, row.roll, row.pitch, row.yaw];
-  // The CSV has 6 decimals (rounding <= 5e-7), the page float32 (<= 6e-8 here).
+  const rad = Math.PI / 180;
+  const want = [row.trunk_x, row.trunk_y, row.trunk_z, row.roll * rad, row.pitch * rad, row.yaw * rad];
+  // The CSV has positions in m with 6 decimals (rounding <= 5e-7 m) and angles in deg with 4 (<= 8.7e-7 rad);
+  // the page float32 (<= 6e-8 here).
   f.trunk.forEach((v, i) => assert.ok(Math.abs(v - want[i]) < 1e-6, `trunk[${i}] ${v} vs ${want[i]}`));
   // The trunk link's pose (from Plant::link_poses) is the same trunk position.
   for (let i = 0; i < 3; i++) assert.ok(Math.abs(f.trunkLink[i] - want[i]) < 1e-6, `link ${i}`);

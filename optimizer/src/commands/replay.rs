@@ -15,8 +15,8 @@ use optimizer::ga::{ConstraintHandling, GaConfig};
 use optimizer::report::{GaitSummary, GenerationRow, RunSummary};
 use optimizer::session::{self, BestGait, Checkpoint, PlantEngine, Settings};
 
-use super::evaluator;
-use crate::cli::{PlantFlags, ReplayArgs};
+use super::{PlantSetup, evaluator};
+use crate::cli::ReplayArgs;
 
 /// Writes the replay pages, fitness.svg and index.html of a results folder.
 pub fn run(a: ReplayArgs) -> Result<()> {
@@ -44,11 +44,13 @@ pub fn run(a: ReplayArgs) -> Result<()> {
         s.duration,
         1,
         &s.fixed,
-        PlantFlags {
+        &PlantSetup {
             rigid_abductors: s.rigid_abductors,
             per_leg_multibodies: s.per_leg_multibodies,
             engine: s.engine,
+            urdf: s.urdf.as_ref(),
         },
+        s.fitness,
     )
     .with_context(|| {
         format!(
@@ -181,10 +183,14 @@ fn from_report_files(dir: &Path) -> Result<Checkpoint> {
             rigid_abductors: header.contains("rigid abductors"),
             per_leg_multibodies: header.contains("per-leg multibodies"),
             engine,
+            // Not in those files: the built-in ERS-7 and the default fitness weights.
+            urdf: None,
+            fitness: Default::default(),
         },
         finished: runs,
         current: None,
         hand_tuned: None,
+        progress: None,
     })
 }
 
