@@ -165,7 +165,15 @@ fn from_report_files(dir: &Path) -> Result<Checkpoint> {
         .split("; ")
         .find_map(|p| p.strip_suffix(" s evaluations")?.trim().parse::<f64>().ok())
         .unwrap_or(12.0);
-    let n_runs = runs.iter().map(|r| r.run + 1).max().unwrap_or(1);
+    // Runs per method (the files number them from 0 or, since the runs were renumbered, from 1).
+    let n_runs = methods
+        .iter()
+        .map(|m| {
+            let name = session::method_name(*m);
+            runs.iter().filter(|r| r.method == name).count()
+        })
+        .max()
+        .unwrap_or(1);
     Ok(Checkpoint {
         version: 1,
         settings: Settings {

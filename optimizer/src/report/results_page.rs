@@ -25,7 +25,7 @@ pub fn results_page(
         let (l, f) = (escape(label), escape(file));
         frames.push_str(&format!(
             "<figure><figcaption>{l} &mdash; <a href=\"{f}\">open {f}</a></figcaption>\
-             <iframe src=\"{f}\" title=\"{l}\" loading=\"lazy\"></iframe></figure>\n"
+             <iframe src=\"{f}\" title=\"{l}\"></iframe></figure>\n"
         ));
     }
     format!(
@@ -35,12 +35,12 @@ pub fn results_page(
 <meta charset="utf-8">
 <title>{title}</title>
 <style>
-  body {{ font: 14px/1.4 system-ui, "DejaVu Sans", sans-serif; margin: 0 auto; padding: 12px 20px 40px; max-width: 1840px; color: #1d232b; }}
+  body {{ font: 14px/1.4 system-ui, "DejaVu Sans", sans-serif; margin: 0; padding: 12px 12px 40px; color: #1d232b; }}
   table {{ border-collapse: collapse; margin: 6px 0 10px; }}
   th, td {{ border: 1px solid #ccd; padding: 2px 8px; text-align: right; }}
   th:first-child, td:first-child {{ text-align: left; }}
   .summary {{ max-width: 1100px; }}
-  .replays {{ display: flex; flex-wrap: wrap; gap: 16px; }}
+  .replays {{ display: flex; gap: 12px; overflow-x: auto; }}
   figure {{ margin: 0; }}
   iframe {{ width: 900px; height: 1500px; border: 1px solid #ccd; }}
   svg {{ max-width: 100%; height: auto; }}
