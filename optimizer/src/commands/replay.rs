@@ -38,6 +38,17 @@ pub fn run(a: ReplayArgs) -> Result<()> {
     if let Some(e) = a.engine {
         ck.settings.engine = e;
     }
+    if let Some(ssp) = &ck.settings.ssp {
+        // The replay needs the plant's link poses, which an SSP system's plant FMU does not give.
+        if a.fmu.is_none() {
+            bail!(
+                "{} ran the SSP system {}, whose plant FMU gives no link poses: give the gait FMU with --fmu FILE (e.g. target/fmu/cpg.fmu) to replay the best gaits on the in-process plant",
+                dir.display(),
+                ssp.display()
+            );
+        }
+        ck.settings.ssp = None;
+    }
     let s = &ck.settings;
     let ev = evaluator(
         &s.fmu,
@@ -194,6 +205,7 @@ fn from_report_files(dir: &Path) -> Result<Checkpoint> {
             // Not in those files: the built-in ERS-7 and the default fitness weights.
             urdf: None,
             fitness: Default::default(),
+            ssp: None,
         },
         finished: runs,
         current: None,
