@@ -92,6 +92,9 @@ def heap_in_use():
 
 
 class Variable:
+    def __repr__(self):
+        return f"<{self.name} (vr {self.vr})>"
+
     def __init__(self, v):
         self.name = v.name
         self.vr = v.valueReference

@@ -84,14 +84,17 @@ impl Model for CpgModel {
     }
 
     fn set_real(&mut self, var: &Variable, value: f64, initializing: bool) -> Result<(), String> {
-        self.values[var.vr as usize] = value;
+        let mut values = self.values;
+        values[var.vr as usize] = value;
         if !initializing {
-            // A tunable parameter changed while stepping: the network moves on to the new cycle.
-            let p = params_from_values(&self.values);
+            // A tunable parameter changed while stepping: the network moves on to the new cycle (checked
+            // before anything is stored, so a refused value changes nothing).
+            let p = params_from_values(&values);
             p.validate()?;
             self.cpg.set_params(p);
             self.outputs = self.cpg.outputs();
         }
+        self.values = values;
         Ok(())
     }
 

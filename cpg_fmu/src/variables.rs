@@ -64,8 +64,9 @@ pub const UNITS: &[UnitDef] = &[
 /// The default internal Euler step (s).
 pub const DEFAULT_STEP_SIZE: f64 = 1e-3;
 
-/// The default bound on internal steps per `fmi2DoStep`: 1e7 Euler steps take about a second here, and are
-/// 10,000 s of simulated time at the default step (so no sane master meets it).
+/// The default bound on internal steps per `fmi2DoStep`: 1e7 Euler steps are 10,000 s of simulated time at
+/// the default step (so no sane master meets it) and take 5-12 s on the 2-core build machine under load
+/// (0.5-1.2 us per step, measured by tests/fuzz_fmi.py).
 pub const DEFAULT_MAX_INTERNAL_STEPS: f64 = 1e7;
 
 #[allow(clippy::too_many_arguments)]

@@ -142,3 +142,26 @@ fn states_the_host_did_not_free_are_counted_and_freed_with_the_instance() {
     // Dropping the instance (fmi2FreeInstance) drops the rest; the C-level test measures the memory.
     drop(i);
 }
+
+#[test]
+fn a_refused_set_changes_nothing() {
+    // Found by tests/fuzz_fmi.py: fmi2SetReal([muFL, 987654], [400, 1]) stored muFL, then refused the unknown
+    // value reference; and [muFL = 400, OFL = -41 (below its minimum)] stored muFL too.
+    let log = Log::default();
+    let mut i = stepping(&log);
+    let mut before = [0.0];
+    assert_eq!(i.get_real(&[0], &mut before), Status::Ok);
+    assert_eq!(i.set_real(&[0, 987_654], &[400.0, 1.0]), Status::Error);
+    assert_eq!(i.set_real(&[0, 2], &[400.0, -41.0]), Status::Error);
+    assert!(log.last().contains("OFL"), "{}", log.last());
+    let mut after = [0.0];
+    assert_eq!(i.get_real(&[0], &mut after), Status::Ok);
+    assert_eq!(after, before);
+    // Before initialization, a refused call with the step limit does not lower it either.
+    let guid = cpg::model_description::guid();
+    let mut j = Instance::<CpgModel, Log>::new("b", &guid, log.clone(), false, None).unwrap();
+    assert_eq!(j.set_real(&[13, 12], &[1.0, 0.0]), Status::Error);
+    assert_eq!(j.enter_initialization_mode(), Status::Ok);
+    assert_eq!(j.exit_initialization_mode(), Status::Ok);
+    assert_eq!(j.do_step(0.0, 0.01), Status::Ok, "{}", log.last());
+}

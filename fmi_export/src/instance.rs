@@ -8,7 +8,8 @@
 //! which are those of the shipped `modelDescription.xml` when the FMU finds it (see [`crate::start_values`]).
 //!
 //! Every value a master sets is checked here against the variable table (type, causality, variability, the
-//! state, min/max), so models only store values. Limits on work the caller sizes: one `fmi2DoStep` may take
+//! state, min/max), all values of one call before any is stored (a refused `fmi2Set*` changes nothing), so
+//! models only store values. Limits on work the caller sizes: one `fmi2DoStep` may take
 //! at most the model's `max_internal_steps` parameter's internal steps (refused before it starts, never a
 //! hang); the tolerance of `fmi2SetupExperiment` sizes no loop. FMU states: the instance owns every state it
 //! hands out (`fmi2FreeInstance` frees those the host did not), accepts in `fmi2SetFMUstate` and
@@ -146,6 +147,37 @@ pub struct Instance<M: Model, L: Logger> {
     guid: String,
     /// Every FMU state handed out and not yet freed; dropped with the instance.
     states: Vec<Box<Snapshot<M>>>,
+}
+
+/// Checks an `fmi2SetInteger` value like [`check_set`], and that an enumeration's value is one of its items.
+fn check_integer<M: Model>(
+    var: &Variable<M::Quantity>,
+    v: i32,
+    initializing: bool,
+) -> Result<(), String> {
+    check_set(var, v as f64, initializing)?;
+    match var.ty {
+        VarType::Enumeration(t) => {
+            let e = &M::INFO.enumerations[t];
+            if v >= 1 && (v as usize) <= e.items.len() {
+                Ok(())
+            } else {
+                let items: Vec<String> = e
+                    .items
+                    .iter()
+                    .enumerate()
+                    .map(|(i, (n, _))| format!("{} = {n}", i + 1))
+                    .collect();
+                Err(format!(
+                    "{} = {v} is not an item of {} ({})",
+                    var.name,
+                    e.name,
+                    items.join(", ")
+                ))
+            }
+        }
+        _ => Ok(()),
+    }
 }
 
 /// Relative tolerance when comparing the master's communication point with the FMU's time.
@@ -509,7 +541,7 @@ impl<M: Model, L: Logger> Instance<M, L> {
         Status::Ok
     }
 
-    /// `fmi2SetReal`.
+    /// `fmi2SetReal`. Every value is checked before any is stored, so a refused call changes nothing.
     pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Status {
         if let Err(s) = self.allow("fmi2SetReal", allowed::SET) {
             return s;
@@ -520,9 +552,15 @@ impl<M: Model, L: Logger> Instance<M, L> {
                 Ok(var) => var,
                 Err(s) => return s,
             };
-            if let Err(e) =
-                check_set(var, *v, init).and_then(|()| self.model.set_real(var, *v, init))
-            {
+            if let Err(e) = check_set(var, *v, init) {
+                return self.error(&format!("fmi2SetReal: {e}"));
+            }
+        }
+        for (vr, v) in vrs.iter().zip(values.iter()) {
+            let Some(var) = M::INFO.lookup(*vr, VarType::Real) else {
+                continue; // not reached: every reference was looked up above
+            };
+            if let Err(e) = self.model.set_real(var, *v, init) {
                 return self.error(&format!("fmi2SetReal: {e}"));
             }
             self.trace(|| format!("fmi2SetReal: vr {vr} = {v}"));
@@ -544,7 +582,8 @@ impl<M: Model, L: Logger> Instance<M, L> {
         Status::Ok
     }
 
-    /// `fmi2SetInteger` (Integers and Enumerations; an enumeration takes only its items' values).
+    /// `fmi2SetInteger` (Integers and Enumerations; an enumeration takes only its items' values). Every value
+    /// is checked before any is stored.
     pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Status {
         if let Err(s) = self.allow("fmi2SetInteger", allowed::SET) {
             return s;
@@ -555,29 +594,15 @@ impl<M: Model, L: Logger> Instance<M, L> {
                 Ok(var) => var,
                 Err(s) => return s,
             };
-            let checked = check_set(var, *v as f64, init).and_then(|()| match var.ty {
-                VarType::Enumeration(t) => {
-                    let e = &M::INFO.enumerations[t];
-                    if *v >= 1 && (*v as usize) <= e.items.len() {
-                        Ok(())
-                    } else {
-                        let items: Vec<String> = e
-                            .items
-                            .iter()
-                            .enumerate()
-                            .map(|(i, (n, _))| format!("{} = {n}", i + 1))
-                            .collect();
-                        Err(format!(
-                            "{} = {v} is not an item of {} ({})",
-                            var.name,
-                            e.name,
-                            items.join(", ")
-                        ))
-                    }
-                }
-                _ => Ok(()),
-            });
-            if let Err(e) = checked.and_then(|()| self.model.set_integer(var, *v, init)) {
+            if let Err(e) = check_integer::<M>(var, *v, init) {
+                return self.error(&format!("fmi2SetInteger: {e}"));
+            }
+        }
+        for (vr, v) in vrs.iter().zip(values.iter()) {
+            let Some(var) = M::INFO.lookup(*vr, VarType::Integer) else {
+                continue; // not reached: every reference was looked up above
+            };
+            if let Err(e) = self.model.set_integer(var, *v, init) {
                 return self.error(&format!("fmi2SetInteger: {e}"));
             }
             self.trace(|| format!("fmi2SetInteger: vr {vr} = {v}"));
@@ -599,7 +624,7 @@ impl<M: Model, L: Logger> Instance<M, L> {
         Status::Ok
     }
 
-    /// `fmi2SetBoolean`.
+    /// `fmi2SetBoolean`. Every value is checked before any is stored.
     pub fn set_boolean(&mut self, vrs: &[u32], values: &[i32]) -> Status {
         if let Err(s) = self.allow("fmi2SetBoolean", allowed::SET) {
             return s;
@@ -610,10 +635,15 @@ impl<M: Model, L: Logger> Instance<M, L> {
                 Ok(var) => var,
                 Err(s) => return s,
             };
-            let b = *v != 0;
-            if let Err(e) = check_set(var, b as i32 as f64, init)
-                .and_then(|()| self.model.set_boolean(var, b, init))
-            {
+            if let Err(e) = check_set(var, (*v != 0) as i32 as f64, init) {
+                return self.error(&format!("fmi2SetBoolean: {e}"));
+            }
+        }
+        for (vr, v) in vrs.iter().zip(values.iter()) {
+            let Some(var) = M::INFO.lookup(*vr, VarType::Boolean) else {
+                continue; // not reached: every reference was looked up above
+            };
+            if let Err(e) = self.model.set_boolean(var, *v != 0, init) {
                 return self.error(&format!("fmi2SetBoolean: {e}"));
             }
         }
