@@ -34,6 +34,26 @@ pub enum Command {
     Simulate(SimulateArgs),
     /// Time one GA run per method and print the wall times.
     Bench(BenchArgs),
+    /// Internal: the worker process of --isolate (reads chromosomes on stdin, writes metrics on stdout).
+    #[command(name = "__isolated-worker", hide = true)]
+    IsolatedWorker(WorkerArgs),
+}
+
+/// Run each evaluation thread's FMU instance in a child process: an FMU that crashes or hangs fails that
+/// chromosome (with the FMU call named) and its worker is restarted; results are otherwise the same.
+const ISOLATE_HELP: &str = "Run each worker's FMU instance in a child process: a crash, or an FMU call that \
+does not return within 10x the longest evaluation (at least 2 s), fails that chromosome and restarts the worker";
+
+#[derive(Args, Debug)]
+pub struct WorkerArgs {
+    #[arg(long, value_name = "FILE")]
+    pub fmu: PathBuf,
+    #[arg(long)]
+    pub duration: f64,
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    pub set: Vec<String>,
+    #[command(flatten)]
+    pub plant: PlantFlags,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
@@ -126,6 +146,8 @@ pub struct OptimizeArgs {
     pub survival: SurvivalArg,
     #[command(flatten)]
     pub plant: PlantFlags,
+    #[arg(long, help = ISOLATE_HELP)]
+    pub isolate: bool,
     /// For tests: stop as if interrupted after this many generations.
     #[arg(long, hide = true)]
     pub halt_after: Option<usize>,
@@ -150,6 +172,8 @@ pub struct SimulateArgs {
     pub csv: Option<PathBuf>,
     #[command(flatten)]
     pub plant: PlantFlags,
+    #[arg(long, help = ISOLATE_HELP, conflicts_with = "csv")]
+    pub isolate: bool,
 }
 
 #[derive(Args, Debug)]
@@ -177,6 +201,8 @@ pub struct BenchArgs {
     pub seed: u64,
     #[command(flatten)]
     pub plant: PlantFlags,
+    #[arg(long, help = ISOLATE_HELP)]
+    pub isolate: bool,
 }
 
 /// Plant options shared by optimize, simulate and bench (both make a step cheaper; see

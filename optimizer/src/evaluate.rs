@@ -19,6 +19,7 @@ use sim::plant::{Plant, PlantConfig};
 
 use crate::ga::{EvalError, Evaluator};
 use crate::gait::{Fitness, FitnessInputs, PARAMETERS};
+use crate::isolate::{IsolatedPool, WorkerCommand};
 
 /// Evaluates gaits of one CPG FMU on the ERS-7 plant.
 pub struct GaitEvaluator {
@@ -35,12 +36,56 @@ pub struct GaitEvaluator {
     pool: rayon::ThreadPool,
     workers: Mutex<Vec<CoSimulation>>,
     simulations: AtomicU64,
+    /// With `--isolate`: the FMU runs in child processes instead (see [`crate::isolate`]).
+    isolated: Option<IsolatedPool>,
 }
 
 impl GaitEvaluator {
     /// Opens the FMU and checks it has the 7 CPG parameters and the joint outputs. `threads = 0` uses every
     /// core.
     pub fn new(
+        fmu_path: &Path,
+        plant: PlantConfig,
+        master: MasterConfig,
+        fitness: Fitness,
+        threads: usize,
+    ) -> Result<GaitEvaluator> {
+        let ev = Self::open(fmu_path, plant, master, fitness, threads)?;
+        // Fail now, not in a worker thread, if the FMU or the plant cannot be set up.
+        let first = ev.new_worker()?;
+        ev.workers.lock().expect("not poisoned").push(first);
+        Ok(ev)
+    }
+
+    /// Like [`GaitEvaluator::new`], but every evaluation runs in a child process started by `worker` (which
+    /// must build the same evaluator there and call [`crate::isolate::serve`]): an FMU that crashes or hangs
+    /// fails its chromosome, not the run. This process opens the FMU (reads its model description, loads
+    /// the library) but never instantiates it. Starts with one calibration evaluation of the FMU's start
+    /// values, which sets the time limit on FMU calls.
+    pub fn new_isolated(
+        fmu_path: &Path,
+        plant: PlantConfig,
+        master: MasterConfig,
+        fitness: Fitness,
+        threads: usize,
+        worker: WorkerCommand,
+    ) -> Result<GaitEvaluator> {
+        let mut ev = Self::open(fmu_path, plant, master, fitness, threads)?;
+        let start: Vec<f64> = ev
+            .specs
+            .iter()
+            .map(|p| p.start.unwrap_or(0.5 * (p.min + p.max)))
+            .collect();
+        ev.isolated = Some(IsolatedPool::new(worker, &start)?);
+        Ok(ev)
+    }
+
+    /// The isolated workers, with `--isolate`.
+    pub fn isolated(&self) -> Option<&IsolatedPool> {
+        self.isolated.as_ref()
+    }
+
+    fn open(
         fmu_path: &Path,
         plant: PlantConfig,
         master: MasterConfig,
@@ -80,10 +125,8 @@ impl GaitEvaluator {
             pool,
             workers: Mutex::new(vec![]),
             simulations: AtomicU64::new(0),
+            isolated: None,
         };
-        // Fail now, not in a worker thread, if the FMU or the plant cannot be set up.
-        let first = ev.new_worker()?;
-        ev.workers.lock().expect("not poisoned").push(first);
         Ok(ev)
     }
 
@@ -141,6 +184,10 @@ impl GaitEvaluator {
 
     /// Simulates one chromosome (in [`PARAMETERS`] order) on a pooled worker.
     pub fn simulate(&self, x: &[f64]) -> Result<GaitMetrics> {
+        if let Some(pool) = &self.isolated {
+            self.simulations.fetch_add(1, Ordering::Relaxed);
+            return Ok(pool.simulate(x)?);
+        }
         self.with_worker(|w| w.evaluate(&self.params_of(x)))
     }
 
@@ -150,6 +197,11 @@ impl GaitEvaluator {
         x: &[f64],
         observer: &mut dyn FnMut(&sim::master::Frame),
     ) -> Result<GaitMetrics> {
+        if self.isolated.is_some() {
+            bail!(
+                "a trajectory (--csv) cannot be recorded with --isolate: the simulation runs in another                  process; run without --isolate to write it"
+            );
+        }
         self.with_worker(|w| w.evaluate_observed(&self.params_of(x), observer))
     }
 

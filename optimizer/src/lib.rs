@@ -8,5 +8,6 @@ pub mod best_fmu;
 pub mod evaluate;
 pub mod ga;
 pub mod gait;
+pub mod isolate;
 pub mod report;
 pub mod session;

@@ -21,6 +21,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Some(Command::Simulate(a)) => commands::simulate::run(a),
         Some(Command::Bench(a)) => commands::bench::run(a),
+        Some(Command::IsolatedWorker(a)) => commands::isolated_worker(a),
         None => commands::optimize::run(cli.optimize),
     };
     match result {

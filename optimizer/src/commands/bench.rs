@@ -7,12 +7,12 @@ use anyhow::Result;
 use optimizer::ga::GaConfig;
 use optimizer::session::{self, Checkpoint, RunControl, Settings, method_name};
 
-use super::evaluator;
+use super::evaluator_with;
 use crate::cli::BenchArgs;
 
 /// Times one run per method and prints the wall times.
 pub fn run(a: BenchArgs) -> Result<()> {
-    let ev = evaluator(&a.fmu, a.duration, a.threads, &[], a.plant)?;
+    let ev = evaluator_with(&a.fmu, a.duration, a.threads, &[], a.plant, a.isolate)?;
     println!(
         "GA bench: population {} x {} generations, {} s evaluations, {} thread(s)",
         a.population,

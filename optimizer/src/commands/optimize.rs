@@ -10,7 +10,7 @@ use optimizer::ga::{GaConfig, Survival};
 use optimizer::gait::PARAMETERS;
 use optimizer::session::{self, Checkpoint, RunControl, Settings};
 
-use super::evaluator;
+use super::evaluator_with;
 use crate::cli::{OptimizeArgs, PlantFlags, SurvivalArg, parse_assignments};
 
 /// Runs the optimization described by the arguments (or continues `--resume DIR`).
@@ -83,7 +83,7 @@ pub fn run(a: OptimizeArgs) -> Result<()> {
         )
     };
     let mut ck = ck;
-    let ev = evaluator(
+    let ev = evaluator_with(
         &ck.settings.fmu,
         ck.settings.duration,
         a.threads,
@@ -93,6 +93,7 @@ pub fn run(a: OptimizeArgs) -> Result<()> {
             per_leg_multibodies: ck.settings.per_leg_multibodies,
             engine: ck.settings.engine,
         },
+        a.isolate,
     )?;
     if ck.settings.bounds.is_empty() {
         let mut bounds: Vec<(f64, f64)> = ev

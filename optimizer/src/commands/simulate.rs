@@ -4,7 +4,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 
-use super::evaluator;
+use super::evaluator_with;
 use crate::cli::{SimulateArgs, parse_assignments};
 
 /// Simulates the gait the arguments describe and prints its metrics.
@@ -38,7 +38,7 @@ pub fn run(a: SimulateArgs) -> Result<()> {
             a.duration
         );
     }
-    let ev = evaluator(&a.fmu, a.duration, 1, &values, a.plant)?;
+    let ev = evaluator_with(&a.fmu, a.duration, 1, &values, a.plant, a.isolate)?;
     // The chromosome is the FMU's start values; the --set/--params values are applied before it, so put them
     // into the chromosome too.
     let x: Vec<f64> = ev

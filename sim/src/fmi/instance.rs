@@ -162,7 +162,9 @@ impl Drop for Component {
             return;
         }
         // SAFETY: `ptr` came from fmi2Instantiate, is non-null, and this is the only place it is freed.
-        unsafe { (self.fmu.library().functions.free_instance)(raw.ptr) };
+        super::current_call::during("fmi2FreeInstance", || unsafe {
+            (self.fmu.library().functions.free_instance)(raw.ptr)
+        });
     }
 }
 
@@ -205,8 +207,9 @@ impl Drop for FmuState {
             return;
         }
         // SAFETY: `ptr` came from fmi2GetFMUstate/fmi2DeSerializeFMUstate of this component.
-        let status =
-            unsafe { (self.comp.fmu.library().functions.free_fmu_state)(raw.ptr, &mut self.ptr) };
+        let status = super::current_call::during("fmi2FreeFMUstate", || unsafe {
+            (self.comp.fmu.library().functions.free_fmu_state)(raw.ptr, &mut self.ptr)
+        });
         if status != fmi2::fmi2Status_fmi2OK {
             log::error!(target: "sim::fmi", "fmi2FreeFMUstate of instance '{}' returned {status}", self.comp.name);
         }
@@ -253,7 +256,7 @@ impl Instance {
         }));
         // SAFETY: all strings are NUL-terminated and live across the call; the callback struct and the
         // sink are boxed and kept in the Component until after fmi2FreeInstance.
-        let ptr = unsafe {
+        let ptr = super::current_call::during("fmi2Instantiate", || unsafe {
             (fmu.library().functions.instantiate)(
                 c_name.as_ptr(),
                 fmi2::fmi2Type_fmi2CoSimulation,
@@ -263,7 +266,7 @@ impl Instance {
                 0,
                 i32::from(logging_on),
             )
-        };
+        });
         if ptr.is_null() {
             return Err(FmiError::InstantiateFailed {
                 instance_name: instance_name.to_string(),
@@ -304,7 +307,9 @@ impl Instance {
                 instance_name: self.comp.name.clone(),
             });
         }
-        let status = f(&self.comp.fmu.library().functions, raw.ptr);
+        let status = super::current_call::during(function, || {
+            f(&self.comp.fmu.library().functions, raw.ptr)
+        });
         match FmiStatus::from_raw(status) {
             None => Ok(()),
             Some(FmiStatus::Warning) => {

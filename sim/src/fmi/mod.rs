@@ -35,6 +35,7 @@
 #![warn(missing_docs)]
 
 mod archive;
+pub mod current_call;
 mod error;
 mod instance;
 mod library;
