@@ -12,8 +12,9 @@
 //! - a crash (SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGABRT): the child's signal handler writes the call to stderr
 //!   and dies of the signal; the parent sees the pipe close and the signal;
 //! - a hang: a watchdog thread in the child ends it when one FMU call runs longer than the limit sent with
-//!   the request, naming the call; the parent kills a child that does not answer at all within twice the
-//!   limit plus the longest evaluation seen;
+//!   the request, naming the call (or when no FMU call starts for that long during an evaluation: the
+//!   co-simulation calls the FMU every step, so the plant is stuck); the parent kills a child that does not
+//!   answer at all within [`BACKSTOP_FACTOR`] limits plus [`CALIBRATION_LIMIT`] (a wedged process);
 //!
 //! and the worker is restarted for the next chromosome. The limit is derived from measured evaluation
 //! times: [`LIMIT_FACTOR`] times the longest successful evaluation so far (the first is a calibration run of
@@ -36,6 +37,9 @@ pub const LIMIT_FACTOR: f64 = 10.0;
 pub const MIN_LIMIT: f64 = 2.0;
 /// The calibration run (the FMU's start values, when the pool starts) may take this long (s).
 pub const CALIBRATION_LIMIT: f64 = 600.0;
+/// The parent kills a worker that has not answered within this many limits plus [`CALIBRATION_LIMIT`]
+/// (a last resort: the worker's own watchdog ends a stalled evaluation after one limit).
+pub const BACKSTOP_FACTOR: f64 = 100.0;
 
 /// How to start a worker: this program and the arguments of its hidden worker subcommand.
 #[derive(Debug, Clone)]
@@ -91,7 +95,7 @@ struct Worker {
 }
 
 impl Worker {
-    fn spawn(cmd: &WorkerCommand) -> Result<Worker> {
+    fn spawn(cmd: &WorkerCommand, ready_within: f64) -> Result<Worker> {
         let mut child = Command::new(&cmd.program)
             .args(&cmd.args)
             .stdin(Stdio::piped())
@@ -129,10 +133,7 @@ impl Worker {
             lines,
             stderr,
         };
-        match w
-            .lines
-            .recv_timeout(Duration::from_secs_f64(CALIBRATION_LIMIT))
-        {
+        match w.lines.recv_timeout(Duration::from_secs_f64(ready_within)) {
             Ok(l) if l == "ready" => Ok(w),
             Ok(l) => bail!("the isolated worker said '{l}' instead of 'ready'"),
             Err(_) => {
@@ -204,7 +205,7 @@ impl IsolatedPool {
     /// Starts one worker and calibrates the limit with one evaluation of `calibration` (the FMU's start
     /// values); an error names what failed.
     pub fn new(cmd: WorkerCommand, calibration: &[f64]) -> Result<IsolatedPool> {
-        let first = Worker::spawn(&cmd)?;
+        let first = Worker::spawn(&cmd, CALIBRATION_LIMIT)?;
         let pool = IsolatedPool {
             cmd,
             idle: Mutex::new(vec![first]),
@@ -244,9 +245,8 @@ impl IsolatedPool {
         let taken = self.idle.lock().unwrap_or_else(|p| p.into_inner()).pop();
         let mut w = match taken {
             Some(w) => w,
-            None => {
-                Worker::spawn(&self.cmd).map_err(|e| IsolatedError::Worker(format!("{e:#}")))?
-            }
+            None => Worker::spawn(&self.cmd, CALIBRATION_LIMIT.max(BACKSTOP_FACTOR * limit))
+                .map_err(|e| IsolatedError::Worker(format!("{e:#}")))?,
         };
         let mut line = format!("eval {:016x}", limit.to_bits());
         for v in x {
@@ -261,7 +261,9 @@ impl IsolatedPool {
         {
             return Err(self.failed(w, format!("writing to the worker: {e}")));
         }
-        let patience = Duration::from_secs_f64(2.0 * limit + self.longest_evaluation() + 5.0);
+        // The worker's watchdog ends a stalled evaluation itself; this is the last resort if the worker is
+        // wedged as a whole (stopped, say).
+        let patience = Duration::from_secs_f64(BACKSTOP_FACTOR * limit + CALIBRATION_LIMIT);
         match w.lines.recv_timeout(patience) {
             Ok(reply) => {
                 let wall = t0.elapsed().as_secs_f64();
@@ -297,6 +299,12 @@ impl IsolatedPool {
                         limit,
                         longest: self.longest_evaluation(),
                     });
+                }
+                if let Some(stall) = w.report("gaitfmu-isolate: stall: ") {
+                    return Err(IsolatedError::Worker(format!(
+                        "the evaluation stalled outside the FMU ({stall}): the worker was stopped and \
+                         restarted"
+                    )));
                 }
                 let call = w
                     .report("gaitfmu-isolate: crashed ")
@@ -431,6 +439,8 @@ fn parse_reply(line: &str) -> Result<GaitMetrics, IsolatedError> {
 
 /// Bits of the current per-call limit (s), read by the watchdog.
 static LIMIT_BITS: AtomicU64 = AtomicU64::new(0);
+/// Whether an evaluation is in progress (the watchdog also catches a stall outside FMU calls then).
+static EVALUATING: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
 extern "C" fn on_fatal_signal(sig: libc::c_int) {
     let (seq, name) = sim::fmi::current_call::current();
@@ -480,14 +490,26 @@ fn start_watchdog() {
         loop {
             std::thread::sleep(Duration::from_millis(20));
             let (seq, name) = sim::fmi::current_call::current();
-            if seq % 2 == 0 || seq != seen.0 {
+            let evaluating = EVALUATING.load(Ordering::Relaxed);
+            if seq != seen.0 || (seq % 2 == 0 && !evaluating) {
                 seen = (seq, Instant::now());
                 continue;
             }
             let limit = f64::from_bits(LIMIT_BITS.load(Ordering::Relaxed));
             let ran = seen.1.elapsed().as_secs_f64();
             if limit > 0.0 && ran > limit {
-                eprintln!("gaitfmu-isolate: hang in {name} for {ran:.1} s (limit {limit:.1} s)");
+                if seq % 2 == 1 {
+                    eprintln!(
+                        "gaitfmu-isolate: hang in {name} for {ran:.1} s (limit {limit:.1} s)"
+                    );
+                } else {
+                    // The co-simulation calls the FMU every step: no call for this long is a stall
+                    // elsewhere (the plant).
+                    eprintln!(
+                        "gaitfmu-isolate: stall: no FMU call for {ran:.1} s (limit {limit:.1} s) \
+                         after {name} returned"
+                    );
+                }
                 // SAFETY: ends the process at once; the FMU is stuck in a call and cannot be unwound.
                 unsafe { libc::_exit(70) };
             }
@@ -517,7 +539,10 @@ pub fn serve(simulate: impl Fn(&[f64]) -> Result<GaitMetrics>) -> Result<()> {
             bail!("empty request");
         };
         LIMIT_BITS.store(limit.to_bits(), Ordering::Relaxed);
-        let reply = match simulate(x) {
+        EVALUATING.store(true, Ordering::Relaxed);
+        let result = simulate(x);
+        EVALUATING.store(false, Ordering::Relaxed);
+        let reply = match result {
             Ok(m) => encode(&m),
             Err(e) => format!("err {}", format!("{e:#}").replace('\n', " \\n ")),
         };
