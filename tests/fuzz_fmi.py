@@ -251,9 +251,9 @@ class FmiMachine(RuleBasedStateMachine):
         return [s for s in self.shadows if s.alive]
 
     def live_state(self, sh, handle):
-        """The live state of `sh` at this address. A freed handle's address may be reused by a newer state of
-        the same instance (then the FMU rightly takes it for that one: no memory is touched that is not a live
-        state of its own)."""
+        """The live state of `sh` with this handle, if any. (With handles that were addresses, a freed handle
+        could come back as a newer state's; the layer now hands out tokens that are never reused, which
+        `adopt` checks.)"""
         for s in self.live_states:
             if s.alive and s.owner is sh and s.owner.alive and s.handle == handle:
                 return s
@@ -794,11 +794,14 @@ def main():
         heap.append(heap_in_use())
     if os.environ.get("FUZZ_HEAP_DUMP"):
         open(os.environ["FUZZ_HEAP_DUMP"], "w").write("\n".join(map(str, heap)))
-    # The C heap must be flat: after the first round (warm-up), its growth over the rest stays below what one
-    # leaked FMU state (about 400 B) in every fourth case would add.
+    # The C heap must be flat: after the first round (warm-up), its growth over the rest stays below 200 B per
+    # case, what one leaked FMU state (about 400 B) in every second case would add. (Hypothesis's own data
+    # grows the heap by up to about 60 kB a minute, so this cannot be tighter; test_fmu_hardening.py measures
+    # the states freed with their instance exactly.) A deliberate leak of one instance in every fourth case
+    # grew it by 340 B per case.
     growth = heap[-1] - heap[1] if len(heap) > 2 else 0
     later = cases[0] * (len(heap) - 2) // len(heap)
-    allowed = max(96 * 1024, 100 * later)
+    allowed = max(128 * 1024, 200 * later)
     print(f"{FMU.path.name}: {cases[0]} cases in {rounds} rounds, {CALLS[0]} calls; C heap between rounds "
           f"{[h - heap[0] for h in heap]} B from the first; growth after the warm-up {growth:+d} B "
           f"(allowed {allowed})", flush=True)

@@ -252,6 +252,25 @@ def test_foreign_freed_and_made_up_states_are_refused_never_dereferenced(fmu, sa
 
 
 @in_child(TIMEOUT)
+def test_a_freed_state_stays_refused_after_new_states_are_made(fmu):
+    """Found by the fuzzer: with handles that were addresses, the next state got the freed one's address, so a
+    stale fmi2SetFMUstate or a double free hit the new state. Handles are now never reused."""
+    log = Log()
+    inst = stepping(fmu, log)
+    st, old = inst.get_state()
+    assert st == OK and inst.free_state(old) == OK
+    newer = [inst.get_state()[1] for _ in range(100)]
+    assert old not in newer and len(set(newer)) == 100
+    n = len(log.records)
+    assert fmu.SetFMUstate(inst.c, old) == ERROR
+    assert "freed already" in last_error(inst, n)
+    assert inst.free_state(old) == ERROR
+    for h in newer:
+        assert fmu.SetFMUstate(inst.c, h) == OK
+    inst.free()
+
+
+@in_child(TIMEOUT)
 def test_a_state_of_another_fmu_is_refused():
     if len(FMUS) < 2:
         pytest.skip("needs two FMUs in target/fmu (cpg.fmu and ers7.fmu)")

@@ -165,3 +165,20 @@ fn a_refused_set_changes_nothing() {
     assert_eq!(j.exit_initialization_mode(), Status::Ok);
     assert_eq!(j.do_step(0.0, 0.01), Status::Ok, "{}", log.last());
 }
+
+#[test]
+fn a_freed_state_stays_refused_after_new_states_are_made() {
+    // Found by tests/fuzz_fmi.py: with handles that were addresses, a state made after a free could get the
+    // freed one's address, and a double free (or a stale fmi2SetFMUstate) then hit the new state.
+    let log = Log::default();
+    let mut i = stepping(&log);
+    let old = i.get_fmu_state(std::ptr::null_mut()).unwrap();
+    assert_eq!(i.free_fmu_state(old), Status::Ok);
+    let newer: Vec<_> = (0..100)
+        .map(|_| i.get_fmu_state(std::ptr::null_mut()).unwrap())
+        .collect();
+    assert!(!newer.contains(&old));
+    assert_eq!(i.set_fmu_state(old), Status::Error);
+    assert_eq!(i.free_fmu_state(old), Status::Error);
+    assert_eq!(i.outstanding_states(), 100);
+}

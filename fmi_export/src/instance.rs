@@ -13,8 +13,9 @@
 //! at most the model's `max_internal_steps` parameter's internal steps (refused before it starts, never a
 //! hang); the tolerance of `fmi2SetupExperiment` sizes no loop. FMU states: the instance owns every state it
 //! hands out (`fmi2FreeInstance` frees those the host did not), accepts in `fmi2SetFMUstate` and
-//! `fmi2FreeFMUstate` only states it handed out itself (a state of another instance or another FMU is
-//! refused, never dereferenced: move states between instances with serialization), and reads serialized
+//! `fmi2FreeFMUstate` only states it handed out itself (handles are tokens, unique in the process and never
+//! reused, not addresses; a state of another instance or another FMU, or one freed already, is refused and
+//! never dereferenced: move states between instances with serialization), and reads serialized
 //! states only with its own format version, GUID and a matching checksum, validated like `fmi2Set*` input.
 
 use std::path::Path;
@@ -128,8 +129,19 @@ pub struct Snapshot<M: Model> {
     model: M::State,
 }
 
-/// Opaque handle of an FMU state handed to the host: the address of a snapshot the instance owns.
+/// Opaque handle of an FMU state handed to the host: a token naming a snapshot the instance owns (never an
+/// address, so nothing a host passes is dereferenced).
 pub type StateHandle = *mut std::ffi::c_void;
+
+/// Counts the FMU states made in this process: state `n`'s token is `STATE_TOKEN_BASE + 16 n`. Tokens are
+/// unique and never reused, so a freed state, or one of another instance, is refused even when a newer
+/// state lives at the address the old one had (which the fuzzer found with address handles: a double free
+/// then freed the newer state). The only process-wide value of the layer; it holds no instance data.
+static STATES_MADE: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+/// Above every user-space address on 64-bit Linux (2^47) and odd: a token is never the address of anything,
+/// and a host that dereferenced one would fault at once instead of corrupting memory.
+const STATE_TOKEN_BASE: usize = 0x00F0_0000_0000_0001;
 
 /// An FMU instance.
 pub struct Instance<M: Model, L: Logger> {
@@ -146,7 +158,7 @@ pub struct Instance<M: Model, L: Logger> {
     shipped_starts: Vec<(u32, f64)>,
     guid: String,
     /// Every FMU state handed out and not yet freed; dropped with the instance.
-    states: Vec<Box<Snapshot<M>>>,
+    states: Vec<(usize, Box<Snapshot<M>>)>,
 }
 
 /// Checks an `fmi2SetInteger` value like [`check_set`], and that an enumeration's value is one of its items.
@@ -731,9 +743,7 @@ impl<M: Model, L: Logger> Instance<M, L> {
     }
 
     fn owned_state(&self, handle: StateHandle) -> Option<usize> {
-        self.states
-            .iter()
-            .position(|b| std::ptr::eq(&**b as *const Snapshot<M>, handle as *const Snapshot<M>))
+        self.states.iter().position(|(t, _)| *t == handle as usize)
     }
 
     fn state_support(&self, function: &str) -> Result<(), Status> {
@@ -757,17 +767,17 @@ impl<M: Model, L: Logger> Instance<M, L> {
             let Some(i) = self.owned_state(handle) else {
                 return Err(self.foreign_state("fmi2GetFMUstate"));
             };
-            *self.states[i] = snap;
+            *self.states[i].1 = snap;
             return Ok(handle);
         }
         Ok(self.adopt(snap))
     }
 
     fn adopt(&mut self, snap: Snapshot<M>) -> StateHandle {
-        let mut b = Box::new(snap);
-        let handle = &mut *b as *mut Snapshot<M> as StateHandle;
-        self.states.push(b);
-        handle
+        let n = STATES_MADE.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let token = STATE_TOKEN_BASE.wrapping_add(n.wrapping_mul(16));
+        self.states.push((token, Box::new(snap)));
+        token as StateHandle
     }
 
     fn foreign_state(&self, function: &str) -> Status {
@@ -789,7 +799,7 @@ impl<M: Model, L: Logger> Instance<M, L> {
         let Some(i) = self.owned_state(handle) else {
             return self.foreign_state("fmi2SetFMUstate");
         };
-        let s = &self.states[i];
+        let s = &self.states[i].1;
         if let Err(e) = self.model.set_state(&s.model) {
             return self.error(&format!("fmi2SetFMUstate: {e}"));
         }
@@ -831,7 +841,7 @@ impl<M: Model, L: Logger> Instance<M, L> {
         let Some(i) = self.owned_state(handle) else {
             return Err(self.foreign_state("fmi2SerializeFMUstate"));
         };
-        Ok(self.states[i].to_bytes(&self.guid))
+        Ok(self.states[i].1.to_bytes(&self.guid))
     }
 
     /// `fmi2DeSerializeFMUstate`: a new state of this instance from bytes, refused unless format version,
