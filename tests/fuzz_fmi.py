@@ -767,6 +767,8 @@ def main():
     if a.no_shrink:
         PHASES.remove(Phase.shrink)
     FMU = Fmu(a.fmu)
+    import atexit
+    atexit.register(FMU.close)
     per_step = calibrate(FMU)
     parameter_strategies()
     if a.trace:
