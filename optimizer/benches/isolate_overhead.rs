@@ -40,6 +40,7 @@ fn main() {
                 "--engine".into(),
                 "tree".into(),
             ],
+            keep: vec![],
         };
         let inproc =
             GaitEvaluator::new(&fmu, plant.clone(), master, Fitness::default(), 1).unwrap();

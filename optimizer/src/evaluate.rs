@@ -36,6 +36,10 @@ pub struct GaitEvaluator {
     pool: rayon::ThreadPool,
     workers: Mutex<Vec<CoSimulation>>,
     simulations: AtomicU64,
+    /// Simulations whose robot fell.
+    falls: AtomicU64,
+    /// Simulated plant time run so far (us): a fall ends a simulation early.
+    simulated_us: AtomicU64,
     /// With `--isolate`: the FMU runs in child processes instead (see [`crate::isolate`]).
     isolated: Option<IsolatedPool>,
 }
@@ -125,6 +129,8 @@ impl GaitEvaluator {
             pool,
             workers: Mutex::new(vec![]),
             simulations: AtomicU64::new(0),
+            falls: AtomicU64::new(0),
+            simulated_us: AtomicU64::new(0),
             isolated: None,
         };
         Ok(ev)
@@ -154,6 +160,21 @@ impl GaitEvaluator {
     /// Simulations run so far.
     pub fn simulations(&self) -> u64 {
         self.simulations.load(Ordering::Relaxed)
+    }
+
+    /// Simulations so far whose robot fell.
+    pub fn falls(&self) -> u64 {
+        self.falls.load(Ordering::Relaxed)
+    }
+
+    /// Simulated plant time run so far (s), summed over the simulations (a fall ends one early).
+    pub fn simulated_seconds(&self) -> f64 {
+        self.simulated_us.load(Ordering::Relaxed) as f64 * 1e-6
+    }
+
+    /// The plant settings.
+    pub fn plant_config(&self) -> &PlantConfig {
+        &self.plant
     }
 
     /// The fitness settings.
@@ -186,9 +207,20 @@ impl GaitEvaluator {
     pub fn simulate(&self, x: &[f64]) -> Result<GaitMetrics> {
         if let Some(pool) = &self.isolated {
             self.simulations.fetch_add(1, Ordering::Relaxed);
-            return Ok(pool.simulate(x)?);
+            let m = pool.simulate(x)?;
+            self.count(&m);
+            return Ok(m);
         }
         self.with_worker(|w| w.evaluate(&self.params_of(x)))
+    }
+
+    fn count(&self, m: &GaitMetrics) {
+        if m.fall.is_some() {
+            self.falls.fetch_add(1, Ordering::Relaxed);
+        }
+        let run = simulated_time(m, self.master.duration);
+        self.simulated_us
+            .fetch_add((run * 1e6).round() as u64, Ordering::Relaxed);
     }
 
     /// Simulates one chromosome, calling `observer` every step (for a trajectory file).
@@ -199,7 +231,8 @@ impl GaitEvaluator {
     ) -> Result<GaitMetrics> {
         if self.isolated.is_some() {
             bail!(
-                "a trajectory (--csv) cannot be recorded with --isolate: the simulation runs in another                  process; run without --isolate to write it"
+                "a trajectory (--csv) cannot be recorded with --isolate: the simulation runs in another \
+                 process; run without --isolate to write it"
             );
         }
         self.with_worker(|w| w.evaluate_observed(&self.params_of(x), observer))
@@ -216,6 +249,9 @@ impl GaitEvaluator {
         };
         self.simulations.fetch_add(1, Ordering::Relaxed);
         let result = f(&mut worker);
+        if let Ok(m) = &result {
+            self.count(m);
+        }
         // A worker whose FMU failed is still reusable: the next evaluation resets it.
         self.workers.lock().expect("not poisoned").push(worker);
         Ok(result?)
@@ -225,6 +261,11 @@ impl GaitEvaluator {
     pub fn fitness_of(&self, m: &GaitMetrics) -> f64 {
         self.fitness.of(&fitness_inputs(m, self.master.duration))
     }
+}
+
+/// The simulated time a simulation actually ran (s): until its fall, or the whole `duration`.
+pub fn simulated_time(m: &GaitMetrics, duration: f64) -> f64 {
+    m.fall.map_or(duration, |f| f.time.min(duration))
 }
 
 /// The fitness function's view of the metrics.

@@ -48,6 +48,8 @@ pub struct WorkerCommand {
     pub program: PathBuf,
     /// Its arguments.
     pub args: Vec<String>,
+    /// Temporary files the arguments name, deleted when the last copy of the command is dropped.
+    pub keep: Vec<std::sync::Arc<tempfile::TempPath>>,
 }
 
 /// Why an isolated evaluation failed.

@@ -9,5 +9,6 @@ pub mod evaluate;
 pub mod ga;
 pub mod gait;
 pub mod isolate;
+pub mod progress;
 pub mod report;
 pub mod session;

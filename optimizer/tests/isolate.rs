@@ -58,6 +58,7 @@ fn worker(fmu: &Path) -> WorkerCommand {
         .iter()
         .map(|s| s.to_string())
         .collect(),
+        keep: vec![],
     }
 }
 

@@ -12,30 +12,45 @@ use clap::ValueEnum;
 use optimizer::evaluate::GaitEvaluator;
 use optimizer::gait::Fitness;
 use optimizer::isolate::WorkerCommand;
+use optimizer::session::{PlantEngine, UrdfFile, gait_problem, urdf_source};
 use sim::master::{MasterConfig, resolve_parameters};
 use sim::plant::PlantConfig;
 
-use crate::cli::PlantFlags;
+/// The plant a command simulates.
+pub struct PlantSetup<'a> {
+    /// J2 rigid at 0.
+    pub rigid_abductors: bool,
+    /// One multibody per leg.
+    pub per_leg_multibodies: bool,
+    /// The physics engine.
+    pub engine: PlantEngine,
+    /// The robot (`None`: the built-in ERS-7).
+    pub urdf: Option<&'a UrdfFile>,
+}
 
-/// The GA's evaluator for an FMU with the plant options and fixed parameters of a command.
+/// The GA's evaluator for an FMU with the plant, fixed parameters and fitness of a command. The robot is
+/// checked here, for the plant and for the gait constraints, so a bad `--urdf` is refused before anything
+/// runs.
 pub fn evaluator(
     fmu: &Path,
     duration: f64,
     threads: usize,
     fixed: &[(String, f64)],
-    flags: PlantFlags,
+    plant: &PlantSetup,
+    fitness: Fitness,
 ) -> Result<GaitEvaluator> {
-    evaluator_with(fmu, duration, threads, fixed, flags, false)
+    evaluator_with(fmu, duration, threads, fixed, plant, fitness, false)
 }
 
-/// [`evaluator`], with `isolate`: each evaluation thread's FMU instance in a child process (`--isolate`), this
-/// program re-run as `__isolated-worker` with the same FMU, duration, plant flags and `--set` values.
+/// [`evaluator`], with `isolate`: each evaluation thread's FMU instance in a child process (`--isolate`),
+/// this program re-run as `__isolated-worker` with the same FMU, duration, plant and `--set` values.
 pub fn evaluator_with(
     fmu: &Path,
     duration: f64,
     threads: usize,
     fixed: &[(String, f64)],
-    flags: PlantFlags,
+    plant: &PlantSetup,
+    fitness: Fitness,
     isolate: bool,
 ) -> Result<GaitEvaluator> {
     if !fmu.exists() {
@@ -48,33 +63,58 @@ pub fn evaluator_with(
         duration,
         ..MasterConfig::default()
     };
+    let urdf = urdf_source(plant.urdf);
+    if let Some(u) = plant.urdf {
+        urdf.load().with_context(|| {
+            format!(
+                "--urdf {} is not a robot this tool can use",
+                u.path.display()
+            )
+        })?;
+        gait_problem(plant.urdf, vec![]).with_context(|| {
+            format!(
+                "--urdf {} does not fit the gait constraints",
+                u.path.display()
+            )
+        })?;
+    }
+    let worker = if isolate {
+        Some(worker_command(fmu, duration, fixed, plant)?)
+    } else {
+        None
+    };
     let plant = PlantConfig {
-        rigid_abductors: flags.rigid_abductors,
-        per_leg_multibodies: flags.per_leg_multibodies,
-        engine: flags.engine.to_sim(),
+        rigid_abductors: plant.rigid_abductors,
+        per_leg_multibodies: plant.per_leg_multibodies,
+        engine: plant.engine.to_sim(),
+        urdf,
         ..PlantConfig::default()
     };
-    let ev = if isolate {
-        let worker = worker_command(fmu, duration, fixed, flags)?;
-        GaitEvaluator::new_isolated(fmu, plant, master, Fitness::default(), threads, worker)?
-    } else {
-        GaitEvaluator::new(fmu, plant, master, Fitness::default(), threads)?
+    let ev = match worker {
+        Some(worker) => GaitEvaluator::new_isolated(fmu, plant, master, fitness, threads, worker)?,
+        None => GaitEvaluator::new(fmu, plant, master, fitness, threads)?,
     };
     let fixed = resolve_parameters(ev.fmu().model_description(), fixed)?;
     Ok(ev.with_fixed(fixed))
 }
 
+/// Reads `--urdf FILE` if given.
+pub fn read_urdf(path: Option<&Path>) -> Result<Option<UrdfFile>> {
+    path.map(UrdfFile::read).transpose()
+}
+
 /// How `--isolate` starts a worker: this executable with the hidden `__isolated-worker` subcommand and the
-/// settings that make its evaluator the same as ours.
+/// settings that make its evaluator the same as ours. A `--urdf` robot goes to the worker as a temporary
+/// file with the session's text (the original file may have changed or gone since the session began).
 fn worker_command(
     fmu: &Path,
     duration: f64,
     fixed: &[(String, f64)],
-    flags: PlantFlags,
+    plant: &PlantSetup,
 ) -> Result<WorkerCommand> {
     let program = std::env::current_exe()
         .context("--isolate: finding this program to start its worker processes")?;
-    let engine = flags
+    let engine = plant
         .engine
         .to_possible_value()
         .map(|v| v.get_name().to_string())
@@ -88,23 +128,49 @@ fn worker_command(
         "--engine".into(),
         engine,
     ];
-    if flags.rigid_abductors {
+    if plant.rigid_abductors {
         args.push("--rigid-abductors".into());
     }
-    if flags.per_leg_multibodies {
+    if plant.per_leg_multibodies {
         args.push("--per-leg-multibodies".into());
+    }
+    let mut keep = vec![];
+    if let Some(u) = plant.urdf {
+        let mut f = tempfile::Builder::new()
+            .prefix("gaitfmu-isolate-")
+            .suffix(".urdf")
+            .tempfile()
+            .context("--isolate: writing the robot's URDF for the workers")?;
+        std::io::Write::write_all(&mut f, u.text.as_bytes())
+            .context("--isolate: writing the robot's URDF for the workers")?;
+        let path = f.into_temp_path();
+        args.push("--urdf".into());
+        args.push(path.display().to_string());
+        keep.push(std::sync::Arc::new(path));
     }
     for (k, v) in fixed {
         // Debug formatting of f64 round-trips exactly.
         args.push(format!("--set={k}={v:?}"));
     }
-    Ok(WorkerCommand { program, args })
+    Ok(WorkerCommand {
+        program,
+        args,
+        keep,
+    })
 }
 
 /// The hidden `__isolated-worker` subcommand: the evaluator of the given settings, serving one chromosome
-/// per line (see [`optimizer::isolate`]).
+/// per line (see [`optimizer::isolate`]). Its fitness settings do not matter: it sends metrics, and the
+/// parent scores them.
 pub fn isolated_worker(a: crate::cli::WorkerArgs) -> Result<()> {
     let fixed = crate::cli::parse_assignments(&a.set)?;
-    let ev = evaluator(&a.fmu, a.duration, 1, &fixed, a.plant)?;
+    let urdf = read_urdf(a.plant.urdf.as_deref())?;
+    let plant = PlantSetup {
+        rigid_abductors: a.plant.rigid_abductors,
+        per_leg_multibodies: a.plant.per_leg_multibodies,
+        engine: a.plant.engine,
+        urdf: urdf.as_ref(),
+    };
+    let ev = evaluator(&a.fmu, a.duration, 1, &fixed, &plant, Fitness::default())?;
     optimizer::isolate::serve(|x| ev.simulate(x))
 }
