@@ -201,7 +201,7 @@ class FmiMachine(RuleBasedStateMachine):
         `valid`: True if the arguments are certainly fine, False if certainly not, None if unknown."""
         allowed = ALLOWED[family]
         trace(f"{fname}({sh.inst.env}, {', '.join(map(repr, args))})  # possible states {sorted(sh.possible)}")
-        before = self.state_bytes(sh) if fname in MUTATING else None
+        before = self.state_bytes(sh) if CFG["states"] and fname in MUTATING else None
         n = len(self.log.records)
         bound = CFG["bound"](sh)
         # A call that never returns: the watchdog prints where we are and ends the process (exit code 1), and
@@ -295,10 +295,11 @@ class FmiMachine(RuleBasedStateMachine):
         assert inst.c, f"fmi2Instantiate failed: {self.log.since(n)}"
         sh = Shadow(inst, logger)
         self.shadows.append(sh)
-        st_, h = inst.get_state()
-        assert st_ == OK
-        st_, sh.fresh = inst.serialize(h)
-        assert st_ == OK and inst.free_state(h) == OK
+        if CFG["states"]:
+            st_, h = inst.get_state()
+            assert st_ == OK
+            st_, sh.fresh = inst.serialize(h)
+            assert st_ == OK and inst.free_state(h) == OK
         return sh
 
     @precondition(lambda self: len(self.alive()) < 4)
@@ -358,7 +359,9 @@ class FmiMachine(RuleBasedStateMachine):
 
     @rule(sh=instances)
     def exit_initialization_mode(self, sh):
-        if sh.alive and self.call(sh, "ExitInitializationMode", "ExitInitializationMode", valid=True) == OK:
+        # valid=None: a model may refuse a combination of parameters that are each in range (ers7.fmu: servo
+        # gains kp = kd = 0); it must say so and stay in initialization mode (MUTATING checks it changed nothing).
+        if sh.alive and self.call(sh, "ExitInitializationMode", "ExitInitializationMode", valid=None) == OK:
             sh.possible = {STEP}
 
     @rule(sh=instances)
@@ -372,11 +375,17 @@ class FmiMachine(RuleBasedStateMachine):
             return
         if self.call(sh, "Reset", "Reset", valid=True) == OK:
             sh.possible, sh.time, sh.stop, sh.values = {INST}, 0.0, None, {}
-            st_, h = sh.inst.get_state()
-            assert st_ == OK
-            st_, now = sh.inst.serialize(h)
-            assert st_ == OK and sh.inst.free_state(h) == OK
-            assert now == sh.fresh, "fmi2Reset did not restore the instance bit for bit"
+            if CFG["states"]:
+                st_, h = sh.inst.get_state()
+                assert st_ == OK
+                st_, now = sh.inst.serialize(h)
+                assert st_ == OK and sh.inst.free_state(h) == OK
+                assert now == sh.fresh, "fmi2Reset did not restore the instance bit for bit"
+            else:
+                # No FMU states to compare: every value in initialization mode equals a new instance's.
+                assert FMU.EnterInitializationMode(sh.c) == OK
+                sh.possible = {INIT}
+                assert all_values(sh.inst) == CFG["fresh_values"], "fmi2Reset did not restore every value"
 
     # -- variables ------------------------------------------------------------------------------------------
 
@@ -483,12 +492,21 @@ class FmiMachine(RuleBasedStateMachine):
         s = self.call(sh, "DoStep", "DoStep", t, h, no_set, valid=None if valid else valid)
         if s == OK:
             sh.time = t + h
-        elif s == ERROR and STEP in before:
-            if valid is True and before == {STEP}:
-                sh.possible = {FAILED}  # a valid step that fails: the model diverged
-            elif valid is None:
-                sh.possible = (before - {STEP}) | {STEP, FAILED}
+        elif s == ERROR and STEP in before and valid is not False:
+            # Refused (the model's own rules, e.g. ers7.fmu's whole physics steps) or failed (diverged)?
+            # Ask the instance: a variable settable while stepping can be set only in step mode.
+            sh.possible = self.probe_step_mode(sh, before)
         return s
+
+    def probe_step_mode(self, sh, before):
+        v = CFG["probe"]
+        if v is None:
+            return (before - {STEP}) | {STEP, FAILED}
+        vr, out = uints([v.vr]), (c_double * 1)()
+        assert FMU.GetReal(sh.c, vr, 1, out) == OK
+        status = FMU.SetReal(sh.c, vr, 1, out)
+        trace(f"    # probe: SetReal({v.name} = {out[0]!r}) -> {STATUS_NAMES[status]}")
+        return {STEP} if status == OK else {FAILED}
 
     @precondition(lambda self: len(self.alive()) >= 2)
     @rule(data=st.data(), h=st.sampled_from([0.001, 0.01, 0.05]))
@@ -535,7 +553,7 @@ class FmiMachine(RuleBasedStateMachine):
             x = data.draw(IN_RANGE[v.name], label=v.name)
             if self.call(sh, "SetReal", "Set", uints([v.vr]), 1, doubles([x]), valid=True) == OK:
                 sh.values[v.name] = x
-        if self.call(sh, "ExitInitializationMode", "ExitInitializationMode", valid=True) == OK:
+        if self.call(sh, "ExitInitializationMode", "ExitInitializationMode", valid=None) == OK:
             sh.possible = {STEP}
 
     @rule(s=states)
@@ -550,6 +568,12 @@ class FmiMachine(RuleBasedStateMachine):
     @rule(target=states, sh=instances, a=instances, b=instances, m=mutations)
     def deserialize_fresh(self, sh, a, b, m):
         """Deserializes (a hostile variant of) the state instance `a` had right after instantiation."""
+        if not CFG["states"]:
+            data = mutate(b"FMI2SNAP" + bytes(80), *m[:2], m[2], b"")
+            arr = (ctypes.c_char * max(len(data), 1)).from_buffer_copy(data or b"\0")
+            if sh.alive:
+                self.call(sh, "DeSerializeFMUstate", "FMUstate", arr, len(data), byref(c_void_p()), valid=False)
+            return multiple()
         fresh = (frozenset([INST]), 0.0, None, {})
         return self.deserialize(sh, Blob(a.fresh, fresh), Blob(b.fresh, fresh), m, False)
 
@@ -592,7 +616,7 @@ class FmiMachine(RuleBasedStateMachine):
         if not sh.alive:
             return multiple()
         h = c_void_p(None)
-        if self.call(sh, "GetFMUstate", "FMUstate", byref(h), valid=True) != OK:
+        if self.call(sh, "GetFMUstate", "FMUstate", byref(h), valid=CFG["states"]) != OK:
             return multiple()
         assert h.value
         return self.adopt(FmuState(sh, h.value, sh.snapshot()))
@@ -610,7 +634,7 @@ class FmiMachine(RuleBasedStateMachine):
             return
         h = c_void_p(s.handle)
         live = self.live_state(sh, s.handle)
-        if self.call(sh, "GetFMUstate", "FMUstate", byref(h), valid=live is not None) == OK:
+        if self.call(sh, "GetFMUstate", "FMUstate", byref(h), valid=live is not None and CFG["states"]) == OK:
             assert h.value == s.handle
             live.snap = sh.snapshot()
 
@@ -619,7 +643,7 @@ class FmiMachine(RuleBasedStateMachine):
         if not sh.alive:
             return
         live = self.live_state(sh, s.handle)
-        if self.call(sh, "SetFMUstate", "FMUstate", s.handle, valid=live is not None) == OK:
+        if self.call(sh, "SetFMUstate", "FMUstate", s.handle, valid=live is not None and CFG["states"]) == OK:
             sh.restore(live.snap)
 
     @rule(sh=instances, handle=st.sampled_from([0x10, 0xDEADBEEF, 2**63 - 8]), offset=st.sampled_from([0, 8]),
@@ -641,7 +665,7 @@ class FmiMachine(RuleBasedStateMachine):
             return
         live = self.live_state(sh, s.handle)
         h = c_void_p(s.handle)
-        if self.call(sh, "FreeFMUstate", "FMUstate", byref(h), valid=live is not None) == OK:
+        if self.call(sh, "FreeFMUstate", "FMUstate", byref(h), valid=live is not None and CFG["states"]) == OK:
             assert h.value is None
             live.alive = False
 
@@ -651,7 +675,8 @@ class FmiMachine(RuleBasedStateMachine):
             return multiple()
         live = self.live_state(sh, s.handle)
         n = c_size_t(0)
-        if self.call(sh, "SerializedFMUstateSize", "FMUstate", s.handle, byref(n), valid=live is not None) != OK:
+        if self.call(sh, "SerializedFMUstateSize", "FMUstate", s.handle, byref(n),
+                     valid=live is not None and CFG["states"]) != OK:
             return multiple()
         size = n.value - 1 if small_buffer else n.value
         buf = (ctypes.c_char * max(n.value, 1))()
@@ -677,6 +702,19 @@ class FmiMachine(RuleBasedStateMachine):
             return multiple()
         assert h.value
         return self.adopt(FmuState(sh, h.value, snap))
+
+
+def all_values(inst):
+    """Every Real, Integer and Boolean value of an instance in initialization mode (NaN as a string)."""
+    out = []
+    for fam, fn, ct in (("Real", FMU.GetReal, c_double), ("Integer", FMU.GetInteger, c_int),
+                        ("Boolean", FMU.GetBoolean, c_int)):
+        vs = [v for v in FMU.variables if family_of(v) == fam]
+        if vs:
+            buf = (ct * len(vs))()
+            assert fn(inst.c, uints([v.vr for v in vs]), len(vs), buf) == OK
+            out += [repr(x) for x in buf]
+    return out
 
 
 def family_of(v):
@@ -749,6 +787,14 @@ def calibrate(fmu):
     assert fmu.DoStep(inst.c, 0.0, n * dt, 1) == OK, log.records
     per_step = (time.perf_counter() - t0) / n
     inst.free()
+    fresh = Instance(fmu, log, name=b"fresh")
+    assert fmu.SetupExperiment(fresh.c, 0, 0.0, 0.0, 0, 0.0) == OK
+    assert fmu.EnterInitializationMode(fresh.c) == OK
+    CFG["fresh_values"] = all_values(fresh)
+    fresh.free()
+    CFG["states"] = bool(fmu.md.coSimulation.canGetAndSetFMUstate)
+    CFG["probe"] = next((v for v in fmu.variables if v.type == "Real" and (
+        v.causality == "input" or (v.causality == "parameter" and v.variability == "tunable"))), None)
     CFG.update(default_dt=dt, per_step=per_step, bound_base=2.0,
                default_limit=float(fmu.by_name["max_internal_steps"].start),
                fast_steps=max(10, int(0.02 / per_step)))
