@@ -96,6 +96,10 @@ pub struct OptimizeArgs {
     /// The CPG FMU to optimize (e.g. target/fmu/cpg.fmu, built by `cargo xtask fmu`).
     #[arg(long, value_name = "FILE")]
     pub fmu: Option<PathBuf>,
+    /// Optimize through an SSP system instead (e.g. target/fmu/crawl.ssp): the gait parameters of the
+    /// component that has them, the metrics from the plant component's outputs; writes best.ssp too.
+    #[arg(long, value_name = "FILE", conflicts_with = "fmu")]
+    pub ssp: Option<PathBuf>,
     /// Constraint handling.
     #[arg(long, value_enum, default_value = "tournament")]
     pub method: MethodArg,
@@ -165,8 +169,12 @@ pub struct OptimizeArgs {
 #[derive(Args, Debug)]
 pub struct SimulateArgs {
     /// The CPG FMU.
-    #[arg(long, value_name = "FILE")]
-    pub fmu: PathBuf,
+    #[arg(long, value_name = "FILE", required_unless_present = "ssp")]
+    pub fmu: Option<PathBuf>,
+    /// Simulate an SSP system instead (e.g. target/fmu/crawl.ssp); --set then takes component.name
+    /// (e.g. --set cpg.muFL=400 --set ers7.engine=tree) and the metrics are the plant FMU's outputs.
+    #[arg(long, value_name = "FILE", conflicts_with = "fmu")]
+    pub ssp: Option<PathBuf>,
     /// Set a parameter (repeatable), e.g. --set muFL=900 --set OFL=-10.
     #[arg(long = "set", value_name = "NAME=VALUE")]
     pub set: Vec<String>,
@@ -181,6 +189,15 @@ pub struct SimulateArgs {
     /// first lines (starting with #) and in the README.
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
+    /// With --ssp: the communication step in seconds [default: the smallest stepSize the FMUs'
+    /// DefaultExperiments give, else 0.001].
+    #[arg(long, value_name = "SECONDS", requires = "ssp")]
+    pub step: Option<f64>,
+    /// With --ssp: how values move between components each step. jacobi: every consumer gets its
+    /// producers' outputs at t, then all step (what the in-process master does); gauss-seidel: components
+    /// step in connection order, each with the newest outputs.
+    #[arg(long, value_enum, default_value_t = ExchangeArg::Jacobi, requires = "ssp")]
+    pub exchange: ExchangeArg,
     #[command(flatten)]
     pub plant: PlantFlags,
     #[command(flatten)]
@@ -189,11 +206,23 @@ pub struct SimulateArgs {
     pub isolate: bool,
 }
 
+/// `--exchange` of `simulate --ssp`.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
+pub enum ExchangeArg {
+    /// Outputs at t to every consumer, then every component steps.
+    Jacobi,
+    /// Components step one after the other in connection order.
+    GaussSeidel,
+}
+
 #[derive(Args, Debug)]
 pub struct BenchArgs {
     /// The CPG FMU.
-    #[arg(long, value_name = "FILE")]
-    pub fmu: PathBuf,
+    #[arg(long, value_name = "FILE", required_unless_present = "ssp")]
+    pub fmu: Option<PathBuf>,
+    /// Time runs through an SSP system instead (e.g. target/fmu/crawl.ssp).
+    #[arg(long, value_name = "FILE", conflicts_with = "fmu")]
+    pub ssp: Option<PathBuf>,
     /// Methods to time.
     #[arg(long, value_enum, default_value = "both")]
     pub method: MethodArg,

@@ -4,7 +4,8 @@
 //! Files in the output folder:
 //! - `checkpoint.json`: everything needed to continue (`--resume DIR`), written atomically after every
 //!   generation, so a Ctrl-C or a kill loses at most the generation in progress;
-//! - `generations.csv`, `summary.md`, `fitness.svg`, `best.json`, `best.fmu` (rewritten as runs finish).
+//! - `generations.csv`, `summary.md`, `fitness.svg`, `best.json`, `best.fmu` (and with `--ssp` `best.ssp`;
+//!   rewritten as runs finish).
 
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -18,7 +19,8 @@ use serde::{Deserialize, Serialize};
 
 use sim::plant::UrdfSource;
 
-use crate::evaluate::{GaitEvaluator, fitness_inputs};
+use crate::backend::GaitBackend;
+use crate::evaluate::fitness_inputs;
 use crate::ga::{ConstraintHandling, Ga, GaConfig, GaState};
 use crate::gait::{Fitness, GaitProblem, PARAMETERS};
 use crate::progress::{EtaEstimator, duration_text, median};
@@ -52,6 +54,10 @@ pub struct Settings {
     /// The physics engine of the plant (sessions from before the choice existed used Rapier).
     #[serde(default)]
     pub engine: PlantEngine,
+    /// Evaluate through this SSP system (`--ssp`) instead of `fmu` on the in-process plant; `fmu` then
+    /// holds the same path.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ssp: Option<PathBuf>,
     /// The robot (`--urdf FILE`), kept whole in the session so a resume does not need the file;
     /// `None` is the built-in ERS-7 model.
     #[serde(default)]
@@ -268,8 +274,8 @@ impl Checkpoint {
         Ok(c)
     }
 
-    /// What the checkpoint holds, for people: "1 of 2 runs finished; repair run 1 saved after generation
-    /// 12 of 50".
+    /// What the checkpoint holds, for people: "1 of 2 run(s) finished; repair run 1 saved with 12 of 50
+    /// generations done".
     pub fn describe(&self) -> String {
         let s = &self.settings;
         let mut text = format!(
@@ -279,7 +285,7 @@ impl Checkpoint {
         );
         if let Some(c) = &self.current {
             text.push_str(&format!(
-                "; {} run {} saved after generation {} of {}",
+                "; {} run {} saved with {} of {} generations done",
                 method_name(c.method),
                 c.run + 1,
                 c.state.completed_generations,
@@ -352,23 +358,23 @@ impl RunControl {
         self.stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst))
     }
 
-    /// Saves the checkpoint and records what it holds.
-    fn save(&self, ck: &Checkpoint, dir: &Path) -> Result<()> {
-        let _held = self.saved.as_ref().map(|m| m.lock());
+    /// Saves the checkpoint, records what it holds, and writes the result files `then` writes, all while
+    /// holding [`RunControl::saved`], so an immediate stop never leaves a file half written.
+    fn save(&self, ck: &Checkpoint, dir: &Path, then: impl FnOnce() -> Result<()>) -> Result<()> {
+        let held = self.saved.as_ref().map(|m| m.lock());
         ck.save(dir)?;
-        if let Some(Ok(mut text)) = _held {
+        if let Some(Ok(mut text)) = held {
             *text = ck.describe();
+            return then();
         }
-        Ok(())
+        then()
     }
 }
 
 /// Metrics of a chromosome as the report shows them.
-pub fn gait_summary(ev: &GaitEvaluator, x: &[f64]) -> Result<GaitSummary> {
+pub fn gait_summary(ev: &dyn GaitBackend, x: &[f64]) -> Result<GaitSummary> {
     let m = ev.simulate(x)?;
-    let fitness = ev
-        .fitness()
-        .of(&fitness_inputs(&m, ev.master_config().duration));
+    let fitness = ev.fitness().of(&fitness_inputs(&m, ev.duration()));
     Ok(GaitSummary {
         velocity: m.velocity,
         vibration: m.vibration,
@@ -421,8 +427,9 @@ fn header(s: &Settings, threads: usize) -> String {
         )
     };
     format!(
-        "FMU `{}`; robot {robot}; methods {}; {} run(s) of population {} x {} generations; {} s evaluations; seed {}; \
+        "{} `{}`; robot {robot}; methods {}; {} run(s) of population {} x {} generations; {} s evaluations; seed {}; \
          seed gait {}{plant}{engine}; {} thread(s).\n\n{fitness}",
+        if s.ssp.is_some() { "SSP system" } else { "FMU" },
         s.fmu.display(),
         s.methods_label(),
         s.runs,
@@ -436,7 +443,11 @@ fn header(s: &Settings, threads: usize) -> String {
 }
 
 /// Writes every result file from the checkpoint.
-pub fn write_results(dir: &Path, ck: &Checkpoint, ev: &GaitEvaluator) -> Result<Option<BestGait>> {
+pub fn write_results(
+    dir: &Path,
+    ck: &Checkpoint,
+    ev: &dyn GaitBackend,
+) -> Result<Option<BestGait>> {
     let runs = ck.all_runs();
     report::write_generations_csv(&dir.join("generations.csv"), &runs)?;
     let md = report::summary_markdown(
@@ -475,13 +486,13 @@ pub fn write_results(dir: &Path, ck: &Checkpoint, ev: &GaitEvaluator) -> Result<
         "best gait of {} run {} (fitness {:.6}, seed {})",
         best.method, best.run, best.fitness, best.seed
     );
-    crate::best_fmu::write_best_fmu(&ck.settings.fmu, &dir.join("best.fmu"), &params, &note)?;
+    ev.write_best(dir, &params, &note)?;
     Ok(Some(best))
 }
 
 /// Runs (or continues) the experiment of `ck` in `dir`. Returns `false` if it stopped early (`halt_after`
 /// or `stop`), with everything up to the last finished generation saved.
-pub fn run(dir: &Path, mut ck: Checkpoint, ev: &GaitEvaluator, ctl: &RunControl) -> Result<bool> {
+pub fn run(dir: &Path, mut ck: Checkpoint, ev: &dyn GaitBackend, ctl: &RunControl) -> Result<bool> {
     fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let s = ck.settings.clone();
     let problem = gait_problem(s.urdf.as_ref(), s.bounds.clone())?;
@@ -513,7 +524,7 @@ pub fn run(dir: &Path, mut ck: Checkpoint, ev: &GaitEvaluator, ctl: &RunControl)
         ck.hand_tuned = Some(gait_summary(ev, &hand).context("simulating the hand-tuned gait")?);
         eta.add_time(t0.elapsed().as_secs_f64(), ev.simulated_seconds() - sim0);
         ck.progress = Some(eta.clone());
-        ctl.save(&ck, dir)?;
+        ctl.save(&ck, dir, || Ok(()))?;
     }
     let pb = if ctl.progress {
         ProgressBar::new(total)
@@ -622,8 +633,9 @@ pub fn run(dir: &Path, mut ck: Checkpoint, ev: &GaitEvaluator, ctl: &RunControl)
                     elapsed_s: elapsed,
                 });
                 ck.progress = Some(eta.clone());
-                ctl.save(&ck, dir)?;
-                report::write_generations_csv(&dir.join("generations.csv"), &ck.all_runs())?;
+                ctl.save(&ck, dir, || {
+                    report::write_generations_csv(&dir.join("generations.csv"), &ck.all_runs())
+                })?;
             }
             let result = ga.result();
             let t0 = Instant::now();
@@ -651,8 +663,7 @@ pub fn run(dir: &Path, mut ck: Checkpoint, ev: &GaitEvaluator, ctl: &RunControl)
                 best,
             });
             ck.progress = Some(eta.clone());
-            ctl.save(&ck, dir)?;
-            write_results(dir, &ck, ev)?;
+            ctl.save(&ck, dir, || write_results(dir, &ck, ev).map(|_| ()))?;
             wrote_results = true;
         }
     }

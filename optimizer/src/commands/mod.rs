@@ -9,12 +9,15 @@ use std::path::Path;
 use anyhow::{Context, Result, bail};
 use clap::ValueEnum;
 
+use optimizer::backend::GaitBackend;
 use optimizer::evaluate::GaitEvaluator;
 use optimizer::gait::Fitness;
 use optimizer::isolate::WorkerCommand;
 use optimizer::session::{PlantEngine, UrdfFile, gait_problem, urdf_source};
+use optimizer::ssp_eval::{SspEvaluator, SspSetup};
 use sim::master::{MasterConfig, resolve_parameters};
 use sim::plant::PlantConfig;
+use sim::ssp::Exchange;
 
 /// The plant a command simulates.
 pub struct PlantSetup<'a> {
@@ -101,6 +104,68 @@ pub fn evaluator_with(
 /// Reads `--urdf FILE` if given.
 pub fn read_urdf(path: Option<&Path>) -> Result<Option<UrdfFile>> {
     path.map(UrdfFile::read).transpose()
+}
+
+/// The GA's evaluator for an SSP system (`--ssp`); `setup.engine` is replaced by the plant options'.
+pub fn ssp_evaluator(
+    setup: SspSetup,
+    plant: &PlantSetup,
+    fitness: Fitness,
+    threads: usize,
+) -> Result<SspEvaluator> {
+    if plant.rigid_abductors || plant.per_leg_multibodies || plant.urdf.is_some() {
+        bail!(
+            "--rigid-abductors, --per-leg-multibodies and --urdf change the in-process plant; with --ssp the plant is the system's FMU (set its parameters with --set COMPONENT.NAME=VALUE)"
+        );
+    }
+    SspEvaluator::new(
+        &SspSetup {
+            engine: plant.engine,
+            ..setup
+        },
+        fitness,
+        threads,
+    )
+}
+
+/// The evaluator of a command: the SSP system when given (Jacobi, the FMUs' step), else the FMU on the
+/// in-process plant (with `isolate`, in worker processes).
+#[allow(clippy::too_many_arguments)]
+pub fn backend(
+    fmu: Option<&Path>,
+    ssp: Option<&Path>,
+    duration: f64,
+    threads: usize,
+    fixed: &[(String, f64)],
+    plant: &PlantSetup,
+    fitness: Fitness,
+    isolate: bool,
+) -> Result<Box<dyn GaitBackend>> {
+    match (ssp, fmu) {
+        (Some(_), _) if isolate => bail!(
+            "--isolate works with --fmu only: the SSP system's FMUs run in this process (run the system \
+             without --isolate)"
+        ),
+        (Some(ssp), _) => {
+            let fixed: Vec<(String, String)> = fixed
+                .iter()
+                .map(|(k, v)| (k.clone(), format!("{v}")))
+                .collect();
+            let setup = SspSetup {
+                ssp: ssp.to_path_buf(),
+                duration,
+                fixed,
+                engine: plant.engine,
+                step: None,
+                exchange: Exchange::Jacobi,
+            };
+            Ok(Box::new(ssp_evaluator(setup, plant, fitness, threads)?))
+        }
+        (None, Some(fmu)) => Ok(Box::new(evaluator_with(
+            fmu, duration, threads, fixed, plant, fitness, isolate,
+        )?)),
+        (None, None) => bail!("give the FMU with --fmu FILE or the system with --ssp FILE"),
+    }
 }
 
 /// How `--isolate` starts a worker: this executable with the hidden `__isolated-worker` subcommand and the

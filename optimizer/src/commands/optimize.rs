@@ -13,7 +13,7 @@ use optimizer::ga::{GaConfig, Survival};
 use optimizer::gait::PARAMETERS;
 use optimizer::session::{self, Checkpoint, RunControl, Settings};
 
-use super::{PlantSetup, evaluator_with, read_urdf};
+use super::{PlantSetup, backend, read_urdf};
 use crate::cli::{OptimizeArgs, SurvivalArg, check_duration, parse_assignments};
 
 /// Exit status of a session stopped by Ctrl-C (128 + SIGINT, as shells report it).
@@ -50,6 +50,7 @@ fn shell_quote(word: &str) -> String {
 fn install_ctrl_c(dir: &Path, stop: Arc<AtomicBool>, saved: Arc<Mutex<String>>) -> Result<()> {
     let presses = AtomicUsize::new(0);
     let resume = resume_command(dir);
+    let checkpoint = dir.join("checkpoint.json").display().to_string();
     ctrlc::set_handler(move || {
         if presses.fetch_add(1, Ordering::SeqCst) == 0 {
             stop.store(true, Ordering::SeqCst);
@@ -59,7 +60,9 @@ fn install_ctrl_c(dir: &Path, stop: Arc<AtomicBool>, saved: Arc<Mutex<String>>) 
         } else {
             // Waits for a save in progress, so the checkpoint described is the one on disk.
             let text = saved.lock().map(|t| t.clone()).unwrap_or_default();
-            eprintln!("\ninterrupted; saved: {text}\ncontinue with:  {resume}");
+            eprintln!(
+                "\nstopped at once (the generation in progress is lost); saved in {checkpoint}: {text}\ncontinue with:  {resume}"
+            );
             std::process::exit(i32::from(INTERRUPTED));
         }
     })
@@ -77,14 +80,21 @@ pub fn run(a: OptimizeArgs) -> Result<ExitCode> {
         let mut ck = Checkpoint::load(dir)?;
         if let Some(f) = &a.fmu {
             ck.settings.fmu = f.clone();
+            ck.settings.ssp = None;
+        }
+        if let Some(f) = &a.ssp {
+            ck.settings.fmu = f.clone();
+            ck.settings.ssp = Some(f.clone());
         }
         if let Some(runs) = a.runs {
             ck.set_runs(runs)?;
         }
         (dir.clone(), ck)
     } else {
-        let Some(fmu) = a.fmu.clone() else {
-            bail!("give the FMU to optimize with --fmu FILE (build ours with `cargo xtask fmu`)");
+        let Some(fmu) = a.ssp.clone().or(a.fmu.clone()) else {
+            bail!(
+                "give the FMU to optimize with --fmu FILE, or a system with --ssp FILE (build ours with `cargo xtask fmu`: target/fmu/cpg.fmu, target/fmu/crawl.ssp)"
+            );
         };
         let runs = a.runs.unwrap_or(1);
         if runs == 0 {
@@ -136,12 +146,14 @@ pub fn run(a: OptimizeArgs) -> Result<ExitCode> {
                 engine: a.plant.engine,
                 urdf,
                 fitness,
+                ssp: a.ssp.clone(),
             }),
         )
     };
     let mut ck = ck;
-    let ev = evaluator_with(
-        &ck.settings.fmu,
+    let ev = backend(
+        Some(&ck.settings.fmu),
+        ck.settings.ssp.as_deref(),
         ck.settings.duration,
         a.threads,
         &ck.settings.fixed,
@@ -211,7 +223,7 @@ pub fn run(a: OptimizeArgs) -> Result<ExitCode> {
         saved: Some(saved.clone()),
     };
     let t0 = Instant::now();
-    if !session::run(&dir, ck, &ev, &ctl)? {
+    if !session::run(&dir, ck, ev.as_ref(), &ctl)? {
         let text = saved.lock().map(|t| t.clone()).unwrap_or_default();
         let why = if stop.load(Ordering::SeqCst) {
             "interrupted"
