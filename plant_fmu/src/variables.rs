@@ -211,7 +211,7 @@ pub const VARIABLES: &[Var] = &[
     param("abductor_kp", 106, Param::AbductorKp, Some("N.m/rad"), 10.0, 0.0, 1000.0,
         "Abductor (J2) servo stiffness (the abductors are held at 0)"),
     param("abductor_kd", 107, Param::AbductorKd, Some("N.m.s/rad"), 0.1, 0.0, 100.0, "Abductor (J2) servo damping"),
-    param("max_torque", 108, Param::MaxTorque, Some("N.m"), 5.4542, 0.0, 100.0,
+    param("max_torque", 108, Param::MaxTorque, Some("N.m"), 5.4542, 0.001, 100.0,
         "Servo torque cap (the smaller of this and the URDF effort is used)"),
     param("initial_knee", 109, Param::InitialKnee, Some("deg"), 30.0, -30.0, 127.0,
         "Knee angle of the standing pose the robot starts in (hips and abductors at 0)"),
