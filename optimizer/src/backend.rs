@@ -75,6 +75,10 @@ impl GaitBackend for GaitEvaluator {
         )
     }
     fn replay_page(&self, x: &[f64], title: &str, subtitle: &str) -> Result<Option<String>> {
+        if self.is_isolated() {
+            // The frames live in the worker process; --isolate sessions write no replay pages.
+            return Ok(None);
+        }
         let (rec, header) = crate::session::record_replay(self, x, title, subtitle)?;
         Ok(Some(rec.html(&header)?))
     }

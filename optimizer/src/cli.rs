@@ -41,6 +41,29 @@ pub enum Command {
     /// Re-simulate the best gait of each method of a finished session and write its replay pages
     /// (best.html, best-<method>.html) and the results page index.html into the session folder.
     Replay(ReplayArgs),
+    /// Internal: the worker process of --isolate (reads chromosomes on stdin, writes metrics on stdout).
+    #[command(name = "__isolated-worker", hide = true, allow_negative_numbers = true)]
+    IsolatedWorker(WorkerArgs),
+}
+
+/// Help of `--isolate` (optimize, simulate, bench).
+const ISOLATE_HELP: &str = "Run each worker's FMU instance in a child process: a crash, or an FMU call that \
+does not return within 10x the longest evaluation (at least 2 s), fails that chromosome and restarts the worker";
+
+/// The hidden worker subcommand's arguments: what makes its evaluator the same as the parent's.
+#[derive(Args, Debug)]
+pub struct WorkerArgs {
+    /// The FMU.
+    #[arg(long, value_name = "FILE")]
+    pub fmu: PathBuf,
+    /// Simulated seconds per evaluation.
+    #[arg(long)]
+    pub duration: f64,
+    /// Parameters set before every evaluation.
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    pub set: Vec<String>,
+    #[command(flatten)]
+    pub plant: PlantFlags,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
@@ -139,6 +162,8 @@ pub struct OptimizeArgs {
     pub plant: PlantFlags,
     #[command(flatten)]
     pub fitness: FitnessFlags,
+    #[arg(long, help = ISOLATE_HELP)]
+    pub isolate: bool,
     /// For tests: stop as if interrupted after this many generations.
     #[arg(long, hide = true)]
     pub halt_after: Option<usize>,
@@ -184,6 +209,8 @@ pub struct SimulateArgs {
     pub plant: PlantFlags,
     #[command(flatten)]
     pub fitness: FitnessFlags,
+    #[arg(long, help = ISOLATE_HELP, conflicts_with_all = ["csv", "replay"])]
+    pub isolate: bool,
 }
 
 /// `--exchange` of `simulate --ssp`.
@@ -239,6 +266,8 @@ pub struct BenchArgs {
     pub plant: PlantFlags,
     #[command(flatten)]
     pub fitness: FitnessFlags,
+    #[arg(long, help = ISOLATE_HELP)]
+    pub isolate: bool,
 }
 
 /// Plant options shared by optimize, simulate and bench (the two variants make a step cheaper; see

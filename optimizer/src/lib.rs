@@ -9,6 +9,7 @@ pub mod best_fmu;
 pub mod evaluate;
 pub mod ga;
 pub mod gait;
+pub mod isolate;
 pub mod progress;
 pub mod report;
 pub mod session;

@@ -28,6 +28,9 @@ fn main() -> ExitCode {
         Some(Command::Simulate(a)) => commands::simulate::run(a).map(|()| ExitCode::SUCCESS),
         Some(Command::Bench(a)) => commands::bench::run(a).map(|()| ExitCode::SUCCESS),
         Some(Command::Replay(a)) => commands::replay::run(a).map(|()| ExitCode::SUCCESS),
+        Some(Command::IsolatedWorker(a)) => {
+            commands::isolated_worker(a).map(|()| ExitCode::SUCCESS)
+        }
         None => commands::optimize::run(cli.optimize),
     };
     match result {

@@ -8,10 +8,12 @@ pub mod simulate;
 use std::path::Path;
 
 use anyhow::{Context, Result, bail};
+use clap::ValueEnum;
 
 use optimizer::backend::GaitBackend;
 use optimizer::evaluate::GaitEvaluator;
 use optimizer::gait::Fitness;
+use optimizer::isolate::WorkerCommand;
 use optimizer::session::{PlantEngine, UrdfFile, gait_problem, urdf_source};
 use optimizer::ssp_eval::{SspEvaluator, SspSetup};
 use sim::master::{MasterConfig, resolve_parameters};
@@ -41,6 +43,20 @@ pub fn evaluator(
     plant: &PlantSetup,
     fitness: Fitness,
 ) -> Result<GaitEvaluator> {
+    evaluator_with(fmu, duration, threads, fixed, plant, fitness, false)
+}
+
+/// [`evaluator`], with `isolate`: each evaluation thread's FMU instance in a child process (`--isolate`),
+/// this program re-run as `__isolated-worker` with the same FMU, duration, plant and `--set` values.
+pub fn evaluator_with(
+    fmu: &Path,
+    duration: f64,
+    threads: usize,
+    fixed: &[(String, f64)],
+    plant: &PlantSetup,
+    fitness: Fitness,
+    isolate: bool,
+) -> Result<GaitEvaluator> {
     if !fmu.exists() {
         bail!(
             "{} does not exist: build the CPG FMU with `cargo xtask fmu` (it writes target/fmu/cpg.fmu)",
@@ -66,6 +82,11 @@ pub fn evaluator(
             )
         })?;
     }
+    let worker = if isolate {
+        Some(worker_command(fmu, duration, fixed, plant)?)
+    } else {
+        None
+    };
     let plant = PlantConfig {
         rigid_abductors: plant.rigid_abductors,
         per_leg_multibodies: plant.per_leg_multibodies,
@@ -73,7 +94,10 @@ pub fn evaluator(
         urdf,
         ..PlantConfig::default()
     };
-    let ev = GaitEvaluator::new(fmu, plant, master, fitness, threads)?;
+    let ev = match worker {
+        Some(worker) => GaitEvaluator::new_isolated(fmu, plant, master, fitness, threads, worker)?,
+        None => GaitEvaluator::new(fmu, plant, master, fitness, threads)?,
+    };
     let fixed = resolve_parameters(ev.fmu().model_description(), fixed)?;
     Ok(ev.with_fixed(fixed))
 }
@@ -106,7 +130,8 @@ pub fn ssp_evaluator(
 }
 
 /// The evaluator of a command: the SSP system when given (Jacobi, the FMUs' step), else the FMU on the
-/// in-process plant.
+/// in-process plant (with `isolate`, in worker processes).
+#[allow(clippy::too_many_arguments)]
 pub fn backend(
     fmu: Option<&Path>,
     ssp: Option<&Path>,
@@ -115,8 +140,13 @@ pub fn backend(
     fixed: &[(String, f64)],
     plant: &PlantSetup,
     fitness: Fitness,
+    isolate: bool,
 ) -> Result<Box<dyn GaitBackend>> {
     match (ssp, fmu) {
+        (Some(_), _) if isolate => bail!(
+            "--isolate works with --fmu only: the SSP system's FMUs run in this process (run the system \
+             without --isolate)"
+        ),
         (Some(ssp), _) => {
             let fixed: Vec<(String, String)> = fixed
                 .iter()
@@ -132,9 +162,81 @@ pub fn backend(
             };
             Ok(Box::new(ssp_evaluator(setup, plant, fitness, threads)?))
         }
-        (None, Some(fmu)) => Ok(Box::new(evaluator(
-            fmu, duration, threads, fixed, plant, fitness,
+        (None, Some(fmu)) => Ok(Box::new(evaluator_with(
+            fmu, duration, threads, fixed, plant, fitness, isolate,
         )?)),
         (None, None) => bail!("give the FMU with --fmu FILE or the system with --ssp FILE"),
     }
+}
+
+/// How `--isolate` starts a worker: this executable with the hidden `__isolated-worker` subcommand and the
+/// settings that make its evaluator the same as ours. A `--urdf` robot goes to the worker as a temporary
+/// file with the session's text (the original file may have changed or gone since the session began).
+fn worker_command(
+    fmu: &Path,
+    duration: f64,
+    fixed: &[(String, f64)],
+    plant: &PlantSetup,
+) -> Result<WorkerCommand> {
+    let program = std::env::current_exe()
+        .context("--isolate: finding this program to start its worker processes")?;
+    let engine = plant
+        .engine
+        .to_possible_value()
+        .map(|v| v.get_name().to_string())
+        .context("engine name")?;
+    let mut args = vec![
+        "__isolated-worker".to_string(),
+        "--fmu".into(),
+        fmu.display().to_string(),
+        "--duration".into(),
+        format!("{duration:?}"),
+        "--engine".into(),
+        engine,
+    ];
+    if plant.rigid_abductors {
+        args.push("--rigid-abductors".into());
+    }
+    if plant.per_leg_multibodies {
+        args.push("--per-leg-multibodies".into());
+    }
+    let mut keep = vec![];
+    if let Some(u) = plant.urdf {
+        let mut f = tempfile::Builder::new()
+            .prefix("gaitfmu-isolate-")
+            .suffix(".urdf")
+            .tempfile()
+            .context("--isolate: writing the robot's URDF for the workers")?;
+        std::io::Write::write_all(&mut f, u.text.as_bytes())
+            .context("--isolate: writing the robot's URDF for the workers")?;
+        let path = f.into_temp_path();
+        args.push("--urdf".into());
+        args.push(path.display().to_string());
+        keep.push(std::sync::Arc::new(path));
+    }
+    for (k, v) in fixed {
+        // Debug formatting of f64 round-trips exactly.
+        args.push(format!("--set={k}={v:?}"));
+    }
+    Ok(WorkerCommand {
+        program,
+        args,
+        keep,
+    })
+}
+
+/// The hidden `__isolated-worker` subcommand: the evaluator of the given settings, serving one chromosome
+/// per line (see [`optimizer::isolate`]). Its fitness settings do not matter: it sends metrics, and the
+/// parent scores them.
+pub fn isolated_worker(a: crate::cli::WorkerArgs) -> Result<()> {
+    let fixed = crate::cli::parse_assignments(&a.set)?;
+    let urdf = read_urdf(a.plant.urdf.as_deref())?;
+    let plant = PlantSetup {
+        rigid_abductors: a.plant.rigid_abductors,
+        per_leg_multibodies: a.plant.per_leg_multibodies,
+        engine: a.plant.engine,
+        urdf: urdf.as_ref(),
+    };
+    let ev = evaluator(&a.fmu, a.duration, 1, &fixed, &plant, Fitness::default())?;
+    optimizer::isolate::serve(|x| ev.simulate(x))
 }

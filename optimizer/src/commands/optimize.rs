@@ -164,6 +164,7 @@ pub fn run(a: OptimizeArgs) -> Result<ExitCode> {
             urdf: ck.settings.urdf.as_ref(),
         },
         ck.settings.fitness,
+        a.isolate,
     )?;
     if ck.settings.bounds.is_empty() {
         let mut bounds: Vec<(f64, f64)> = ev

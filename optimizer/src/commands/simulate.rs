@@ -15,7 +15,7 @@ use optimizer::ssp_eval::SspSetup;
 use sim::metrics::{FallDetector, GaitMetrics};
 use sim::ssp::Exchange;
 
-use super::{PlantSetup, evaluator, read_urdf, ssp_evaluator};
+use super::{PlantSetup, evaluator_with, read_urdf, ssp_evaluator};
 use crate::cli::{ExchangeArg, SimulateArgs, check_duration, parse_assignments};
 
 /// The `parameters` of a `--params` best.json.
@@ -49,6 +49,9 @@ fn best_json_parameters(a: &SimulateArgs) -> Result<Vec<(String, f64)>> {
 pub fn run(a: SimulateArgs) -> Result<()> {
     check_duration(a.duration)?;
     if let Some(ssp) = a.ssp.clone() {
+        if a.isolate {
+            bail!("--isolate works with --fmu only: run the SSP system without --isolate");
+        }
         return run_ssp(&a, &ssp);
     }
     let fmu = a
@@ -64,7 +67,15 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         engine: a.plant.engine,
         urdf: urdf.as_ref(),
     };
-    let ev = evaluator(&fmu, a.duration, 1, &values, &plant, a.fitness.fitness()?)?;
+    let ev = evaluator_with(
+        &fmu,
+        a.duration,
+        1,
+        &values,
+        &plant,
+        a.fitness.fitness()?,
+        a.isolate,
+    )?;
     // The chromosome is the FMU's start values; the --set/--params values are applied before it, so put them
     // into the chromosome too.
     let x: Vec<f64> = ev
