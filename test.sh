@@ -23,3 +23,5 @@ trap 'rm -rf "$reloc"' EXIT
 cp target/release/optimizer target/fmu/cpg.fmu "$reloc/"
 (cd "$reloc" && ./optimizer simulate --fmu cpg.fmu --engine tree --duration 1 >/dev/null)
 echo "relocated release binary: simulate ran in $reloc"
+# The replay page and the figure in headless Chromium (tests/browser; the page is made by the release binary).
+OPTIMIZER="$PWD/target/release/optimizer" FMU="$PWD/target/fmu/cpg.fmu" node --test tests/browser/

@@ -28,6 +28,11 @@ pub trait GaitBackend: Workers {
     fn threads(&self) -> usize;
     /// Writes the files carrying the best parameters into `dir` (`best.fmu`; with an SSP also `best.ssp`).
     fn write_best(&self, dir: &Path, params: &[(String, f64)], note: &str) -> Result<()>;
+    /// Re-simulates `x` and returns its replay page (see [`crate::report::replay`]), or `None` if this backend
+    /// cannot record the robot's link poses (an SSP system, whose plant is an FMU).
+    fn replay_page(&self, _x: &[f64], _title: &str, _subtitle: &str) -> Result<Option<String>> {
+        Ok(None)
+    }
 }
 
 impl GaitBackend for GaitEvaluator {
@@ -53,6 +58,14 @@ impl GaitBackend for GaitEvaluator {
             params,
             note,
         )
+    }
+    fn replay_page(&self, x: &[f64], title: &str, subtitle: &str) -> Result<Option<String>> {
+        if self.is_isolated() {
+            // The frames live in the worker process; --isolate sessions write no replay pages.
+            return Ok(None);
+        }
+        let (rec, header) = crate::session::record_replay(self, x, title, subtitle)?;
+        Ok(Some(rec.html(&header)?))
     }
 }
 

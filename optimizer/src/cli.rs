@@ -38,6 +38,32 @@ pub enum Command {
     /// Time one GA run per method and print the wall times.
     #[command(allow_negative_numbers = true)]
     Bench(BenchArgs),
+    /// Re-simulate the best gait of each method of a finished session and write its replay pages
+    /// (best.html, best-<method>.html) and the results page index.html into the session folder.
+    Replay(ReplayArgs),
+    /// Internal: the worker process of --isolate (reads chromosomes on stdin, writes metrics on stdout).
+    #[command(name = "__isolated-worker", hide = true, allow_negative_numbers = true)]
+    IsolatedWorker(WorkerArgs),
+}
+
+/// Help of `--isolate` (optimize, simulate, bench).
+const ISOLATE_HELP: &str = "Run each worker's FMU instance in a child process: a crash, or an FMU call that \
+does not return within 10x the longest evaluation (at least 2 s), fails that chromosome and restarts the worker";
+
+/// The hidden worker subcommand's arguments: what makes its evaluator the same as the parent's.
+#[derive(Args, Debug)]
+pub struct WorkerArgs {
+    /// The FMU.
+    #[arg(long, value_name = "FILE")]
+    pub fmu: PathBuf,
+    /// Simulated seconds per evaluation.
+    #[arg(long)]
+    pub duration: f64,
+    /// Parameters set before every evaluation.
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    pub set: Vec<String>,
+    #[command(flatten)]
+    pub plant: PlantFlags,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
@@ -159,6 +185,8 @@ pub struct OptimizeArgs {
         hide = true
     )]
     pub mpi_silence_limit: f64,
+    #[arg(long, help = ISOLATE_HELP)]
+    pub isolate: bool,
     /// For tests: stop as if interrupted after this many generations.
     #[arg(long, hide = true)]
     pub halt_after: Option<usize>,
@@ -187,6 +215,10 @@ pub struct SimulateArgs {
     /// first lines (starting with #) and in the README.
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
+    /// Write the replay page (the robot in 3D, gait diagram, joint and stability plots; one self-contained
+    /// HTML file, frames every 10 ms) to this file.
+    #[arg(long, value_name = "FILE.html", conflicts_with = "ssp")]
+    pub replay: Option<PathBuf>,
     /// With --ssp: the communication step in seconds [default: the smallest stepSize the FMUs'
     /// DefaultExperiments give, else 0.001].
     #[arg(long, value_name = "SECONDS", requires = "ssp")]
@@ -200,6 +232,8 @@ pub struct SimulateArgs {
     pub plant: PlantFlags,
     #[command(flatten)]
     pub fitness: FitnessFlags,
+    #[arg(long, help = ISOLATE_HELP, conflicts_with_all = ["csv", "replay"])]
+    pub isolate: bool,
 }
 
 /// `--exchange` of `simulate --ssp`.
@@ -209,6 +243,20 @@ pub enum ExchangeArg {
     Jacobi,
     /// Components step one after the other in connection order.
     GaussSeidel,
+}
+
+#[derive(Args, Debug)]
+pub struct ReplayArgs {
+    /// A results folder written by the optimizer (it needs checkpoint.json; without it best.json and
+    /// summary.md are used).
+    #[arg(value_name = "RESULTS_DIR")]
+    pub dir: PathBuf,
+    /// The CPG FMU, if not the one the session names (paths in a session are relative to where it ran).
+    #[arg(long, value_name = "FILE")]
+    pub fmu: Option<PathBuf>,
+    /// Re-simulate on this engine instead of the session's.
+    #[arg(long, value_enum)]
+    pub engine: Option<PlantEngine>,
 }
 
 #[derive(Args, Debug)]
@@ -241,6 +289,8 @@ pub struct BenchArgs {
     pub plant: PlantFlags,
     #[command(flatten)]
     pub fitness: FitnessFlags,
+    #[arg(long, help = ISOLATE_HELP)]
+    pub isolate: bool,
 }
 
 /// Plant options shared by optimize, simulate and bench (the two variants make a step cheaper; see

@@ -5,7 +5,9 @@
 //!           [--seed N] [--duration 12] [--seed-gait] [--threads N] [--out DIR] [--resume DIR]
 //!           [--engine rapier|tree] [--urdf FILE] [--vibration-weight W ...]
 //! optimizer simulate --fmu cpg.fmu [--set muFL=900 ...] [--params best.json] [--duration 12] [--csv FILE]
+//!           [--replay FILE.html]
 //! optimizer bench --fmu cpg.fmu [--population 50] [--generations 50] [--duration 12]
+//! optimizer replay RESULTS_DIR [--fmu cpg.fmu] [--engine tree]
 //! ```
 //!
 //! Ctrl-C stops a session after the generation in progress is saved (exit status 130) and prints the
@@ -25,6 +27,10 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Some(Command::Simulate(a)) => commands::simulate::run(a).map(|()| ExitCode::SUCCESS),
         Some(Command::Bench(a)) => commands::bench::run(a).map(|()| ExitCode::SUCCESS),
+        Some(Command::Replay(a)) => commands::replay::run(a).map(|()| ExitCode::SUCCESS),
+        Some(Command::IsolatedWorker(a)) => {
+            commands::isolated_worker(a).map(|()| ExitCode::SUCCESS)
+        }
         None => commands::optimize::run(cli.optimize),
     };
     match result {

@@ -29,6 +29,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
         &[],
         &plant,
         fitness,
+        a.isolate,
     )?;
     println!(
         "GA bench: population {} x {} generations, {} s evaluations, {} thread(s)",

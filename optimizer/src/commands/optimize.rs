@@ -103,6 +103,11 @@ fn run_mpi(a: OptimizeArgs) -> Result<ExitCode> {
     if !(a.mpi_silence_limit.is_finite() && a.mpi_silence_limit > 0.0) {
         bail!("--mpi-silence-limit must be a positive number of seconds");
     }
+    if a.isolate {
+        bail!(
+            "--isolate does not combine with --mpi yet (MPI worker ranks run their FMU instances in-process): drop one of them"
+        );
+    }
     let mpi = Mpi::init()?;
     if mpi.size() == 1 {
         eprintln!(
@@ -254,6 +259,7 @@ fn prepare(a: &OptimizeArgs) -> Result<(PathBuf, Checkpoint, Box<dyn GaitBackend
             urdf: ck.settings.urdf.as_ref(),
         },
         ck.settings.fitness,
+        a.isolate,
     )?;
     if ck.settings.bounds.is_empty() {
         let mut bounds: Vec<(f64, f64)> = ev

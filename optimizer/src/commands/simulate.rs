@@ -1,18 +1,21 @@
-//! `optimizer simulate`: one gait on the plant, its metrics, optionally its trajectory as CSV.
+//! `optimizer simulate`: one gait on the plant, its metrics, optionally its trajectory as CSV and its replay
+//! page (`--replay FILE.html`), both from the same observed frames.
 
 use std::io::Write;
 use std::path::Path;
 use std::time::Instant;
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 
 use optimizer::evaluate::{GaitEvaluator, simulated_time};
 use optimizer::report::fall_text;
+use optimizer::report::replay::ReplayRecorder;
+use optimizer::session::{PlantEngine, replay_header};
 use optimizer::ssp_eval::SspSetup;
 use sim::metrics::{FallDetector, GaitMetrics};
 use sim::ssp::Exchange;
 
-use super::{PlantSetup, evaluator, read_urdf, ssp_evaluator};
+use super::{PlantSetup, evaluator_with, read_urdf, ssp_evaluator};
 use crate::cli::{ExchangeArg, SimulateArgs, check_duration, parse_assignments};
 
 /// The `parameters` of a `--params` best.json.
@@ -46,6 +49,9 @@ fn best_json_parameters(a: &SimulateArgs) -> Result<Vec<(String, f64)>> {
 pub fn run(a: SimulateArgs) -> Result<()> {
     check_duration(a.duration)?;
     if let Some(ssp) = a.ssp.clone() {
+        if a.isolate {
+            bail!("--isolate works with --fmu only: run the SSP system without --isolate");
+        }
         return run_ssp(&a, &ssp);
     }
     let fmu = a
@@ -61,7 +67,15 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         engine: a.plant.engine,
         urdf: urdf.as_ref(),
     };
-    let ev = evaluator(&fmu, a.duration, 1, &values, &plant, a.fitness.fitness()?)?;
+    let ev = evaluator_with(
+        &fmu,
+        a.duration,
+        1,
+        &values,
+        &plant,
+        a.fitness.fitness()?,
+        a.isolate,
+    )?;
     // The chromosome is the FMU's start values; the --set/--params values are applied before it, so put them
     // into the chromosome too.
     let x: Vec<f64> = ev
@@ -77,10 +91,29 @@ pub fn run(a: SimulateArgs) -> Result<()> {
                 .unwrap_or(0.5 * (p.min + p.max))
         })
         .collect();
+    if let Some(p) = &a.replay {
+        // Fail before the simulation, not after it.
+        let parent = p.parent().filter(|d| !d.as_os_str().is_empty());
+        if parent.is_some_and(|d| !d.is_dir()) {
+            bail!(
+                "cannot write the replay page {}: its folder does not exist (create it or choose another --replay FILE.html)",
+                p.display()
+            );
+        }
+    }
+    let mut replay = match &a.replay {
+        None => None,
+        Some(_) => Some(ReplayRecorder::new(
+            &ev.robot_spec()?,
+            ev.plant_config().dt,
+            a.duration,
+        )),
+    };
     let t0 = Instant::now();
-    let metrics = match &a.csv {
-        None => ev.simulate(&x)?,
-        Some(path) => write_trajectory(&ev, &x, path)?,
+    let metrics = match (&a.csv, replay.as_mut()) {
+        (None, None) => ev.simulate(&x)?,
+        (Some(path), rec) => write_trajectory(&ev, &x, path, rec)?,
+        (None, Some(rec)) => ev.simulate_observed(&x, &mut |f| rec.observe(f))?,
     };
     let wall = t0.elapsed().as_secs_f64();
     let names: Vec<&str> = ev
@@ -98,6 +131,25 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         &fall,
         wall,
     );
+    if let (Some(rec), Some(path)) = (replay, &a.replay) {
+        let source = match (&a.params, a.set.is_empty()) {
+            (Some(p), _) => format!("parameters from {}", p.display()),
+            (None, false) => "the FMU's start values with --set".to_string(),
+            (None, true) => "the FMU's start values".to_string(),
+        };
+        let title = format!("Gait replay: {}", fmu.display());
+        let subtitle = format!(
+            "{source}; {} engine; {} s at 1 ms, frames every 10 ms",
+            match a.plant.engine {
+                PlantEngine::Rapier => "Rapier",
+                PlantEngine::Tree => "tree",
+            },
+            a.duration
+        );
+        let header = replay_header(&ev, &x, &metrics, &title, &subtitle);
+        rec.write_html(path, &header)?;
+        eprintln!("replay page: {}", path.display());
+    }
     Ok(())
 }
 
@@ -324,8 +376,13 @@ pub fn csv_header() -> Vec<String> {
     header
 }
 
-/// Simulates `x`, writing every step to the CSV file `path`.
-fn write_trajectory(ev: &GaitEvaluator, x: &[f64], path: &Path) -> Result<GaitMetrics> {
+/// Simulates `x`, writing every step to the CSV file `path` (and handing every frame to `replay` too).
+fn write_trajectory(
+    ev: &GaitEvaluator,
+    x: &[f64],
+    path: &Path,
+    mut replay: Option<&mut ReplayRecorder>,
+) -> Result<GaitMetrics> {
     let mut file =
         std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
     file.write_all(CSV_COMMENT.as_bytes())
@@ -336,6 +393,9 @@ fn write_trajectory(ev: &GaitEvaluator, x: &[f64], path: &Path) -> Result<GaitMe
     let mut err = None;
     let mut row: Vec<String> = Vec::with_capacity(header.len());
     let m = ev.simulate_observed(x, &mut |f| {
+        if let Some(r) = replay.as_deref_mut() {
+            r.observe(f);
+        }
         row.clear();
         row.push(format!("{:.3}", f.time));
         for j in [f.targets, f.angles] {

@@ -19,6 +19,7 @@ use sim::plant::{Plant, PlantConfig};
 
 use crate::ga::{EvalError, Evaluator};
 use crate::gait::{Fitness, FitnessInputs, PARAMETERS};
+use crate::isolate::{IsolatedPool, WorkerCommand};
 
 use super::Workers;
 
@@ -41,12 +42,56 @@ pub struct GaitEvaluator {
     falls: AtomicU64,
     /// Simulated plant time run so far (us): a fall ends a simulation early.
     simulated_us: AtomicU64,
+    /// With `--isolate`: the FMU runs in child processes instead (see [`crate::isolate`]).
+    isolated: Option<IsolatedPool>,
 }
 
 impl GaitEvaluator {
     /// Opens the FMU and checks it has the 7 CPG parameters and the joint outputs. `threads = 0` uses every
     /// core.
     pub fn new(
+        fmu_path: &Path,
+        plant: PlantConfig,
+        master: MasterConfig,
+        fitness: Fitness,
+        threads: usize,
+    ) -> Result<GaitEvaluator> {
+        let ev = Self::open(fmu_path, plant, master, fitness, threads)?;
+        // Fail now, not in a worker thread, if the FMU or the plant cannot be set up.
+        let first = ev.new_worker()?;
+        ev.workers.lock().expect("not poisoned").push(first);
+        Ok(ev)
+    }
+
+    /// Like [`GaitEvaluator::new`], but every evaluation runs in a child process started by `worker` (which
+    /// must build the same evaluator there and call [`crate::isolate::serve`]): an FMU that crashes or hangs
+    /// fails its chromosome, not the run. This process opens the FMU (reads its model description, loads
+    /// the library) but never instantiates it. Starts with one calibration evaluation of the FMU's start
+    /// values, which sets the time limit on FMU calls.
+    pub fn new_isolated(
+        fmu_path: &Path,
+        plant: PlantConfig,
+        master: MasterConfig,
+        fitness: Fitness,
+        threads: usize,
+        worker: WorkerCommand,
+    ) -> Result<GaitEvaluator> {
+        let mut ev = Self::open(fmu_path, plant, master, fitness, threads)?;
+        let start: Vec<f64> = ev
+            .specs
+            .iter()
+            .map(|p| p.start.unwrap_or(0.5 * (p.min + p.max)))
+            .collect();
+        ev.isolated = Some(IsolatedPool::new(worker, &start)?);
+        Ok(ev)
+    }
+
+    /// The isolated workers, with `--isolate`.
+    pub fn isolated(&self) -> Option<&IsolatedPool> {
+        self.isolated.as_ref()
+    }
+
+    fn open(
         fmu_path: &Path,
         plant: PlantConfig,
         master: MasterConfig,
@@ -88,10 +133,8 @@ impl GaitEvaluator {
             simulations: AtomicU64::new(0),
             falls: AtomicU64::new(0),
             simulated_us: AtomicU64::new(0),
+            isolated: None,
         };
-        // Fail now, not in a worker thread, if the FMU or the plant cannot be set up.
-        let first = ev.new_worker()?;
-        ev.workers.lock().expect("not poisoned").push(first);
         Ok(ev)
     }
 
@@ -164,20 +207,63 @@ impl GaitEvaluator {
 
     /// Simulates one chromosome (in [`PARAMETERS`] order) on a pooled worker.
     pub fn simulate(&self, x: &[f64]) -> Result<GaitMetrics> {
+        if let Some(pool) = &self.isolated {
+            self.simulations.fetch_add(1, Ordering::Relaxed);
+            let m = pool.simulate(x)?;
+            self.count(&m);
+            return Ok(m);
+        }
         self.with_worker(|w| w.evaluate(&self.params_of(x)))
     }
 
-    /// Simulates one chromosome, calling `observer` every step (for a trajectory file).
+    fn count(&self, m: &GaitMetrics) {
+        if m.fall.is_some() {
+            self.falls.fetch_add(1, Ordering::Relaxed);
+        }
+        let run = simulated_time(m, self.master.duration);
+        self.simulated_us
+            .fetch_add((run * 1e6).round() as u64, Ordering::Relaxed);
+    }
+
+    /// Simulates one chromosome, calling `observer` every step (for a trajectory file or a replay page).
+    /// These re-simulations for reports are not counted in [`GaitEvaluator::simulations`].
     pub fn simulate_observed(
         &self,
         x: &[f64],
         observer: &mut dyn FnMut(&sim::master::Frame),
     ) -> Result<GaitMetrics> {
-        self.with_worker(|w| w.evaluate_observed(&self.params_of(x), observer))
+        if self.isolated.is_some() {
+            bail!(
+                "a trajectory (--csv, --replay) cannot be recorded with --isolate: the simulation runs in \
+                 another process; run without --isolate to write it"
+            );
+        }
+        self.with_worker_counted(false, |w| w.evaluate_observed(&self.params_of(x), observer))
+    }
+
+    /// Whether the FMU instances run in child processes (`--isolate`), where no frames can be observed.
+    pub fn is_isolated(&self) -> bool {
+        self.isolated.is_some()
+    }
+
+    /// The checked robot description of the plant the evaluations use (for the replay page's geometry).
+    pub fn robot_spec(&self) -> Result<sim::plant::model::RobotSpec> {
+        if let Some(w) = self.workers.lock().expect("not poisoned").last() {
+            return Ok(w.plant().spec().clone());
+        }
+        Ok(self.new_worker()?.plant().spec().clone())
     }
 
     fn with_worker(
         &self,
+        f: impl FnOnce(&mut CoSimulation) -> Result<GaitMetrics, MasterError>,
+    ) -> Result<GaitMetrics> {
+        self.with_worker_counted(true, f)
+    }
+
+    fn with_worker_counted(
+        &self,
+        count: bool,
         f: impl FnOnce(&mut CoSimulation) -> Result<GaitMetrics, MasterError>,
     ) -> Result<GaitMetrics> {
         let taken = self.workers.lock().expect("not poisoned").pop();
@@ -185,15 +271,12 @@ impl GaitEvaluator {
             Some(w) => w,
             None => self.new_worker()?,
         };
-        self.simulations.fetch_add(1, Ordering::Relaxed);
+        if count {
+            self.simulations.fetch_add(1, Ordering::Relaxed);
+        }
         let result = f(&mut worker);
-        if let Ok(m) = &result {
-            if m.fall.is_some() {
-                self.falls.fetch_add(1, Ordering::Relaxed);
-            }
-            let run = simulated_time(m, self.master.duration);
-            self.simulated_us
-                .fetch_add((run * 1e6).round() as u64, Ordering::Relaxed);
+        if let (true, Ok(m)) = (count, &result) {
+            self.count(m);
         }
         // A worker whose FMU failed is still reusable: the next evaluation resets it.
         self.workers.lock().expect("not poisoned").push(worker);
