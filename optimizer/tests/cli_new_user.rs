@@ -590,7 +590,8 @@ fn a_second_ctrl_c_stops_at_once_and_keeps_the_saved_checkpoint() {
     let out_dir = dir.join("out");
     let o = out_dir.to_str().unwrap();
     let fmu = cpg_fmu();
-    // Generations of 24 gaits x 2 s: long enough that the second Ctrl-C arrives mid-generation.
+    // Generations of 24 gaits x 30 s (about 2 s of wall time each with sim optimized in the test build):
+    // long enough that the second Ctrl-C, 0.3 s after the first, arrives mid-generation.
     let child = Command::new(BIN)
         .args([
             "--fmu",
@@ -602,7 +603,7 @@ fn a_second_ctrl_c_stops_at_once_and_keeps_the_saved_checkpoint() {
             "--generations",
             "50",
             "--duration",
-            "2",
+            "30",
             "--out",
             o,
         ])
@@ -641,7 +642,7 @@ fn a_second_ctrl_c_stops_at_once_and_keeps_the_saved_checkpoint() {
     let ck = Checkpoint::load(&out_dir).unwrap();
     let now = ck.current.first().unwrap().state.completed_generations;
     assert!(now == done || now == done + 1, "{done} -> {now}");
-    // The second press stopped it at once (a generation takes about 25 s here), with the same account.
+    // The second press stopped it at once (mid-generation), with the same account.
     assert!(
         err.contains(&format!(
             "stopped at once (the generation in progress is lost); saved in {o}/checkpoint.json: 0 of 1 run(s) finished; tournament run 1 saved with {now} of 50 generations done"
