@@ -632,21 +632,22 @@ fn tree_engine_agrees_with_rapier() {
     eprintln!("crawl Rapier: {mr:?}\ncrawl tree: {mt:?}");
     assert!(mt.fall.is_none());
     let rel = |a: f64, b: f64| (a / b - 1.0).abs();
-    // Measured: velocity +3.3 %, vibration +8 %, WSM +0.3 mm.
+    // Measured: velocity -0.15 %, vibration +3.5 %, WSM +0.13 mm (before the Rapier trunk-frame
+    // fix of rapier_engine.rs: +3.3 %, +8 %, +0.3 mm).
     assert!(
-        rel(mt.velocity, mr.velocity) < 0.1,
+        rel(mt.velocity, mr.velocity) < 0.03,
         "velocity {} vs {}",
         mt.velocity,
         mr.velocity
     );
     assert!(
-        rel(mt.vibration, mr.vibration) < 0.2,
+        rel(mt.vibration, mr.vibration) < 0.1,
         "vibration {} vs {}",
         mt.vibration,
         mr.vibration
     );
     assert!(
-        (mt.wsm_mean - mr.wsm_mean).abs() < 1.5,
+        (mt.wsm_mean - mr.wsm_mean).abs() < 1.0,
         "WSM {} vs {}",
         mt.wsm_mean,
         mr.wsm_mean

@@ -220,12 +220,18 @@ pub struct Sensors {
     /// Trunk orientation as roll, pitch, yaw (rad), Z-Y-X convention (R = Rz(yaw) Ry(pitch)
     /// Rx(roll)). Positive pitch is nose down; positive roll lowers the right side.
     pub orientation: [f64; 3],
-    /// Linear velocity of the trunk's centre of mass (m/s).
+    /// Where the trunk's motion sensor sits in the world (m): [`PlantConfig::imu_point`], by
+    /// default the trunk link's centre of mass. [`Sensors::trunk_velocity`] is its velocity,
+    /// [`Sensors::trunk_acceleration`] its (filtered) acceleration.
+    pub imu_position: [f64; 3],
+    /// Linear velocity (m/s) of the sensor point [`Sensors::imu_position`] (by default the
+    /// trunk's centre of mass).
     pub trunk_velocity: [f64; 3],
-    /// Linear acceleration of the trunk's centre of mass (m/s^2), world frame, gravity
-    /// excluded: the mean over the last [`PlantConfig::accel_window_steps`] steps, i.e. the
-    /// velocity change over that window divided by its duration (an accelerometer with a box
-    /// filter; add 9.80665 m/s^2 on z for what a real accelerometer reads at rest).
+    /// Linear acceleration (m/s^2) of the sensor point [`Sensors::imu_position`] (by default
+    /// the trunk's centre of mass), world frame, gravity excluded: the mean over the last
+    /// [`PlantConfig::accel_window_steps`] steps, i.e. the velocity change over that window
+    /// divided by its duration (an accelerometer with a box filter; add 9.80665 m/s^2 on z for
+    /// what a real accelerometer reads at rest).
     pub trunk_acceleration: [f64; 3],
     /// Whole-robot centre of mass (m).
     pub com: [f64; 3],
@@ -355,6 +361,12 @@ pub struct PlantConfig {
     /// Steps over which [`Sensors::trunk_acceleration`] is averaged. Default 30 (= the 30 ms
     /// sample interval at dt = 1 ms). Must be >= 1.
     pub accel_window_steps: usize,
+    /// The point of the trunk, in the URDF trunk frame (m), whose velocity and acceleration the
+    /// sensors report ([`Sensors::trunk_velocity`], [`Sensors::trunk_acceleration`],
+    /// [`Sensors::imu_position`]). Default `None`: the trunk link's centre of mass (its URDF
+    /// `<inertial>` origin), which the vibration metric has always used. Set e.g. the ERS-7
+    /// accelerometer's position to measure vibration where the real robot does.
+    pub imu_point: Option<[f64; 3]>,
 }
 
 impl Default for PlantConfig {
@@ -386,6 +398,7 @@ impl Default for PlantConfig {
             lifted_height: 0.3,
             contact_distance: 0.001,
             accel_window_steps: 30,
+            imu_point: None,
         }
     }
 }
@@ -461,6 +474,13 @@ impl PlantConfig {
         if self.accel_window_steps == 0 {
             return bad("accel_window_steps = 0; use at least 1".into());
         }
+        if let Some(p) = self.imu_point
+            && !p.iter().all(|x| x.is_finite() && x.abs() <= 1.0)
+        {
+            return bad(format!(
+                "imu_point = {p:?} m; use a finite point of the trunk frame, within 1 m of its origin (or None for the trunk's centre of mass)"
+            ));
+        }
         if self.engine == Engine::Tree {
             self.tree.validate().map_err(PlantError::InvalidConfig)?;
             if self.per_leg_multibodies {
@@ -516,8 +536,10 @@ trait Dynamics: Send {
     fn joint_velocity(&self, leg: usize, j: usize) -> f64;
     /// Trunk frame: rotation (columns = trunk axes in the world) and origin.
     fn trunk_pose(&self) -> (nalgebra::Matrix3<f64>, nalgebra::Vector3<f64>);
-    /// Velocity of the trunk's centre of mass (m/s).
-    fn trunk_com_velocity(&self) -> [f64; 3];
+    /// Velocity (m/s) of the trunk point `local` (URDF trunk frame, m).
+    fn trunk_point_velocity(&self, local: [f64; 3]) -> [f64; 3];
+    /// Linear momentum of the whole robot (kg m/s).
+    fn linear_momentum(&self) -> [f64; 3];
     /// Whole-robot centre of mass (m).
     fn com(&self) -> [f64; 3];
     /// Paw sphere centre of leg `leg` (m).
@@ -543,7 +565,10 @@ pub struct Plant {
     vrefs: [[f64; 3]; 4],
     time: f64,
     steps: u64,
-    /// Ring of the trunk CoM velocity over the last `accel_window_steps + 1` steps.
+    /// The sensor point in the URDF trunk frame (m): [`PlantConfig::imu_point`] or the trunk's
+    /// centre of mass.
+    imu_local: [f64; 3],
+    /// Ring of the sensor point's velocity over the last `accel_window_steps + 1` steps.
     vel_ring: Vec<[f64; 3]>,
     ring_head: usize,
     ring_filled: usize,
@@ -595,7 +620,18 @@ impl Plant {
             Engine::Tree => Box::new(tree_engine::TreeEngine::new(&cfg, &spec, &joints)?),
         };
         let window = cfg.accel_window_steps;
+        let imu_local = match cfg.imu_point {
+            Some(p) => p,
+            None => spec
+                .robot
+                .links
+                .iter()
+                .find(|l| l.name == model::TRUNK_LINK)
+                .map(|l| l.inertial.origin.xyz.0)
+                .ok_or_else(|| PlantError::InvalidConfig("the robot has no trunk link".into()))?,
+        };
         let mut plant = Plant {
+            imu_local,
             engine,
             joints,
             paw_radius: std::array::from_fn(|i| spec.paws[i].radius),
@@ -640,7 +676,7 @@ impl Plant {
         self.vel_ring.iter_mut().for_each(|v| *v = [0.0; 3]);
         self.ring_head = 0;
         self.ring_filled = 0;
-        let v = self.engine.trunk_com_velocity();
+        let v = self.engine.trunk_point_velocity(self.imu_local);
         self.push_velocity(v);
     }
 
@@ -718,7 +754,7 @@ impl Plant {
                 what: "trunk position",
             });
         }
-        let v = self.engine.trunk_com_velocity();
+        let v = self.engine.trunk_point_velocity(self.imu_local);
         if !v.iter().all(|x| x.is_finite()) {
             return Err(PlantError::Diverged {
                 time: self.time,
@@ -749,6 +785,13 @@ impl Plant {
     /// The configuration this plant was built with.
     pub fn config(&self) -> &PlantConfig {
         &self.cfg
+    }
+
+    /// Linear momentum of the whole robot (kg m/s): the sum of every link's mass times the
+    /// velocity of its centre of mass. Not a sensor of the real robot; for tests of the physics
+    /// (in free flight only gravity changes it).
+    pub fn linear_momentum(&self) -> [f64; 3] {
+        self.engine.linear_momentum()
     }
 
     /// Total mass of the robot from the URDF (kg).
@@ -806,11 +849,13 @@ impl Plant {
                 acc[k] = (now[k] - then[k]) / dt;
             }
         }
+        let imu = t + r * nalgebra::Vector3::from(self.imu_local);
         Sensors {
             time: self.time,
             trunk_position: [t.x, t.y, t.z],
             orientation: [roll, pitch, yaw],
-            trunk_velocity: self.engine.trunk_com_velocity(),
+            imu_position: [imu.x, imu.y, imu.z],
+            trunk_velocity: self.engine.trunk_point_velocity(self.imu_local),
             trunk_acceleration: acc,
             com: self.engine.com(),
             paw_position,

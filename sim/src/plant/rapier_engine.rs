@@ -1,6 +1,15 @@
 //! The Rapier engine ([`super::Engine::Rapier`], the default): the URDF loaded by
 //! `rapier3d-urdf` into one Rapier multibody (reduced coordinates), or one per leg with
 //! [`PlantConfig::per_leg_multibodies`], on a ground half-space.
+//!
+//! The trunk is built with its body frame at its centre of mass (the URDF's trunk frame is 38 mm
+//! from it; see [`recenter_trunk`]): Rapier 0.36 integrates a floating multibody root's free
+//! joint with the root's linear velocity as the velocity of the body frame's origin, but its
+//! Jacobians and the rigid body's `linvel` take it as the centre of mass's. With the two points
+//! apart, a rotating trunk gained momentum from nowhere: kicking in free flight for 0.35 s, the
+//! robot's centre of mass left its ballistic parabola by 4.5 mm (3.1 mm sideways). With the frame
+//! at the centre of mass both readings agree and the error is gone (test
+//! `plant_free_flight`). The sensors still report the URDF trunk frame.
 
 // Index loops over legs and joints read better than zipped iterators here.
 #![allow(clippy::needless_range_loop)]
@@ -58,6 +67,9 @@ pub(super) struct RapierEngine {
     /// (body, mass, local centre of mass) of every link, for the whole-robot CoM.
     masses: Vec<(RigidBodyHandle, f64, Vector)>,
     total_mass: f64,
+    /// The trunk's centre of mass in the URDF trunk frame: the trunk body's frame is the URDF's
+    /// shifted by this (see [`recenter_trunk`]).
+    trunk_com: Vector,
 }
 
 fn v3(v: Vector) -> [f64; 3] {
@@ -105,6 +117,7 @@ impl RapierEngine {
         } else {
             spec.robot.clone()
         };
+        let (robot, trunk_com) = recenter_trunk(robot)?;
         let robot = if cfg.per_leg_multibodies {
             model::split_trunk(&robot, spec)?
         } else {
@@ -299,6 +312,11 @@ impl RapierEngine {
             paw_radius: std::array::from_fn(|i| spec.paws[i].radius),
             masses,
             total_mass: spec.total_mass,
+            trunk_com: Vector::new(
+                trunk_com[0] as Real,
+                trunk_com[1] as Real,
+                trunk_com[2] as Real,
+            ),
             cfg: cfg.clone(),
         };
         engine.pose_initial();
@@ -359,10 +377,11 @@ impl RapierEngine {
                 .expect("multibody exists");
             mb.apply_displacements(&disp[k]);
         }
-        // Puts every trunk part at `pose` and updates the legs.
+        // Puts the URDF trunk frame of every trunk part at `pose` and updates the legs.
+        let body_from_frame = Pose::from_translation(self.trunk_com);
         let place = |w: &mut World, pose: Pose| {
             for &part in &self.trunk_parts {
-                w.bodies[part].set_position(pose, true);
+                w.bodies[part].set_position(pose * body_from_frame, true);
             }
             for &mbi in &self.multibodies {
                 let mb = w
@@ -433,6 +452,32 @@ impl RapierEngine {
                 data.set_motor_max_force(JointAxis::AngX, slot.max_torque as Real);
             }
         }
+    }
+
+    /// Linear velocity of the centre of mass and angular velocity of a robot body, from its
+    /// multibody's generalized velocities. Not the rigid body's `linvel`/`angvel`: Rapier 0.36
+    /// copies the multibody velocities onto the rigid bodies at the start of a step
+    /// (`Multibody::update_velocities`), so after a step those hold the velocities the step
+    /// started with, one step old (in free fall the momentum read from them was short by m g dt).
+    fn body_velocity(&self, body: RigidBodyHandle) -> (Vector, Vector) {
+        let mbs = &self.world.multibodies;
+        let Some(link) = mbs.rigid_body_link(body) else {
+            let b = &self.world.bodies[body];
+            return (b.linvel(), b.angvel());
+        };
+        let mb = mbs.get_multibody(link.multibody).expect("multibody exists");
+        let jac = mb.body_jacobian(link.id);
+        let u = mb.generalized_velocity();
+        let mut out = [0.0 as Real; 6];
+        for (r, o) in out.iter_mut().enumerate() {
+            for c in 0..u.len() {
+                *o += jac[(r, c)] * u[c];
+            }
+        }
+        (
+            Vector::new(out[0], out[1], out[2]),
+            Vector::new(out[3], out[4], out[5]),
+        )
     }
 
     fn joint(&self, leg: usize, j: usize) -> Option<(&Multibody, &MultibodyLink)> {
@@ -519,12 +564,29 @@ impl Dynamics for RapierEngine {
         let r = pos.rotation;
         let cols = [r * Vector::X, r * Vector::Y, r * Vector::Z];
         let m = Matrix3::from_fn(|row, col| cols[col][row] as f64);
-        let t = v3(pos.translation);
+        // The body frame sits at the trunk's centre of mass; the URDF frame's origin is at
+        // -trunk_com in it.
+        let t = v3(*pos * (-self.trunk_com));
         (m, Vector3::new(t[0], t[1], t[2]))
     }
 
-    fn trunk_com_velocity(&self) -> [f64; 3] {
-        v3(self.world.bodies[self.trunk].linvel())
+    fn trunk_point_velocity(&self, local: [f64; 3]) -> [f64; 3] {
+        let (linvel, angvel) = self.body_velocity(self.trunk);
+        // The body frame is at the trunk's centre of mass, where `linvel` applies.
+        let arm = self.world.bodies[self.trunk].position().rotation
+            * (Vector::new(local[0] as Real, local[1] as Real, local[2] as Real) - self.trunk_com);
+        v3(linvel + angvel.cross(arm))
+    }
+
+    fn linear_momentum(&self) -> [f64; 3] {
+        let mut p = [0.0f64; 3];
+        for &(h, m, _) in &self.masses {
+            let v = v3(self.body_velocity(h).0);
+            for k in 0..3 {
+                p[k] += m * v[k];
+            }
+        }
+        p
     }
 
     fn com(&self) -> [f64; 3] {
@@ -555,6 +617,45 @@ impl Dynamics for RapierEngine {
         }
         (dist, angle)
     }
+}
+
+/// The robot with its trunk link's frame moved onto the trunk's centre of mass (orientation
+/// unchanged): the trunk's inertial origin becomes 0, and its collision and visual shapes and the
+/// origins of the joints hanging from it move by minus the old inertial origin, so the robot is
+/// the same. Returns it with that offset (the centre of mass in the URDF trunk frame).
+///
+/// Why: Rapier 0.36 treats a floating multibody root's velocity as the velocity of the body
+/// frame's origin when it integrates the free joint (`Multibody::integrate`) and as the velocity
+/// of the body's centre of mass everywhere else (the rigid body's `linvel`, the link Jacobians'
+/// `shift02`/`shift23` lever arms, which start from the root's centre of mass). The two agree
+/// only if the root's frame is at its centre of mass.
+fn recenter_trunk(
+    mut robot: rapier3d_urdf::urdf_rs::Robot,
+) -> Result<(rapier3d_urdf::urdf_rs::Robot, [f64; 3]), PlantError> {
+    let trunk = robot
+        .links
+        .iter_mut()
+        .find(|l| l.name == model::TRUNK_LINK)
+        .ok_or_else(|| PlantError::InvalidConfig("the robot has no trunk link".into()))?;
+    let c = trunk.inertial.origin.xyz.0;
+    let shift = |xyz: &mut [f64; 3]| {
+        for k in 0..3 {
+            xyz[k] -= c[k];
+        }
+    };
+    shift(&mut trunk.inertial.origin.xyz.0);
+    for col in &mut trunk.collision {
+        shift(&mut col.origin.xyz.0);
+    }
+    for vis in &mut trunk.visual {
+        shift(&mut vis.origin.xyz.0);
+    }
+    for joint in &mut robot.joints {
+        if joint.parent.link == model::TRUNK_LINK {
+            shift(&mut joint.origin.xyz.0);
+        }
+    }
+    Ok((robot, c))
 }
 
 /// Inserts a robot whose trunk was split by [`model::split_trunk`]: the weld joints become fixed

@@ -970,8 +970,13 @@ impl TreeSim {
 
     /// Velocity of the root's centre of mass (m/s).
     pub fn root_com_velocity(&self) -> V {
-        let r = self.rot[0] * self.links[0].com;
-        self.vel[0] + self.omega[0].cross(&r)
+        self.point_velocity(0, self.links[0].com)
+    }
+
+    /// Velocity (m/s) of a point given in link `i`'s frame.
+    pub fn point_velocity(&self, i: usize, local: V) -> V {
+        let r = self.rot[i] * local;
+        self.vel[i] + self.omega[i].cross(&r)
     }
 
     /// Whole-tree centre of mass (m).

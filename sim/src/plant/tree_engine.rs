@@ -158,8 +158,12 @@ impl Dynamics for TreeEngine {
         (*r, *p)
     }
 
-    fn trunk_com_velocity(&self) -> [f64; 3] {
-        self.sim.root_com_velocity().into()
+    fn trunk_point_velocity(&self, local: [f64; 3]) -> [f64; 3] {
+        self.sim.point_velocity(0, V::from(local)).into()
+    }
+
+    fn linear_momentum(&self) -> [f64; 3] {
+        self.sim.momentum().0.into()
     }
 
     fn com(&self) -> [f64; 3] {
