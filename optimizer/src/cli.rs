@@ -16,7 +16,7 @@ use optimizer::session::PlantEngine;
     about = "Optimize the crawl gait of a CPG FMU on a simulated Sony AIBO ERS-7",
     long_about = "Runs a genetic algorithm (SBX crossover, polynomial mutation, bound projection) over the 7 CPG \
 parameters muFL, OFL, muHL, OHL, omega_sw, KFL, KHL of an FMI 2.0 Co-Simulation FMU. Every chromosome is \
-co-simulated with a model of the ERS-7 (Rapier, or with --engine tree our faster tree simulator) at 1 ms and scored by velocity, vibration and stability margin. \
+co-simulated with a model of the ERS-7 (our tree simulator, or with --engine rapier Rapier) at 1 ms and scored by velocity, vibration and stability margin. \
 Constraints on the posture are handled by repair or by Deb's tournament rules.\n\nExample: optimizer --fmu \
 target/fmu/cpg.fmu --method both --runs 30 --seed-gait",
     args_conflicts_with_subcommands = true
@@ -126,6 +126,9 @@ pub struct OptimizeArgs {
     pub survival: SurvivalArg,
     #[command(flatten)]
     pub plant: PlantFlags,
+    /// Do not re-simulate each run's best gait (and the hand-tuned gait) on the other engine for summary.md.
+    #[arg(long)]
+    pub no_engine_check: bool,
     /// For tests: stop as if interrupted after this many generations.
     #[arg(long, hide = true)]
     pub halt_after: Option<usize>,
@@ -189,9 +192,11 @@ pub struct PlantFlags {
     /// Faster plant (about 0.7x the cost per step): one multibody per leg, the trunk made of four welded quarters (it flexes up to 0.1 deg).
     #[arg(long)]
     pub per_leg_multibodies: bool,
-    /// Physics engine: rapier (Rapier multibody) or tree (our reduced-coordinate simulator, several times faster; see models/README.md).
-    #[arg(long, value_enum, default_value_t = PlantEngine::Rapier)]
-    pub engine: PlantEngine,
+    /// Physics engine [default: tree]: tree (our reduced-coordinate simulator, about 10x faster, checked against
+    /// Rapier and MuJoCo; see models/README.md) or rapier (Rapier multibody). `simulate --params best.json`
+    /// takes the engine and plant options recorded there unless this is given; a resumed session keeps its own.
+    #[arg(long, value_enum)]
+    pub engine: Option<PlantEngine>,
 }
 
 /// Parses `NAME=VALUE` items (`--set`).

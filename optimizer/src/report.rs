@@ -58,6 +58,9 @@ pub struct RunSummary {
     pub best_params: Option<Vec<(String, f64)>>,
     /// Its metrics.
     pub best: Option<GaitSummary>,
+    /// Its metrics re-simulated on the session's check engine (the other physics engine), if any.
+    #[serde(default)]
+    pub best_check: Option<GaitSummary>,
 }
 
 impl RunSummary {
@@ -114,12 +117,25 @@ fn pct(new: f64, old: f64) -> String {
     }
 }
 
+/// The engines of a session for the cross-check table of `summary.md`: the one optimized on, the one each best
+/// gait is re-simulated on, and the hand-tuned gait on the latter.
+pub struct EngineCheck<'a> {
+    /// Name of the engine the session optimized on (e.g. `tree`).
+    pub engine: &'a str,
+    /// Name of the check engine (e.g. `rapier`).
+    pub check: &'a str,
+    /// The hand-tuned gait on the check engine (with a seed gait).
+    pub hand_tuned: Option<&'a GaitSummary>,
+}
+
 /// `summary.md`: the paper's Table 2 (fitness and time per method) and Table 3 (metrics of the best gait per
-/// method), and, when the GA was seeded with the hand-tuned gait, the improvement over it.
+/// method), and, when the GA was seeded with the hand-tuned gait, the improvement over it; with `check`, every best
+/// gait (and the hand-tuned one) on both engines.
 pub fn summary_markdown(
     runs: &[RunSummary],
     hand_tuned: Option<&GaitSummary>,
     header: &str,
+    check: Option<&EngineCheck>,
 ) -> String {
     let mut methods: Vec<&str> = runs.iter().map(|r| r.method.as_str()).collect();
     methods.dedup();
@@ -183,21 +199,23 @@ pub fn summary_markdown(
     s.push_str("repair 0.0233 g, 0.0500 m/s, 31.253 mm, 0.2727.\n");
     if let Some(h) = hand_tuned {
         s.push_str("\n## Against the hand-tuned gait (the FMU's start values, seeded into the first population)\n\n");
-        s.push_str("| gait | vibration (g) | velocity (m/s) | WSM (mm) | fitness | velocity change | WSM change | vibration change |\n");
-        s.push_str("|---|---|---|---|---|---|---|---|\n");
+        s.push_str("| gait | vibration (g) | velocity (m/s) | WSM (mm) | static margin (mm) | fitness | velocity change | WSM change | vibration change |\n");
+        s.push_str("|---|---|---|---|---|---|---|---|---|\n");
         s.push_str(&format!(
-            "| hand-tuned | {} | {} | {} | {} | | | |\n",
+            "| hand-tuned | {} | {} | {} | {} | {} | | | |\n",
             fmt(h.vibration, 4),
             fmt(h.velocity, 4),
             fmt(h.wsm, 3),
+            fmt(h.static_margin, 3),
             fmt(h.fitness, 4)
         ));
         for (m, b, _) in &bests {
             s.push_str(&format!(
-                "| best {m} | {} | {} | {} | {} | {} | {} | {} |\n",
+                "| best {m} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
                 fmt(b.vibration, 4),
                 fmt(b.velocity, 4),
                 fmt(b.wsm, 3),
+                fmt(b.static_margin, 3),
                 fmt(b.fitness, 4),
                 pct(b.velocity, h.velocity),
                 pct(b.wsm, h.wsm),
@@ -205,6 +223,40 @@ pub fn summary_markdown(
             ));
         }
         s.push_str("\nPaper: velocity +40.58 %, WSM +74.44 %, vibration -46.46 %.\n");
+    }
+    if let Some(c) = check {
+        s.push_str(&format!(
+            "\n## On both engines: optimized on {}, re-simulated on {}\n\n",
+            c.engine, c.check
+        ));
+        s.push_str(
+            "A gait that only works on one engine shows here. Static margin: paws in contact only.\n\n",
+        );
+        s.push_str("| gait | engine | vibration (g) | velocity (m/s) | WSM (mm) | static margin (mm) | fitness | fell |\n");
+        s.push_str("|---|---|---|---|---|---|---|---|\n");
+        let mut row = |name: &str, engine: &str, g: Option<&GaitSummary>| match g {
+            Some(b) => s.push_str(&format!(
+                "| {name} | {engine} | {} | {} | {} | {} | {} | {} |\n",
+                fmt(b.vibration, 4),
+                fmt(b.velocity, 4),
+                fmt(b.wsm, 3),
+                fmt(b.static_margin, 3),
+                fmt(b.fitness, 4),
+                if b.fell { "yes" } else { "no" }
+            )),
+            None => s.push_str(&format!(
+                "| {name} | {engine} | | | | | not simulated | |\n"
+            )),
+        };
+        if let Some(h) = hand_tuned {
+            row("hand-tuned", c.engine, Some(h));
+            row("hand-tuned", c.check, c.hand_tuned);
+        }
+        for (m, b, r) in &bests {
+            let name = format!("best {m}");
+            row(&name, c.engine, Some(b));
+            row(&name, c.check, r.best_check.as_ref());
+        }
     }
     s.push_str("\n## Best parameters\n\n");
     for (m, _, r) in &bests {
@@ -354,6 +406,7 @@ mod tests {
                 fitness: fit,
                 fell: false,
             }),
+            best_check: None,
         }
     }
 
@@ -364,7 +417,7 @@ mod tests {
             run("tournament", 1, 0.4),
             run("repair", 0, 0.3),
         ];
-        let md = summary_markdown(&runs, None, "");
+        let md = summary_markdown(&runs, None, "", None);
         // mean 0.3, SD of (0.2, 0.4) = 0.1414
         assert!(
             md.contains("| tournament | 2 | 0.2000 | 0.3000 | 0.1414 | 6.0 | 6.0 | 0.0 |"),
@@ -387,9 +440,62 @@ mod tests {
             fitness: 0.5,
             fell: false,
         };
-        let md = summary_markdown(&runs, Some(&hand), "");
+        let md = summary_markdown(&runs, Some(&hand), "", None);
         assert!(
             md.contains("+25.00 %") && md.contains("+100.00 %") && md.contains("-50.00 %"),
+            "{md}"
+        );
+        assert!(!md.contains("On both engines"));
+    }
+
+    #[test]
+    fn both_engines_table_has_a_row_per_engine() {
+        let mut best = run("tournament", 0, 0.2);
+        best.best_check = Some(GaitSummary {
+            velocity: 0.045,
+            vibration: 0.035,
+            wsm: 19.0,
+            static_margin: -2.5,
+            fitness: 0.25,
+            fell: false,
+        });
+        let runs = vec![best, run("repair", 0, 0.3)];
+        let hand = GaitSummary {
+            velocity: 0.04,
+            vibration: 0.06,
+            wsm: 10.0,
+            static_margin: 5.0,
+            fitness: 0.5,
+            fell: false,
+        };
+        let check = EngineCheck {
+            engine: "tree",
+            check: "rapier",
+            hand_tuned: None,
+        };
+        let md = summary_markdown(&runs, Some(&hand), "", Some(&check));
+        assert!(
+            md.contains("optimized on tree, re-simulated on rapier"),
+            "{md}"
+        );
+        assert!(
+            md.contains(
+                "| best tournament | tree | 0.0300 | 0.0500 | 20.000 | 10.000 | 0.2000 | no |"
+            ),
+            "{md}"
+        );
+        assert!(
+            md.contains(
+                "| best tournament | rapier | 0.0350 | 0.0450 | 19.000 | -2.500 | 0.2500 | no |"
+            ),
+            "{md}"
+        );
+        assert!(
+            md.contains("| best repair | rapier | | | | | not simulated | |"),
+            "{md}"
+        );
+        assert!(
+            md.contains("| hand-tuned | rapier | | | | | not simulated | |"),
             "{md}"
         );
     }

@@ -44,8 +44,9 @@ pub struct Settings {
     /// Plant with one multibody per leg (trunk quarters welded): about 0.7x the cost per step.
     #[serde(default)]
     pub per_leg_multibodies: bool,
-    /// The physics engine of the plant (sessions from before the choice existed used Rapier).
-    #[serde(default)]
+    /// The physics engine of the plant. A checkpoint without the field is from before the choice existed, when
+    /// every session ran on Rapier: it reads as Rapier (not as today's default), so it resumes exactly.
+    #[serde(default = "PlantEngine::before_the_choice")]
     pub engine: PlantEngine,
 }
 
@@ -54,14 +55,35 @@ pub struct Settings {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum PlantEngine {
-    /// Rapier 0.36 multibody (the default).
-    #[default]
+    /// Rapier 0.36 multibody (the design's plant; every session's best gaits are re-simulated on it).
     Rapier,
-    /// The reduced-coordinate tree simulator written for this robot (several times faster).
+    /// The reduced-coordinate tree simulator written for this robot (about 10x faster; the default).
+    #[default]
     Tree,
 }
 
 impl PlantEngine {
+    /// The engine of sessions and best.json files written before the engine was recorded: Rapier.
+    pub fn before_the_choice() -> PlantEngine {
+        PlantEngine::Rapier
+    }
+
+    /// The other engine: the one a session's best gaits are checked on.
+    pub fn other(self) -> PlantEngine {
+        match self {
+            PlantEngine::Rapier => PlantEngine::Tree,
+            PlantEngine::Tree => PlantEngine::Rapier,
+        }
+    }
+
+    /// Lower-case name, as on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            PlantEngine::Rapier => "rapier",
+            PlantEngine::Tree => "tree",
+        }
+    }
+
     /// The plant's engine setting.
     pub fn to_sim(self) -> sim::plant::Engine {
         match self {
@@ -110,6 +132,9 @@ pub struct Checkpoint {
     pub current: Option<CurrentRun>,
     /// Metrics of the hand-tuned gait (with `seed_gait`).
     pub hand_tuned: Option<GaitSummary>,
+    /// Metrics of the hand-tuned gait on the check engine (with `seed_gait` and a check).
+    #[serde(default)]
+    pub hand_tuned_check: Option<GaitSummary>,
 }
 
 const CHECKPOINT: &str = "checkpoint.json";
@@ -179,6 +204,7 @@ impl Checkpoint {
             finished: vec![],
             current: None,
             hand_tuned: None,
+            hand_tuned_check: None,
         }
     }
 
@@ -216,6 +242,7 @@ impl Checkpoint {
                 rows: c.rows.clone(),
                 best_params: None,
                 best: None,
+                best_check: None,
             });
         }
         runs
@@ -239,6 +266,37 @@ pub struct BestGait {
     pub metrics: GaitSummary,
     /// The FMU optimized.
     pub fmu: PathBuf,
+    /// The physics engine the metrics are from (`optimizer simulate --params` uses it). A best.json without it
+    /// is from before the engine was recorded: Rapier.
+    #[serde(default = "PlantEngine::before_the_choice")]
+    pub engine: PlantEngine,
+    /// Plant with rigid abductors.
+    #[serde(default)]
+    pub rigid_abductors: bool,
+    /// Plant with one multibody per leg (Rapier only).
+    #[serde(default)]
+    pub per_leg_multibodies: bool,
+    /// Its metrics re-simulated on the other engine, if the session checked them.
+    #[serde(default)]
+    pub check: Option<EngineMetrics>,
+}
+
+/// Metrics of a gait on a named engine.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EngineMetrics {
+    /// The engine.
+    pub engine: PlantEngine,
+    /// The metrics.
+    pub metrics: GaitSummary,
+}
+
+/// The second engine a session re-simulates its best gaits on, so that a gait that only works on one engine is
+/// visible in `summary.md`.
+pub struct Check<'a> {
+    /// Which engine.
+    pub engine: PlantEngine,
+    /// An evaluator of the session's FMU and settings on that engine.
+    pub evaluator: &'a GaitEvaluator,
 }
 
 /// Options that do not change the result.
@@ -273,7 +331,7 @@ fn header(s: &Settings, threads: usize) -> String {
         (true, true) => "; plant with rigid abductors and per-leg multibodies",
     };
     let engine = match s.engine {
-        PlantEngine::Rapier => "",
+        PlantEngine::Rapier => "; Rapier physics engine",
         PlantEngine::Tree => "; tree physics engine",
     };
     format!(
@@ -292,13 +350,24 @@ fn header(s: &Settings, threads: usize) -> String {
 }
 
 /// Writes every result file from the checkpoint.
-pub fn write_results(dir: &Path, ck: &Checkpoint, ev: &GaitEvaluator) -> Result<Option<BestGait>> {
+pub fn write_results(
+    dir: &Path,
+    ck: &Checkpoint,
+    ev: &GaitEvaluator,
+    check: Option<&Check>,
+) -> Result<Option<BestGait>> {
     let runs = ck.all_runs();
     report::write_generations_csv(&dir.join("generations.csv"), &runs)?;
+    let engine_check = check.map(|c| report::EngineCheck {
+        engine: ck.settings.engine.name(),
+        check: c.engine.name(),
+        hand_tuned: ck.hand_tuned_check.as_ref(),
+    });
     let md = report::summary_markdown(
         &ck.finished,
         ck.hand_tuned.as_ref(),
         &header(&ck.settings, ev.threads()),
+        engine_check.as_ref(),
     );
     fs::write(dir.join("summary.md"), md)?;
     report::fitness_svg(&dir.join("fitness.svg"), &runs)?;
@@ -322,6 +391,16 @@ pub fn write_results(dir: &Path, ck: &Checkpoint, ev: &GaitEvaluator) -> Result<
             .collect(),
         metrics,
         fmu: ck.settings.fmu.clone(),
+        engine: ck.settings.engine,
+        rigid_abductors: ck.settings.rigid_abductors,
+        per_leg_multibodies: ck.settings.per_leg_multibodies,
+        check: match (check, run.best_check) {
+            (Some(c), Some(m)) => Some(EngineMetrics {
+                engine: c.engine,
+                metrics: m,
+            }),
+            _ => None,
+        },
     };
     write_atomic(
         &dir.join("best.json"),
@@ -335,8 +414,24 @@ pub fn write_results(dir: &Path, ck: &Checkpoint, ev: &GaitEvaluator) -> Result<
     Ok(Some(best))
 }
 
-/// Runs (or continues) the experiment of `ck` in `dir`.
-pub fn run(dir: &Path, mut ck: Checkpoint, ev: &GaitEvaluator, ctl: &RunControl) -> Result<bool> {
+/// The parameter vector ([`PARAMETERS`] order) of a run's best chromosome.
+fn best_vector(r: &RunSummary) -> Option<Vec<f64>> {
+    let p = r.best_params.as_ref()?;
+    PARAMETERS
+        .iter()
+        .map(|n| p.iter().find(|(k, _)| k == n).map(|(_, v)| *v))
+        .collect()
+}
+
+/// Runs (or continues) the experiment of `ck` in `dir`; with `check`, re-simulates every run's best gait (and the
+/// hand-tuned gait) on the check engine for `summary.md`.
+pub fn run(
+    dir: &Path,
+    mut ck: Checkpoint,
+    ev: &GaitEvaluator,
+    check: Option<&Check>,
+    ctl: &RunControl,
+) -> Result<bool> {
     fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let s = ck.settings.clone();
     let problem = GaitProblem {
@@ -350,6 +445,27 @@ pub fn run(dir: &Path, mut ck: Checkpoint, ev: &GaitEvaluator, ctl: &RunControl)
         .collect();
     if s.seed_gait && ck.hand_tuned.is_none() {
         ck.hand_tuned = Some(gait_summary(ev, &hand).context("simulating the hand-tuned gait")?);
+        ck.save(dir)?;
+    }
+    if let Some(c) = check {
+        let name = c.engine.name();
+        if s.seed_gait && ck.hand_tuned_check.is_none() {
+            ck.hand_tuned_check = Some(
+                gait_summary(c.evaluator, &hand)
+                    .with_context(|| format!("simulating the hand-tuned gait on {name}"))?,
+            );
+        }
+        // Runs finished before checks existed (or by a call without one).
+        for r in ck.finished.iter_mut() {
+            if r.best_check.is_none()
+                && let Some(x) = best_vector(r)
+            {
+                r.best_check = Some(
+                    gait_summary(c.evaluator, &x)
+                        .with_context(|| format!("re-simulating a best gait on {name}"))?,
+                );
+            }
+        }
         ck.save(dir)?;
     }
     let total = (s.methods.len() * s.runs * s.ga.generations) as u64;
@@ -460,7 +576,7 @@ pub fn run(dir: &Path, mut ck: Checkpoint, ev: &GaitEvaluator, ctl: &RunControl)
                 report::write_generations_csv(&dir.join("generations.csv"), &ck.all_runs())?;
             }
             let result = ga.result();
-            let (best_params, best) = match &result.best {
+            let (best_params, best, best_check) = match &result.best {
                 Some(ind) => (
                     Some(
                         PARAMETERS
@@ -470,8 +586,14 @@ pub fn run(dir: &Path, mut ck: Checkpoint, ev: &GaitEvaluator, ctl: &RunControl)
                             .collect(),
                     ),
                     Some(gait_summary(ev, &ind.x).context("re-simulating the best gait")?),
+                    match check {
+                        Some(c) => Some(gait_summary(c.evaluator, &ind.x).with_context(|| {
+                            format!("re-simulating the best gait on {}", c.engine.name())
+                        })?),
+                        None => None,
+                    },
                 ),
-                None => (None, None),
+                None => (None, None, None),
             };
             ck.current = None;
             ck.finished.push(RunSummary {
@@ -480,16 +602,17 @@ pub fn run(dir: &Path, mut ck: Checkpoint, ev: &GaitEvaluator, ctl: &RunControl)
                 rows,
                 best_params,
                 best,
+                best_check,
             });
             ck.save(dir)?;
-            write_results(dir, &ck, ev)?;
+            write_results(dir, &ck, ev, check)?;
             wrote_results = true;
         }
     }
     pb.finish_and_clear();
     if !wrote_results {
         // Resuming a finished session: nothing ran, so (re)write the files from the checkpoint.
-        write_results(dir, &ck, ev)?;
+        write_results(dir, &ck, ev, check)?;
     }
     Ok(true)
 }

@@ -250,10 +250,44 @@ fn end_to_end_result_files_best_fmu_and_simulate() {
     let hand = table_row(&md, "## Against the hand-tuned gait", "hand-tuned");
     // The hand-tuned gait is in the first population, so the best can only be better.
     assert!(
-        overall <= f(&hand[4]) + 5e-5,
+        overall <= f(&hand[5]) + 5e-5,
         "best {overall} vs hand-tuned {hand:?}"
     );
-    assert!(table_row(&md, "## Against the hand-tuned gait", "best tournament").len() == 8);
+    assert!(table_row(&md, "## Against the hand-tuned gait", "best tournament").len() == 9);
+    // Optimized on the default tree engine; every best gait and the hand-tuned one re-simulated on Rapier.
+    let both = "## On both engines: optimized on tree, re-simulated on rapier";
+    for gait in ["hand-tuned", "best tournament", "best repair"] {
+        let start = md
+            .find(both)
+            .unwrap_or_else(|| panic!("no '{both}' in:\n{md}"));
+        let rows: Vec<Vec<String>> = md[start..]
+            .lines()
+            .filter(|l| l.starts_with(&format!("| {gait} |")))
+            .map(|l| {
+                l.trim_matches('|')
+                    .split('|')
+                    .map(|c| c.trim().to_string())
+                    .collect()
+            })
+            .collect();
+        assert_eq!(rows.len(), 2, "{gait}: {rows:?}");
+        assert_eq!(
+            (rows[0][1].as_str(), rows[1][1].as_str()),
+            ("tree", "rapier")
+        );
+        for r in &rows {
+            assert!(f(&r[3]).is_finite() && f(&r[6]) > 0.0, "{r:?}");
+        }
+        // A different engine gives different numbers.
+        assert_ne!(rows[0][6], rows[1][6], "{gait}: {rows:?}");
+    }
+    let best_method = best["method"].as_str().unwrap().to_string();
+    let tree_row = table_row(&md, "## Table 3", &best_method);
+    assert_eq!(best["engine"], "tree");
+    assert_eq!(best["rigid_abductors"], false);
+    assert_eq!(best["check"]["engine"], "rapier");
+    assert!(best["check"]["metrics"]["fitness"].as_f64().unwrap() > 0.0);
+    assert_eq!(tree_row[5], format!("{fitness:.4}"));
 
     let svg = std::fs::read_to_string(dir.join("fitness.svg")).unwrap();
     assert!(svg.contains("<svg") && svg.trim_end().ends_with("</svg>"));
@@ -299,7 +333,7 @@ fn end_to_end_result_files_best_fmu_and_simulate() {
         .count();
     assert!(changed > 0, "best.fmu has the hand-tuned start values");
 
-    // simulate --params best.json reproduces the fitness of best.json.
+    // simulate --params best.json reproduces the fitness of best.json, on the engine recorded there.
     let sim = optimizer_ok(&[
         "simulate",
         "--fmu",
@@ -310,6 +344,11 @@ fn end_to_end_result_files_best_fmu_and_simulate() {
         "2",
     ]);
     let stdout = text(&sim.stdout);
+    assert!(
+        text(&sim.stderr).contains("plant: tree engine"),
+        "{}",
+        text(&sim.stderr)
+    );
     let exact = simulate_value(&stdout, "fitness");
     let exact = exact
         .split("(exactly ")
@@ -723,39 +762,134 @@ fn resume_with_more_runs_extends_a_finished_session() {
     );
 }
 
-/// `--engine tree` is kept in the session: the summary names it, a halted run resumes on it to
-/// the uninterrupted result, and the result differs from Rapier's (the engine is really used).
+/// The default engine is the tree engine; `--engine rapier` is kept in the session: the summary names it (and
+/// checks its gaits on the tree engine), a halted run resumes on it to the uninterrupted result, and the result
+/// differs from the tree engine's (the engine is really used).
 #[test]
-fn tree_engine_session_keeps_its_engine_across_resume() {
+fn rapier_engine_session_keeps_its_engine_across_resume() {
+    let ck = Checkpoint::load(reference()).unwrap();
+    assert_eq!(ck.settings.engine, PlantEngine::Tree, "the default engine");
     let fmu = cpg_fmu();
     let fmu = fmu.to_str().unwrap();
-    let full = scratch("tree_full");
+    let full = scratch("rapier_full");
     optimizer_ok(&repro_args(
         fmu,
         full.to_str().unwrap(),
-        &["--engine", "tree"],
+        &["--engine", "rapier"],
     ));
     let ck = Checkpoint::load(&full).unwrap();
-    assert_eq!(ck.settings.engine, PlantEngine::Tree);
+    assert_eq!(ck.settings.engine, PlantEngine::Rapier);
     let summary = std::fs::read_to_string(full.join("summary.md")).unwrap();
-    assert!(summary.contains("tree physics engine"), "{summary}");
-    let halted = scratch("tree_halted");
+    assert!(summary.contains("Rapier physics engine"), "{summary}");
+    assert!(
+        summary.contains("optimized on rapier, re-simulated on tree"),
+        "{summary}"
+    );
+    let halted = scratch("rapier_halted");
     let h = halted.to_str().unwrap();
     optimizer_ok(&repro_args(
         fmu,
         h,
-        &["--engine", "tree", "--halt-after", "2"],
+        &["--engine", "rapier", "--halt-after", "2"],
     ));
     assert!(Checkpoint::load(&halted).unwrap().current.is_some());
     optimizer_ok(&["--resume", h]);
     assert_eq!(
         csv_without_wall_time(&full),
         csv_without_wall_time(&halted),
-        "resumed tree session differs"
+        "resumed Rapier session differs"
     );
     assert_ne!(
         csv_without_wall_time(&full),
         csv_without_wall_time(reference()),
-        "the tree engine gave Rapier's result"
+        "the Rapier engine gave the tree engine's result"
+    );
+}
+
+/// A checkpoint written before the engine was recorded (no `engine` field) was a Rapier session: it resumes on
+/// Rapier, to the result of an uninterrupted Rapier session, not on today's default.
+#[test]
+fn old_checkpoint_without_engine_resumes_on_rapier() {
+    let fmu = cpg_fmu();
+    let fmu = fmu.to_str().unwrap();
+    let old = scratch("old_checkpoint");
+    let o = old.to_str().unwrap();
+    optimizer_ok(&repro_args(
+        fmu,
+        o,
+        &["--engine", "rapier", "--halt-after", "2"],
+    ));
+    let path = old.join("checkpoint.json");
+    let mut ck: serde_json::Value = read_json(&path);
+    ck["settings"]
+        .as_object_mut()
+        .unwrap()
+        .remove("engine")
+        .expect("the checkpoint records the engine");
+    std::fs::write(&path, serde_json::to_vec(&ck).unwrap()).unwrap();
+    assert_eq!(
+        Checkpoint::load(&old).unwrap().settings.engine,
+        PlantEngine::Rapier
+    );
+    optimizer_ok(&["--resume", o]);
+    let full = scratch("old_checkpoint_full");
+    optimizer_ok(&repro_args(
+        fmu,
+        full.to_str().unwrap(),
+        &["--engine", "rapier"],
+    ));
+    assert_eq!(
+        csv_without_wall_time(&old),
+        csv_without_wall_time(&full),
+        "the old checkpoint did not resume on Rapier"
+    );
+}
+
+/// `simulate --params` takes the engine from best.json (an old best.json without one means Rapier), and
+/// `--engine` overrides it.
+#[test]
+fn simulate_params_uses_the_recorded_engine() {
+    let fmu = cpg_fmu();
+    let fmu = fmu.to_str().unwrap();
+    let dir = scratch("params_engine");
+    let best = read_json(&reference().join("best.json"));
+    let run = |best: &serde_json::Value, extra: &[&str]| {
+        let path = dir.join("best.json");
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(&path, serde_json::to_vec(best).unwrap()).unwrap();
+        let mut args = vec![
+            "simulate",
+            "--fmu",
+            fmu,
+            "--params",
+            path.to_str().unwrap(),
+            "--duration",
+            "1",
+        ];
+        args.extend(extra);
+        let out = optimizer_ok(&args);
+        let fit = simulate_value(&text(&out.stdout), "fitness");
+        (text(&out.stderr), fit)
+    };
+    let (err, tree) = run(&best, &[]);
+    assert!(err.contains("plant: tree engine"), "{err}");
+    let mut old = best.clone();
+    old.as_object_mut().unwrap().remove("engine");
+    let (err, rapier) = run(&old, &[]);
+    assert!(err.contains("plant: rapier engine"), "{err}");
+    assert_ne!(tree, rapier);
+    let (err, forced) = run(&old, &["--engine", "tree"]);
+    assert!(err.contains("plant: tree engine"), "{err}");
+    assert_eq!(forced, tree);
+    let mut bad = best.clone();
+    bad["engine"] = serde_json::json!("bullet");
+    let path = dir.join("best.json");
+    std::fs::write(&path, serde_json::to_vec(&bad).unwrap()).unwrap();
+    let out = optimizer(&["simulate", "--fmu", fmu, "--params", path.to_str().unwrap()]);
+    assert!(!out.status.success());
+    assert!(
+        text(&out.stderr).contains("expected \"tree\" or \"rapier\""),
+        "{}",
+        text(&out.stderr)
     );
 }

@@ -36,7 +36,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
             seed_gait: false,
             rigid_abductors: a.plant.rigid_abductors,
             per_leg_multibodies: a.plant.per_leg_multibodies,
-            engine: a.plant.engine,
+            engine: a.plant.engine.unwrap_or_default(),
             bounds: ev
                 .parameter_specs()
                 .iter()
@@ -50,6 +50,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
             dir.path(),
             ck,
             &ev,
+            None,
             &RunControl {
                 halt_after: None,
                 progress: false,

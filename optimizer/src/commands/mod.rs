@@ -15,7 +15,8 @@ use sim::plant::PlantConfig;
 
 use crate::cli::PlantFlags;
 
-/// The GA's evaluator for an FMU with the plant options and fixed parameters of a command.
+/// The GA's evaluator for an FMU with the plant options and fixed parameters of a command (no engine given: the
+/// default, [`optimizer::session::PlantEngine::default`]).
 pub fn evaluator(
     fmu: &Path,
     duration: f64,
@@ -36,7 +37,7 @@ pub fn evaluator(
     let plant = PlantConfig {
         rigid_abductors: flags.rigid_abductors,
         per_leg_multibodies: flags.per_leg_multibodies,
-        engine: flags.engine.to_sim(),
+        engine: flags.engine.unwrap_or_default().to_sim(),
         ..PlantConfig::default()
     };
     let ev = GaitEvaluator::new(fmu, plant, master, Fitness::default(), threads)?;

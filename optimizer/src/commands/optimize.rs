@@ -8,7 +8,7 @@ use anyhow::{Context, Result, bail};
 
 use optimizer::ga::{GaConfig, Survival};
 use optimizer::gait::PARAMETERS;
-use optimizer::session::{self, Checkpoint, RunControl, Settings};
+use optimizer::session::{self, Check, Checkpoint, RunControl, Settings};
 
 use super::evaluator;
 use crate::cli::{OptimizeArgs, PlantFlags, SurvivalArg, parse_assignments};
@@ -78,7 +78,7 @@ pub fn run(a: OptimizeArgs) -> Result<()> {
                 fixed: parse_assignments(&a.set)?,
                 rigid_abductors: a.plant.rigid_abductors,
                 per_leg_multibodies: a.plant.per_leg_multibodies,
-                engine: a.plant.engine,
+                engine: a.plant.engine.unwrap_or_default(),
             }),
         )
     };
@@ -91,9 +91,31 @@ pub fn run(a: OptimizeArgs) -> Result<()> {
         PlantFlags {
             rigid_abductors: ck.settings.rigid_abductors,
             per_leg_multibodies: ck.settings.per_leg_multibodies,
-            engine: ck.settings.engine,
+            engine: Some(ck.settings.engine),
         },
     )?;
+    // The same gaits on the other engine, for summary.md (per-leg multibodies are a Rapier option).
+    let check_engine = ck.settings.engine.other();
+    let check_ev = if a.no_engine_check {
+        None
+    } else {
+        Some(evaluator(
+            &ck.settings.fmu,
+            ck.settings.duration,
+            a.threads,
+            &ck.settings.fixed,
+            PlantFlags {
+                rigid_abductors: ck.settings.rigid_abductors,
+                per_leg_multibodies: ck.settings.per_leg_multibodies
+                    && check_engine == optimizer::session::PlantEngine::Rapier,
+                engine: Some(check_engine),
+            },
+        )?)
+    };
+    let check = check_ev.as_ref().map(|evaluator| Check {
+        engine: check_engine,
+        evaluator,
+    });
     if ck.settings.bounds.is_empty() {
         let mut bounds: Vec<(f64, f64)> = ev
             .parameter_specs()
@@ -142,7 +164,7 @@ pub fn run(a: OptimizeArgs) -> Result<()> {
         progress: std::io::stderr().is_terminal(),
     };
     let t0 = Instant::now();
-    if !session::run(&dir, ck, &ev, &ctl)? {
+    if !session::run(&dir, ck, &ev, check.as_ref(), &ctl)? {
         eprintln!(
             "halted; continue with: optimizer --resume {}",
             dir.display()

@@ -6,10 +6,12 @@ use anyhow::{Context, Result, bail};
 
 use super::evaluator;
 use crate::cli::{SimulateArgs, parse_assignments};
+use optimizer::session::PlantEngine;
 
 /// Simulates the gait the arguments describe and prints its metrics.
 pub fn run(a: SimulateArgs) -> Result<()> {
     let mut values: Vec<(String, f64)> = vec![];
+    let mut plant = a.plant;
     if let Some(p) = &a.params {
         let text =
             std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
@@ -30,6 +32,23 @@ pub fn run(a: SimulateArgs) -> Result<()> {
                 .with_context(|| format!("{}: parameter {k} is not a number", p.display()))?;
             values.push((k.clone(), v));
         }
+        // The plant the gait was optimized on, unless the command line says otherwise. A best.json without an
+        // engine is from before it was recorded, when every session ran on Rapier.
+        if plant.engine.is_none() {
+            let engine = match best.get("engine") {
+                None => PlantEngine::before_the_choice(),
+                Some(e) => serde_json::from_value(e.clone()).with_context(|| {
+                    format!(
+                        "{}: \"engine\" is {e}, expected \"tree\" or \"rapier\"",
+                        p.display()
+                    )
+                })?,
+            };
+            plant.engine = Some(engine);
+        }
+        let flag = |name: &str| best.get(name).and_then(|v| v.as_bool()).unwrap_or(false);
+        plant.rigid_abductors |= flag("rigid_abductors");
+        plant.per_leg_multibodies |= flag("per_leg_multibodies");
     }
     values.extend(parse_assignments(&a.set)?);
     if a.duration.is_nan() || a.duration <= 0.0 {
@@ -38,7 +57,21 @@ pub fn run(a: SimulateArgs) -> Result<()> {
             a.duration
         );
     }
-    let ev = evaluator(&a.fmu, a.duration, 1, &values, a.plant)?;
+    let ev = evaluator(&a.fmu, a.duration, 1, &values, plant)?;
+    eprintln!(
+        "plant: {} engine{}{}",
+        plant.engine.unwrap_or_default().name(),
+        if plant.rigid_abductors {
+            ", rigid abductors"
+        } else {
+            ""
+        },
+        if plant.per_leg_multibodies {
+            ", per-leg multibodies"
+        } else {
+            ""
+        }
+    );
     // The chromosome is the FMU's start values; the --set/--params values are applied before it, so put them
     // into the chromosome too.
     let x: Vec<f64> = ev

@@ -468,7 +468,7 @@ impl RapierEngine {
         let mb = mbs.get_multibody(link.multibody).expect("multibody exists");
         let jac = mb.body_jacobian(link.id);
         let u = mb.generalized_velocity();
-        let mut out = [0.0 as Real; 6];
+        let mut out: [Real; 6] = [0.0; 6];
         for (r, o) in out.iter_mut().enumerate() {
             for c in 0..u.len() {
                 *o += jac[(r, c)] * u[c];
