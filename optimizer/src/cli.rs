@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
 use optimizer::ga::ConstraintHandling;
@@ -126,6 +126,8 @@ pub struct OptimizeArgs {
     pub survival: SurvivalArg,
     #[command(flatten)]
     pub plant: PlantFlags,
+    #[command(flatten)]
+    pub metrics: MetricFlags,
     /// Do not re-simulate each run's best gait (and the hand-tuned gait) on the other engine for summary.md.
     #[arg(long)]
     pub no_engine_check: bool,
@@ -153,6 +155,8 @@ pub struct SimulateArgs {
     pub csv: Option<PathBuf>,
     #[command(flatten)]
     pub plant: PlantFlags,
+    #[command(flatten)]
+    pub metrics: MetricFlags,
 }
 
 #[derive(Args, Debug)]
@@ -197,6 +201,138 @@ pub struct PlantFlags {
     /// takes the engine and plant options recorded there unless this is given; a resumed session keeps its own.
     #[arg(long, value_enum)]
     pub engine: Option<PlantEngine>,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
+pub enum VibrationStatArg {
+    /// Standard deviation (g), the default.
+    Sd,
+    /// Variance (g^2).
+    Variance,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
+pub enum VibrationAxesArg {
+    /// Sum over x, y, z, the default.
+    Axes,
+    /// The acceleration's magnitude.
+    Magnitude,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
+pub enum WsmSupportArg {
+    /// All four paws, the default.
+    All,
+    /// Only the paws in contact (= the static margin).
+    Contact,
+}
+
+/// Metric definitions and fitness weights (optimize and simulate; a session keeps its own on resume). The
+/// defaults are the project's definitions; see sim::metrics and README "Metric scale".
+#[derive(Args, Debug, Clone)]
+pub struct MetricFlags {
+    /// Vibration statistic of the trunk acceleration.
+    #[arg(long, value_enum, default_value = "sd")]
+    pub vibration: VibrationStatArg,
+    /// Vibration of each axis (summed) or of the magnitude.
+    #[arg(long, value_enum, default_value = "axes")]
+    pub vibration_axes: VibrationAxesArg,
+    /// Acceleration box filter in 1 ms steps (1 = unfiltered).
+    #[arg(long, default_value_t = 30)]
+    pub accel_filter_steps: usize,
+    /// Accelerometer position in the trunk frame, X,Y,Z in m (default: the trunk's centre of mass).
+    #[arg(long, value_name = "X,Y,Z")]
+    pub imu_point: Option<String>,
+    /// Paws spanning the WSM polygon.
+    #[arg(long, value_enum, default_value = "all")]
+    pub wsm_support: WsmSupportArg,
+    /// Shift the CoM along the heading by this much (m) before taking margins.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub com_shift: f64,
+    /// Fitness weights VIBRATION,VELOCITY,WSM (default 0.63,0.0115,0.1: the paper's Table 3).
+    #[arg(long, value_name = "A,V,W")]
+    pub fitness_weights: Option<String>,
+    /// Minimum mean static margin (mm): gaits below it are penalized by --static-margin-penalty per mm.
+    #[arg(long, value_name = "MM", allow_negative_numbers = true)]
+    pub min_static_margin: Option<f64>,
+    /// Fitness penalty per mm of static margin below --min-static-margin.
+    #[arg(long, default_value_t = 0.01)]
+    pub static_margin_penalty: f64,
+}
+
+/// Three comma-separated finite numbers.
+fn three(s: &str, what: &str) -> Result<[f64; 3]> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .with_context(|| format!("{what} '{s}': expected three comma-separated numbers"))?;
+    match v[..] {
+        [a, b, c] if v.iter().all(|x| x.is_finite()) => Ok([a, b, c]),
+        _ => bail!("{what} '{s}': expected three finite comma-separated numbers"),
+    }
+}
+
+impl MetricFlags {
+    /// The metric definitions these flags select.
+    pub fn choice(&self) -> Result<optimizer::gait::MetricChoice> {
+        use sim::metrics::{MetricDefinition, VibrationAxes, VibrationStatistic, WsmSupport};
+        if self.accel_filter_steps == 0 {
+            bail!("--accel-filter-steps must be at least 1 (1 = unfiltered)");
+        }
+        if !self.com_shift.is_finite() || self.com_shift.abs() > 0.5 {
+            bail!(
+                "--com-shift {} m: give a shift within 0.5 m",
+                self.com_shift
+            );
+        }
+        Ok(optimizer::gait::MetricChoice {
+            definition: MetricDefinition {
+                vibration_statistic: match self.vibration {
+                    VibrationStatArg::Sd => VibrationStatistic::StandardDeviation,
+                    VibrationStatArg::Variance => VibrationStatistic::Variance,
+                },
+                vibration_axes: match self.vibration_axes {
+                    VibrationAxesArg::Axes => VibrationAxes::SumOfAxes,
+                    VibrationAxesArg::Magnitude => VibrationAxes::Magnitude,
+                },
+                wsm_support: match self.wsm_support {
+                    WsmSupportArg::All => WsmSupport::AllPaws,
+                    WsmSupportArg::Contact => WsmSupport::ContactPaws,
+                },
+                com_shift: self.com_shift,
+            },
+            imu_point: self
+                .imu_point
+                .as_deref()
+                .map(|s| three(s, "--imu-point"))
+                .transpose()?,
+            accel_window_steps: (self.accel_filter_steps != 30).then_some(self.accel_filter_steps),
+        })
+    }
+
+    /// The fitness these flags select.
+    pub fn fitness(&self) -> Result<optimizer::gait::Fitness> {
+        let mut f = optimizer::gait::Fitness::default();
+        if let Some(w) = &self.fitness_weights {
+            let [a, v, s] = three(w, "--fitness-weights")?;
+            if a < 0.0 || v < 0.0 || s < 0.0 {
+                bail!("--fitness-weights '{w}': weights must not be negative");
+            }
+            (f.vibration_weight, f.velocity_weight, f.wsm_weight) = (a, v, s);
+        }
+        if let Some(m) = self.min_static_margin
+            && !m.is_finite()
+        {
+            bail!("--min-static-margin must be a number of mm");
+        }
+        if !(self.static_margin_penalty.is_finite() && self.static_margin_penalty >= 0.0) {
+            bail!("--static-margin-penalty must be >= 0");
+        }
+        f.min_static_margin = self.min_static_margin;
+        f.static_margin_penalty = self.static_margin_penalty;
+        Ok(f)
+    }
 }
 
 /// Parses `NAME=VALUE` items (`--set`).

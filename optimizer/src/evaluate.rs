@@ -182,6 +182,7 @@ pub fn fitness_inputs(m: &GaitMetrics, duration: f64) -> FitnessInputs {
         vibration: m.vibration,
         wsm: m.wsm_mean,
         fell: m.fall.map(|f| (1.0 - f.time / duration).clamp(0.0, 1.0)),
+        static_margin: Some(m.static_margin_mean).filter(|s| s.is_finite()),
     }
 }
 

@@ -222,8 +222,10 @@ impl Problem for GaitProblem {
     }
 }
 
-/// Weights of the paper's fitness `f = Wa fa / fa_max + Wv v_min / v + Wwsm exp(-WSM / WSM_max)` (minimised).
-#[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
+/// Weights of the paper's fitness `f = Wa fa / fa_max + Wv v_min / v + Wwsm exp(-WSM / WSM_max)` (minimised), plus
+/// an optional penalty for a mean static margin below a minimum (off by default).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct Fitness {
     /// `Wa / fa_max` (1/g).
     pub vibration_weight: f64,
@@ -239,6 +241,13 @@ pub struct Fitness {
     pub backward_slope: f64,
     /// Added to the fitness of a gait whose robot fell (plus the share of the evaluation it missed).
     pub fall_penalty: f64,
+    /// If set: the smallest acceptable mean static margin (mm, paws in contact). A gait below it gets
+    /// `static_margin_penalty` per mm short (a soft constraint: the margin is only known after simulating, so it
+    /// cannot be one of the GA's pre-simulation constraints). Default none.
+    pub min_static_margin: Option<f64>,
+    /// Fitness units per mm of mean static margin below `min_static_margin`. Default 0.01 (a gait 10 mm short
+    /// loses about what 0.16 g more vibration costs).
+    pub static_margin_penalty: f64,
 }
 
 impl Default for Fitness {
@@ -252,6 +261,8 @@ impl Default for Fitness {
             velocity_floor: 0.002,
             backward_slope: 50.0,
             fall_penalty: 20.0,
+            min_static_margin: None,
+            static_margin_penalty: 0.01,
         }
     }
 }
@@ -267,6 +278,8 @@ pub struct FitnessInputs {
     pub wsm: f64,
     /// If the robot fell: the share of the evaluation time it did not complete (0..1).
     pub fell: Option<f64>,
+    /// Mean static margin (mm), if any sample had a paw in contact.
+    pub static_margin: Option<f64>,
 }
 
 impl Fitness {
@@ -281,7 +294,36 @@ impl Fitness {
         if let Some(missed) = m.fell {
             f += self.fall_penalty * (1.0 + missed);
         }
+        if let Some(min) = self.min_static_margin {
+            // No contact at all counts as the worst: far below any minimum.
+            let sm = m
+                .static_margin
+                .unwrap_or(f64::NEG_INFINITY)
+                .max(min - 1000.0);
+            f += self.static_margin_penalty * (min - sm).max(0.0);
+        }
         f
+    }
+}
+
+/// Which metric definitions an optimization or a simulation uses: [`sim::metrics::MetricDefinition`] and the
+/// plant's accelerometer (where and how filtered). The default is today's definition.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+pub struct MetricChoice {
+    /// Vibration statistic and axes, WSM support, CoM shift.
+    pub definition: sim::metrics::MetricDefinition,
+    /// The accelerometer's point in the trunk frame (m); `None`: the trunk's centre of mass.
+    pub imu_point: Option<[f64; 3]>,
+    /// Box-filter window of the acceleration (steps); `None`: the plant's default (30, one sample interval).
+    /// 1 is unfiltered (the velocity change over one step).
+    pub accel_window_steps: Option<usize>,
+}
+
+impl MetricChoice {
+    /// Whether this is the default definition.
+    pub fn is_default(&self) -> bool {
+        *self == MetricChoice::default()
     }
 }
 
@@ -320,15 +362,41 @@ mod tests {
             vibration: 0.0425,
             wsm: 23.288,
             fell: None,
+            static_margin: None,
         });
         let r = fit.of(&FitnessInputs {
             velocity: 0.0500,
             vibration: 0.0233,
             wsm: 31.253,
             fell: None,
+            static_margin: None,
         });
         assert!((t - 0.2088).abs() < 0.001, "{t}");
         assert!((r - 0.2727).abs() < 0.001, "{r}");
+    }
+
+    #[test]
+    fn minimum_static_margin_penalizes_only_below_it() {
+        let inputs = |sm: Option<f64>| FitnessInputs {
+            velocity: 0.05,
+            vibration: 0.1,
+            wsm: 30.0,
+            fell: None,
+            static_margin: sm,
+        };
+        let plain = Fitness::default();
+        let min = Fitness {
+            min_static_margin: Some(5.0),
+            ..Fitness::default()
+        };
+        assert_eq!(
+            plain.of(&inputs(Some(-20.0))),
+            plain.of(&inputs(Some(20.0)))
+        );
+        assert_eq!(min.of(&inputs(Some(8.0))), plain.of(&inputs(Some(8.0))));
+        let short = min.of(&inputs(Some(-5.0))) - plain.of(&inputs(Some(-5.0)));
+        assert!((short - 0.1).abs() < 1e-12, "{short}");
+        assert!(min.of(&inputs(None)) > min.of(&inputs(Some(-100.0))));
     }
 
     #[test]
@@ -339,24 +407,28 @@ mod tests {
             vibration: 0.05,
             wsm: 20.0,
             fell: None,
+            static_margin: None,
         });
         let still = fit.of(&FitnessInputs {
             velocity: 0.0,
             vibration: 0.0,
             wsm: 40.0,
             fell: None,
+            static_margin: None,
         });
         let back = fit.of(&FitnessInputs {
             velocity: -0.03,
             vibration: 0.0,
             wsm: 40.0,
             fell: None,
+            static_margin: None,
         });
         let fell = fit.of(&FitnessInputs {
             velocity: 0.08,
             vibration: 0.05,
             wsm: 20.0,
             fell: Some(0.5),
+            static_margin: None,
         });
         assert!(
             walk < still && still < back && back < fell,

@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::evaluate::{GaitEvaluator, fitness_inputs};
 use crate::ga::{ConstraintHandling, Ga, GaConfig, GaState};
-use crate::gait::{GaitProblem, PARAMETERS};
+use crate::gait::{Fitness, GaitProblem, MetricChoice, PARAMETERS};
 use crate::report::{self, GaitSummary, GenerationRow, RunSummary};
 
 /// What defines an experiment (stored in the checkpoint; a resumed session uses these).
@@ -48,6 +48,12 @@ pub struct Settings {
     /// every session ran on Rapier: it reads as Rapier (not as today's default), so it resumes exactly.
     #[serde(default = "PlantEngine::before_the_choice")]
     pub engine: PlantEngine,
+    /// The metric definitions (default: today's; sessions from before the choice used it).
+    #[serde(default)]
+    pub metrics: MetricChoice,
+    /// The fitness weights and the optional minimum static margin (default: the paper's weights).
+    #[serde(default)]
+    pub fitness: Fitness,
 }
 
 /// The plant's physics engine, as chosen on the command line (`--engine`) and stored in a
@@ -334,9 +340,19 @@ fn header(s: &Settings, threads: usize) -> String {
         PlantEngine::Rapier => "; Rapier physics engine",
         PlantEngine::Tree => "; tree physics engine",
     };
+    let metrics = if s.metrics.is_default() {
+        String::new()
+    } else {
+        format!("; metric definitions {:?}", s.metrics)
+    };
+    let fitness = if s.fitness == Fitness::default() {
+        String::new()
+    } else {
+        format!("; fitness {:?}", s.fitness)
+    };
     format!(
         "FMU `{}`; methods {}; {} run(s) of population {} x {} generations; {} s evaluations; seed {}; \
-         seed gait {}{plant}{engine}; {} thread(s).",
+         seed gait {}{plant}{engine}{metrics}{fitness}; {} thread(s).",
         s.fmu.display(),
         s.methods_label(),
         s.runs,

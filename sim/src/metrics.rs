@@ -17,6 +17,11 @@
 //! - **fall**: the first sample in which the trunk is below a height or |roll| or |pitch| is past
 //!   a limit; [`MetricsRecorder::record`] then returns the [`Fall`] so the caller stops early.
 //!
+//! Those are the defaults. [`MetricDefinition`] selects other definitions, for comparing the metrics' scale with
+//! the paper's: variance instead of standard deviation, the acceleration's magnitude instead of its axes, the
+//! WSM over the paws in contact, the CoM shifted along the trunk's heading. (Where the acceleration is measured and
+//! how it is filtered are the plant's `PlantConfig::imu_point` and `accel_window_steps`.)
+//!
 //! The recorder keeps running sums only: recording a sample never allocates.
 
 // Index loops over legs and axes read better than zipped iterators here.
@@ -186,6 +191,54 @@ impl FallDetector {
     }
 }
 
+/// The statistic of the trunk acceleration that [`GaitMetrics::vibration`] reports.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum VibrationStatistic {
+    /// Population standard deviation (g). The default.
+    #[default]
+    StandardDeviation,
+    /// Population variance (g^2).
+    Variance,
+}
+
+/// Which acceleration signal the statistic is taken of.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum VibrationAxes {
+    /// Each of x, y, z separately, summed. The default.
+    #[default]
+    SumOfAxes,
+    /// The magnitude of the acceleration vector (gravity excluded).
+    Magnitude,
+}
+
+/// Which paws span the polygon of [`GaitMetrics::wsm_mean`].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum WsmSupport {
+    /// All four paws, in the air or not (the wide stability margin). The default.
+    #[default]
+    AllPaws,
+    /// Only the paws in contact (then the WSM equals the static margin; samples without contact are skipped).
+    ContactPaws,
+}
+
+/// How the gait metrics are defined. The default is the definition of the module documentation.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
+pub struct MetricDefinition {
+    /// Standard deviation or variance.
+    pub vibration_statistic: VibrationStatistic,
+    /// Per axis or magnitude.
+    pub vibration_axes: VibrationAxes,
+    /// The support polygon of the WSM.
+    pub wsm_support: WsmSupport,
+    /// Shift (m) of the centre of mass along the trunk's heading before the margins are taken, e.g. to stand for a
+    /// robot whose head is further forward than the model's. Default 0.
+    pub com_shift: f64,
+}
+
 /// Recorder settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MetricsConfig {
@@ -193,6 +246,8 @@ pub struct MetricsConfig {
     pub sample_interval: f64,
     /// Fall thresholds.
     pub fall: FallDetector,
+    /// The definitions of vibration and WSM. Default: the module's.
+    pub definition: MetricDefinition,
 }
 
 impl Default for MetricsConfig {
@@ -200,6 +255,7 @@ impl Default for MetricsConfig {
         Self {
             sample_interval: 0.03,
             fall: FallDetector::default(),
+            definition: MetricDefinition::default(),
         }
     }
 }
@@ -211,9 +267,10 @@ pub struct GaitMetrics {
     pub duration: f64,
     /// Forward velocity along the initial heading (m/s).
     pub velocity: f64,
-    /// Sum of the standard deviations of trunk acceleration on x, y, z (g).
+    /// Sum of the standard deviations of trunk acceleration on x, y, z (g), or what
+    /// [`MetricsConfig::definition`] selects.
     pub vibration: f64,
-    /// Mean wide stability margin (mm).
+    /// Mean wide stability margin (mm) (all paws, unless [`MetricsConfig::definition`] says otherwise).
     pub wsm_mean: f64,
     /// Minimum wide stability margin (mm).
     pub wsm_min: f64,
@@ -244,12 +301,15 @@ impl Welford {
         self.mean += d / self.n as f64;
         self.m2 += d * (x - self.mean);
     }
-    fn std(&self) -> f64 {
+    fn var(&self) -> f64 {
         if self.n == 0 {
             0.0
         } else {
-            (self.m2 / self.n as f64).max(0.0).sqrt()
+            (self.m2 / self.n as f64).max(0.0)
         }
+    }
+    fn std(&self) -> f64 {
+        self.var().sqrt()
     }
 }
 
@@ -262,6 +322,8 @@ pub struct MetricsRecorder {
     last: Option<Sensors>,
     samples: usize,
     accel: [Welford; 3],
+    accel_magnitude: Welford,
+    wsm_n: usize,
     wsm_sum: f64,
     wsm_min: f64,
     sm_sum: f64,
@@ -280,6 +342,8 @@ impl MetricsRecorder {
             last: None,
             samples: 0,
             accel: [Welford::default(); 3],
+            accel_magnitude: Welford::default(),
+            wsm_n: 0,
             wsm_sum: 0.0,
             wsm_min: f64::INFINITY,
             sm_sum: 0.0,
@@ -318,15 +382,27 @@ impl MetricsRecorder {
         }
         self.last = Some(*s);
         self.samples += 1;
+        let mut mag2 = 0.0;
         for k in 0..3 {
-            self.accel[k].push(s.trunk_acceleration[k] / STANDARD_GRAVITY);
+            let a = s.trunk_acceleration[k] / STANDARD_GRAVITY;
+            self.accel[k].push(a);
+            mag2 += a * a;
         }
-        let com = [s.com[0], s.com[1]];
+        self.accel_magnitude.push(mag2.sqrt());
+        let def = self.cfg.definition;
+        let yaw = s.orientation[2];
+        let com = [
+            s.com[0] + def.com_shift * yaw.cos(),
+            s.com[1] + def.com_shift * yaw.sin(),
+        ];
         let paws: [Point2; 4] =
             std::array::from_fn(|i| [s.paw_position[i][0], s.paw_position[i][1]]);
-        let wsm = stability_margin(com, &paws) * 1000.0;
-        self.wsm_sum += wsm;
-        self.wsm_min = self.wsm_min.min(wsm);
+        if def.wsm_support == WsmSupport::AllPaws {
+            let wsm = stability_margin(com, &paws) * 1000.0;
+            self.wsm_sum += wsm;
+            self.wsm_min = self.wsm_min.min(wsm);
+            self.wsm_n += 1;
+        }
         let mut support = [[0.0; 2]; 4];
         let mut n = 0;
         for leg in 0..4 {
@@ -341,6 +417,11 @@ impl MetricsRecorder {
             self.sm_sum += sm;
             self.sm_min = self.sm_min.min(sm);
             self.sm_n += 1;
+            if def.wsm_support == WsmSupport::ContactPaws {
+                self.wsm_sum += sm;
+                self.wsm_min = self.wsm_min.min(sm);
+                self.wsm_n += 1;
+            }
         }
         self.fall = self.cfg.fall.check(s);
         self.fall
@@ -378,12 +459,30 @@ impl MetricsRecorder {
         } else {
             (f64::NAN, f64::NAN)
         };
+        let def = self.cfg.definition;
+        let vibration = match (def.vibration_axes, def.vibration_statistic) {
+            (VibrationAxes::SumOfAxes, VibrationStatistic::StandardDeviation) => {
+                self.accel.iter().map(Welford::std).sum()
+            }
+            (VibrationAxes::SumOfAxes, VibrationStatistic::Variance) => {
+                self.accel.iter().map(Welford::var).sum()
+            }
+            (VibrationAxes::Magnitude, VibrationStatistic::StandardDeviation) => {
+                self.accel_magnitude.std()
+            }
+            (VibrationAxes::Magnitude, VibrationStatistic::Variance) => self.accel_magnitude.var(),
+        };
+        let (wsm_mean, wsm_min) = if self.wsm_n > 0 {
+            (self.wsm_sum / self.wsm_n as f64, self.wsm_min)
+        } else {
+            (f64::NAN, f64::NAN)
+        };
         GaitMetrics {
             duration,
             velocity,
-            vibration: self.accel.iter().map(Welford::std).sum(),
-            wsm_mean: self.wsm_sum / n,
-            wsm_min: self.wsm_min,
+            vibration,
+            wsm_mean,
+            wsm_min,
             static_margin_mean: sm_mean,
             static_margin_min: sm_min,
             duty_factor: std::array::from_fn(|i| self.contacts[i] as f64 / n),
@@ -582,6 +681,54 @@ mod tests {
             d.check(&pitched).map(|f| f.reason),
             Some(FallReason::Pitch(_))
         ));
+    }
+
+    #[test]
+    fn vibration_and_wsm_definitions() {
+        let def = |d: MetricDefinition| {
+            let mut r = MetricsRecorder::new(MetricsConfig {
+                definition: d,
+                ..MetricsConfig::default()
+            });
+            for i in 0..100 {
+                // +-3 g on x and +-4 g on z, in phase: magnitude 5 g every sample.
+                let a = if i % 2 == 0 { 1.0 } else { -1.0 } * STANDARD_GRAVITY;
+                r.record(&sample(i as f64 * 0.03, 0.0, [3.0 * a, 0.0, 4.0 * a]));
+            }
+            r.finish()
+        };
+        let sd = def(MetricDefinition::default());
+        assert!((sd.vibration - 7.0).abs() < 1e-9, "{}", sd.vibration);
+        let var = def(MetricDefinition {
+            vibration_statistic: VibrationStatistic::Variance,
+            ..Default::default()
+        });
+        assert!((var.vibration - 25.0).abs() < 1e-9, "{}", var.vibration);
+        // The magnitude is a constant 5 g: no vibration at all.
+        let mag = def(MetricDefinition {
+            vibration_axes: VibrationAxes::Magnitude,
+            ..Default::default()
+        });
+        assert!(mag.vibration.abs() < 1e-9, "{}", mag.vibration);
+        // Contact paws FL, FR, HL: the CoM is on the triangle's hypotenuse (margin 0), 50 mm inside the
+        // rectangle of all four.
+        assert!((sd.wsm_mean - 50.0).abs() < 1e-6);
+        let contact = def(MetricDefinition {
+            wsm_support: WsmSupport::ContactPaws,
+            ..Default::default()
+        });
+        assert!(contact.wsm_mean.abs() < 1e-6, "{}", contact.wsm_mean);
+        assert_eq!(contact.wsm_mean, contact.static_margin_mean);
+        // CoM 70 mm forward (heading +x): 30 mm from the front edge of the 200 x 100 mm rectangle.
+        let shifted = def(MetricDefinition {
+            com_shift: 0.07,
+            ..Default::default()
+        });
+        assert!(
+            (shifted.wsm_mean - 30.0).abs() < 1e-6,
+            "{}",
+            shifted.wsm_mean
+        );
     }
 
     #[test]

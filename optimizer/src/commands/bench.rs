@@ -12,7 +12,15 @@ use crate::cli::BenchArgs;
 
 /// Times one run per method and prints the wall times.
 pub fn run(a: BenchArgs) -> Result<()> {
-    let ev = evaluator(&a.fmu, a.duration, a.threads, &[], a.plant)?;
+    let ev = evaluator(
+        &a.fmu,
+        a.duration,
+        a.threads,
+        &[],
+        a.plant,
+        &Default::default(),
+        Default::default(),
+    )?;
     println!(
         "GA bench: population {} x {} generations, {} s evaluations, {} thread(s)",
         a.population,
@@ -43,6 +51,8 @@ pub fn run(a: BenchArgs) -> Result<()> {
                 .map(|p| (p.min, p.max))
                 .collect(),
             fixed: vec![],
+            metrics: Default::default(),
+            fitness: Default::default(),
         });
         let sims0 = ev.simulations();
         let t0 = Instant::now();

@@ -9,7 +9,7 @@ use std::path::Path;
 use anyhow::{Result, bail};
 
 use optimizer::evaluate::GaitEvaluator;
-use optimizer::gait::Fitness;
+use optimizer::gait::{Fitness, MetricChoice};
 use sim::master::{MasterConfig, resolve_parameters};
 use sim::plant::PlantConfig;
 
@@ -23,6 +23,8 @@ pub fn evaluator(
     threads: usize,
     fixed: &[(String, f64)],
     flags: PlantFlags,
+    metrics: &MetricChoice,
+    fitness: Fitness,
 ) -> Result<GaitEvaluator> {
     if !fmu.exists() {
         bail!(
@@ -30,17 +32,23 @@ pub fn evaluator(
             fmu.display()
         );
     }
-    let master = MasterConfig {
+    let mut master = MasterConfig {
         duration,
         ..MasterConfig::default()
     };
+    master.metrics.definition = metrics.definition;
+    let defaults = PlantConfig::default();
     let plant = PlantConfig {
         rigid_abductors: flags.rigid_abductors,
         per_leg_multibodies: flags.per_leg_multibodies,
         engine: flags.engine.unwrap_or_default().to_sim(),
-        ..PlantConfig::default()
+        imu_point: metrics.imu_point,
+        accel_window_steps: metrics
+            .accel_window_steps
+            .unwrap_or(defaults.accel_window_steps),
+        ..defaults
     };
-    let ev = GaitEvaluator::new(fmu, plant, master, Fitness::default(), threads)?;
+    let ev = GaitEvaluator::new(fmu, plant, master, fitness, threads)?;
     let fixed = resolve_parameters(ev.fmu().model_description(), fixed)?;
     Ok(ev.with_fixed(fixed))
 }

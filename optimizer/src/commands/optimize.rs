@@ -79,6 +79,8 @@ pub fn run(a: OptimizeArgs) -> Result<()> {
                 rigid_abductors: a.plant.rigid_abductors,
                 per_leg_multibodies: a.plant.per_leg_multibodies,
                 engine: a.plant.engine.unwrap_or_default(),
+                metrics: a.metrics.choice()?,
+                fitness: a.metrics.fitness()?,
             }),
         )
     };
@@ -93,6 +95,8 @@ pub fn run(a: OptimizeArgs) -> Result<()> {
             per_leg_multibodies: ck.settings.per_leg_multibodies,
             engine: Some(ck.settings.engine),
         },
+        &ck.settings.metrics,
+        ck.settings.fitness,
     )?;
     // The same gaits on the other engine, for summary.md (per-leg multibodies are a Rapier option).
     let check_engine = ck.settings.engine.other();
@@ -110,6 +114,8 @@ pub fn run(a: OptimizeArgs) -> Result<()> {
                     && check_engine == optimizer::session::PlantEngine::Rapier,
                 engine: Some(check_engine),
             },
+            &ck.settings.metrics,
+            ck.settings.fitness,
         )?)
     };
     let check = check_ev.as_ref().map(|evaluator| Check {

@@ -57,7 +57,15 @@ pub fn run(a: SimulateArgs) -> Result<()> {
             a.duration
         );
     }
-    let ev = evaluator(&a.fmu, a.duration, 1, &values, plant)?;
+    let ev = evaluator(
+        &a.fmu,
+        a.duration,
+        1,
+        &values,
+        plant,
+        &a.metrics.choice()?,
+        a.metrics.fitness()?,
+    )?;
     eprintln!(
         "plant: {} engine{}{}",
         plant.engine.unwrap_or_default().name(),
