@@ -893,3 +893,82 @@ fn simulate_params_uses_the_recorded_engine() {
         text(&out.stderr)
     );
 }
+
+/// The metric definitions and the static-margin minimum: `simulate` uses them (the WSM over the contact paws is the
+/// static margin), a session stores them (and names them in its summary), and bad values are refused with a
+/// message.
+#[test]
+fn metric_definitions_are_selectable_and_kept_in_the_session() {
+    let fmu = cpg_fmu();
+    let fmu = fmu.to_str().unwrap();
+    let sim = |extra: &[&str]| {
+        let mut args = vec!["simulate", "--fmu", fmu, "--duration", "2"];
+        args.extend(extra);
+        text(&optimizer_ok(&args).stdout)
+    };
+    let plain = sim(&[]);
+    let contact = sim(&["--wsm-support", "contact"]);
+    let sm = simulate_value(&plain, "static margin mean / min");
+    let sm_mean = sm.split('/').next().unwrap().trim().to_string();
+    let wsm = simulate_value(&contact, "WSM mean / min");
+    assert_eq!(wsm.split('/').next().unwrap().trim(), sm_mean, "{contact}");
+    assert_eq!(
+        simulate_value(&plain, "velocity"),
+        simulate_value(&contact, "velocity")
+    );
+    let variance = sim(&["--vibration", "variance"]);
+    let v = |out: &str| {
+        f(simulate_value(out, "vibration")
+            .trim_end_matches('g')
+            .trim())
+    };
+    // A sum of three variances below the square of the sum of their roots, and well above zero.
+    assert!(
+        v(&variance) < v(&plain) * v(&plain) && v(&variance) > 0.0,
+        "{} vs {}",
+        v(&variance),
+        v(&plain)
+    );
+
+    let dir = scratch("metric_choice");
+    let d = dir.to_str().unwrap();
+    optimizer_ok(&repro_args(
+        fmu,
+        d,
+        &[
+            "--vibration",
+            "variance",
+            "--min-static-margin",
+            "5",
+            "--no-engine-check",
+            "--halt-after",
+            "1",
+        ],
+    ));
+    let ck = Checkpoint::load(&dir).unwrap();
+    assert_eq!(
+        ck.settings.metrics.definition.vibration_statistic,
+        sim::metrics::VibrationStatistic::Variance
+    );
+    assert_eq!(ck.settings.fitness.min_static_margin, Some(5.0));
+    optimizer_ok(&["--resume", d, "--no-engine-check"]);
+    let summary = std::fs::read_to_string(dir.join("summary.md")).unwrap();
+    assert!(
+        summary.contains("Variance") && summary.contains("min_static_margin: Some(5.0)"),
+        "{summary}"
+    );
+
+    for (flag, value, message) in [
+        ("--imu-point", "1,2", "three"),
+        ("--accel-filter-steps", "0", "at least 1"),
+        ("--fitness-weights", "1,-1,0", "negative"),
+    ] {
+        let out = optimizer(&["simulate", "--fmu", fmu, flag, value]);
+        assert!(!out.status.success(), "{flag} {value}");
+        assert!(
+            text(&out.stderr).contains(message),
+            "{flag} {value}: {}",
+            text(&out.stderr)
+        );
+    }
+}
