@@ -7,6 +7,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
 use optimizer::ga::ConstraintHandling;
+use optimizer::gait::Fitness;
 use optimizer::session::PlantEngine;
 
 #[derive(Parser, Debug)]
@@ -19,7 +20,8 @@ parameters muFL, OFL, muHL, OHL, omega_sw, KFL, KHL of an FMI 2.0 Co-Simulation 
 co-simulated with a model of the ERS-7 (our tree simulator, or with --engine rapier Rapier) at 1 ms and scored by velocity, vibration and stability margin. \
 Constraints on the posture are handled by repair or by Deb's tournament rules.\n\nExample: optimizer --fmu \
 target/fmu/cpg.fmu --method both --runs 30 --seed-gait",
-    args_conflicts_with_subcommands = true
+    args_conflicts_with_subcommands = true,
+    allow_negative_numbers = true
 )]
 pub struct Cli {
     #[command(subcommand)]
@@ -31,8 +33,10 @@ pub struct Cli {
 #[derive(Subcommand, Debug)]
 pub enum Command {
     /// Simulate one gait and print its metrics (optionally write the trajectory).
+    #[command(allow_negative_numbers = true)]
     Simulate(SimulateArgs),
     /// Time one GA run per method and print the wall times.
+    #[command(allow_negative_numbers = true)]
     Bench(BenchArgs),
 }
 
@@ -131,6 +135,8 @@ pub struct OptimizeArgs {
     /// Do not re-simulate each run's best gait (and the hand-tuned gait) on the other engine for summary.md.
     #[arg(long)]
     pub no_engine_check: bool,
+    #[command(flatten)]
+    pub fitness: FitnessFlags,
     /// For tests: stop as if interrupted after this many generations.
     #[arg(long, hide = true)]
     pub halt_after: Option<usize>,
@@ -150,13 +156,17 @@ pub struct SimulateArgs {
     /// Simulated seconds.
     #[arg(long, default_value_t = 12.0)]
     pub duration: f64,
-    /// Write the trajectory (every 1 ms step) to this CSV file.
+    /// Write the trajectory (every 1 ms step) to this CSV file: time, joint targets and angles (deg), trunk
+    /// pose, centre of mass and paw positions (m), paw contacts; the columns are explained in the file's
+    /// first lines (starting with #) and in the README.
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
     #[command(flatten)]
     pub plant: PlantFlags,
     #[command(flatten)]
     pub metrics: MetricFlags,
+    #[command(flatten)]
+    pub fitness: FitnessFlags,
 }
 
 #[derive(Args, Debug)]
@@ -184,12 +194,19 @@ pub struct BenchArgs {
     pub seed: u64,
     #[command(flatten)]
     pub plant: PlantFlags,
+    #[command(flatten)]
+    pub fitness: FitnessFlags,
 }
 
-/// Plant options shared by optimize, simulate and bench (both make a step cheaper; see
+/// Plant options shared by optimize, simulate and bench (the two variants make a step cheaper; see
 /// sim/benches/README.md).
-#[derive(Args, Debug, Clone, Copy)]
+#[derive(Args, Debug, Clone)]
 pub struct PlantFlags {
+    /// The robot: a URDF with the ERS-7's leg structure (joints FL_J1..HR_J3, a paw sphere on each
+    /// lower leg; see the README). Default: the ERS-7 model built into this binary (models/ers7.urdf).
+    /// Kept in the session, so --resume needs no file.
+    #[arg(long, value_name = "FILE")]
+    pub urdf: Option<PathBuf>,
     /// Faster plant: abductors (J2) rigid at 0 instead of servoed (they are held at 0 in this gait anyway).
     #[arg(long)]
     pub rigid_abductors: bool,
@@ -249,15 +266,6 @@ pub struct MetricFlags {
     /// Shift the CoM along the heading by this much (m) before taking margins.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub com_shift: f64,
-    /// Fitness weights VIBRATION,VELOCITY,WSM (default 0.63,0.0115,0.1: the paper's Table 3).
-    #[arg(long, value_name = "A,V,W")]
-    pub fitness_weights: Option<String>,
-    /// Minimum mean static margin (mm): gaits below it are penalized by --static-margin-penalty per mm.
-    #[arg(long, value_name = "MM", allow_negative_numbers = true)]
-    pub min_static_margin: Option<f64>,
-    /// Fitness penalty per mm of static margin below --min-static-margin.
-    #[arg(long, default_value_t = 0.01)]
-    pub static_margin_penalty: f64,
 }
 
 /// Three comma-separated finite numbers.
@@ -310,29 +318,112 @@ impl MetricFlags {
             accel_window_steps: (self.accel_filter_steps != 30).then_some(self.accel_filter_steps),
         })
     }
+}
 
-    /// The fitness these flags select.
-    pub fn fitness(&self) -> Result<optimizer::gait::Fitness> {
-        let mut f = optimizer::gait::Fitness::default();
-        if let Some(w) = &self.fitness_weights {
-            let [a, v, s] = three(w, "--fitness-weights")?;
-            if a < 0.0 || v < 0.0 || s < 0.0 {
-                bail!("--fitness-weights '{w}': weights must not be negative");
-            }
-            (f.vibration_weight, f.velocity_weight, f.wsm_weight) = (a, v, s);
-        }
-        if let Some(m) = self.min_static_margin
-            && !m.is_finite()
-        {
-            bail!("--min-static-margin must be a number of mm");
-        }
-        if !(self.static_margin_penalty.is_finite() && self.static_margin_penalty >= 0.0) {
-            bail!("--static-margin-penalty must be >= 0");
-        }
-        f.min_static_margin = self.min_static_margin;
-        f.static_margin_penalty = self.static_margin_penalty;
-        Ok(f)
+/// The fitness weights (`f = vibration weight x vibration + velocity weight / v + backward slope x (m/s
+/// below the velocity floor) + WSM weight x exp(-WSM / WSM max) + a fall penalty`); each defaults to the
+/// value that reproduces the paper's Table 3.
+#[derive(Args, Debug, Clone, Default)]
+#[command(
+    next_help_heading = "Fitness (lower is better; kept in the session, shown in summary.md)"
+)]
+pub struct FitnessFlags {
+    /// Weight of the vibration (1/g) [default: 0.63].
+    #[arg(long, value_name = "W")]
+    pub vibration_weight: Option<f64>,
+    /// Velocity term numerator: the term is this / v (m/s) [default: 0.0115].
+    #[arg(long, value_name = "W")]
+    pub velocity_weight: Option<f64>,
+    /// Weight of the stability term exp(-WSM / --wsm-max) [default: 0.1].
+    #[arg(long, value_name = "W")]
+    pub wsm_weight: Option<f64>,
+    /// WSM scale of the stability term (mm) [default: 25].
+    #[arg(long, value_name = "MM")]
+    pub wsm_max: Option<f64>,
+    /// Velocities below this (m/s) count as this in the velocity term [default: 0.002].
+    #[arg(long, value_name = "M_PER_S")]
+    pub velocity_floor: Option<f64>,
+    /// Fitness added per m/s below the velocity floor, so walking backward scores worse than standing
+    /// [default: 50].
+    #[arg(long, value_name = "W")]
+    pub backward_slope: Option<f64>,
+    /// Added (times 1 + the share of the evaluation missed) when the robot falls [default: 20].
+    #[arg(long, value_name = "W")]
+    pub fall_penalty: Option<f64>,
+    /// Minimum mean static margin (mm, paws in contact): a gait below it loses --static-margin-penalty per mm
+    /// short [default: none].
+    #[arg(long, value_name = "MM", allow_negative_numbers = true)]
+    pub min_static_margin: Option<f64>,
+    /// Fitness added per mm of mean static margin below --min-static-margin [default: 0.01].
+    #[arg(long, value_name = "W")]
+    pub static_margin_penalty: Option<f64>,
+}
+
+impl FitnessFlags {
+    /// Whether any weight was given.
+    pub fn any(&self) -> bool {
+        self.list().iter().any(|(_, v)| v.is_some())
     }
+
+    fn list(&self) -> [(&'static str, Option<f64>); 9] {
+        [
+            ("--vibration-weight", self.vibration_weight),
+            ("--velocity-weight", self.velocity_weight),
+            ("--wsm-weight", self.wsm_weight),
+            ("--wsm-max", self.wsm_max),
+            ("--velocity-floor", self.velocity_floor),
+            ("--backward-slope", self.backward_slope),
+            ("--fall-penalty", self.fall_penalty),
+            ("--min-static-margin", self.min_static_margin),
+            ("--static-margin-penalty", self.static_margin_penalty),
+        ]
+    }
+
+    /// The default fitness with the given weights, checked.
+    pub fn fitness(&self) -> Result<Fitness> {
+        for (flag, v) in self.list() {
+            if let Some(v) = v {
+                let positive = matches!(flag, "--wsm-max" | "--velocity-floor");
+                // A minimum margin may be negative (a tolerated overhang).
+                let signed = flag == "--min-static-margin";
+                if !v.is_finite() || (!signed && v < 0.0) || (positive && v == 0.0) {
+                    bail!(
+                        "{flag} {v}: must be a finite number {} (a negative weight would reward what the term penalises)",
+                        if positive { "above 0" } else { "of at least 0" }
+                    );
+                }
+            }
+        }
+        let d = Fitness::default();
+        Ok(Fitness {
+            vibration_weight: self.vibration_weight.unwrap_or(d.vibration_weight),
+            velocity_weight: self.velocity_weight.unwrap_or(d.velocity_weight),
+            wsm_weight: self.wsm_weight.unwrap_or(d.wsm_weight),
+            wsm_max: self.wsm_max.unwrap_or(d.wsm_max),
+            velocity_floor: self.velocity_floor.unwrap_or(d.velocity_floor),
+            backward_slope: self.backward_slope.unwrap_or(d.backward_slope),
+            fall_penalty: self.fall_penalty.unwrap_or(d.fall_penalty),
+            min_static_margin: self.min_static_margin,
+            static_margin_penalty: self
+                .static_margin_penalty
+                .unwrap_or(d.static_margin_penalty),
+        })
+    }
+}
+
+/// Checks a `--duration`: a positive number of seconds, at least one sensor period (the metrics need two
+/// samples).
+pub fn check_duration(duration: f64) -> Result<()> {
+    let period = sim::metrics::MetricsConfig::default().sample_interval;
+    if !(duration.is_finite() && duration > 0.0) {
+        bail!("--duration must be a positive number of seconds, got {duration}");
+    }
+    if duration < period {
+        bail!(
+            "--duration {duration} s is shorter than one sensor period ({period} s): the metrics compare samples taken every {period} s, so give at least --duration {period}"
+        );
+    }
+    Ok(())
 }
 
 /// Parses `NAME=VALUE` items (`--set`).

@@ -7,19 +7,28 @@ use anyhow::Result;
 use optimizer::ga::GaConfig;
 use optimizer::session::{self, Checkpoint, RunControl, Settings, method_name};
 
-use super::evaluator;
-use crate::cli::BenchArgs;
+use super::{PlantSetup, evaluator, read_urdf};
+use crate::cli::{BenchArgs, check_duration};
 
 /// Times one run per method and prints the wall times.
 pub fn run(a: BenchArgs) -> Result<()> {
+    check_duration(a.duration)?;
+    let urdf = read_urdf(a.plant.urdf.as_deref())?;
+    let fitness = a.fitness.fitness()?;
+    let plant = PlantSetup {
+        rigid_abductors: a.plant.rigid_abductors,
+        per_leg_multibodies: a.plant.per_leg_multibodies,
+        engine: a.plant.engine.unwrap_or_default(),
+        urdf: urdf.as_ref(),
+    };
     let ev = evaluator(
         &a.fmu,
         a.duration,
         a.threads,
         &[],
-        a.plant,
+        &plant,
         &Default::default(),
-        Default::default(),
+        fitness,
     )?;
     println!(
         "GA bench: population {} x {} generations, {} s evaluations, {} thread(s)",
@@ -44,28 +53,20 @@ pub fn run(a: BenchArgs) -> Result<()> {
             seed_gait: false,
             rigid_abductors: a.plant.rigid_abductors,
             per_leg_multibodies: a.plant.per_leg_multibodies,
-            engine: a.plant.engine.unwrap_or_default(),
+            engine: plant.engine,
+            urdf: urdf.clone(),
+            metrics: Default::default(),
+            fitness,
             bounds: ev
                 .parameter_specs()
                 .iter()
                 .map(|p| (p.min, p.max))
                 .collect(),
             fixed: vec![],
-            metrics: Default::default(),
-            fitness: Default::default(),
         });
         let sims0 = ev.simulations();
         let t0 = Instant::now();
-        session::run(
-            dir.path(),
-            ck,
-            &ev,
-            None,
-            &RunControl {
-                halt_after: None,
-                progress: false,
-            },
-        )?;
+        session::run(dir.path(), ck, &ev, None, &RunControl::default())?;
         let wall = t0.elapsed().as_secs_f64();
         let sims = ev.simulations() - sims0;
         println!(
