@@ -452,7 +452,13 @@ pub fn fitness_text(f: &Fitness) -> String {
         f.wsm_weight,
         f.wsm_max,
         f.fall_penalty
-    )
+    ) + &match f.min_static_margin {
+        None => String::new(),
+        Some(m) => format!(
+            ", plus {} per mm of mean static margin below {m} mm",
+            f.static_margin_penalty
+        ),
+    }
 }
 
 fn header(s: &Settings, threads: usize) -> String {

@@ -957,14 +957,15 @@ fn metric_definitions_are_selectable_and_kept_in_the_session() {
     optimizer_ok(&["--resume", d, "--no-engine-check"]);
     let summary = std::fs::read_to_string(dir.join("summary.md")).unwrap();
     assert!(
-        summary.contains("Variance") && summary.contains("min_static_margin: Some(5.0)"),
+        summary.contains("Variance")
+            && summary.contains("plus 0.01 per mm of mean static margin below 5 mm"),
         "{summary}"
     );
 
     for (flag, value, message) in [
         ("--imu-point", "1,2", "three"),
         ("--accel-filter-steps", "0", "at least 1"),
-        ("--fitness-weights", "1,-1,0", "negative"),
+        ("--static-margin-penalty", "-1", "at least 0"),
     ] {
         let out = optimizer(&["simulate", "--fmu", fmu, flag, value]);
         assert!(!out.status.success(), "{flag} {value}");
