@@ -4,7 +4,8 @@
 //! Files in the output folder:
 //! - `checkpoint.json`: everything needed to continue (`--resume DIR`), written atomically after every
 //!   generation, so a Ctrl-C or a kill loses at most the generation in progress;
-//! - `generations.csv`, `summary.md`, `fitness.svg`, `best.json`, `best.fmu` (rewritten as runs finish).
+//! - `generations.csv`, `summary.md`, `fitness.svg`, `best.json`, `best.fmu` (and with `--ssp` `best.ssp`;
+//!   rewritten as runs finish).
 
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -18,7 +19,8 @@ use serde::{Deserialize, Serialize};
 
 use sim::plant::UrdfSource;
 
-use crate::evaluate::{GaitEvaluator, fitness_inputs};
+use crate::backend::GaitBackend;
+use crate::evaluate::fitness_inputs;
 use crate::ga::{ConstraintHandling, Ga, GaConfig, GaState};
 use crate::gait::{Fitness, GaitProblem, MetricChoice, PARAMETERS};
 use crate::progress::{EtaEstimator, duration_text, median};
@@ -56,6 +58,10 @@ pub struct Settings {
     /// The metric definitions (`--vibration` ...; sessions from before the choice used today's).
     #[serde(default)]
     pub metrics: MetricChoice,
+    /// Evaluate through this SSP system (`--ssp`) instead of `fmu` on the in-process plant; `fmu` then
+    /// holds the same path.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ssp: Option<PathBuf>,
     /// The robot (`--urdf FILE`), kept whole in the session so a resume does not need the file;
     /// `None` is the built-in ERS-7 model.
     #[serde(default)]
@@ -297,8 +303,8 @@ impl Checkpoint {
         Ok(c)
     }
 
-    /// What the checkpoint holds, for people: "1 of 2 runs finished; repair run 1 saved after generation
-    /// 12 of 50".
+    /// What the checkpoint holds, for people: "1 of 2 run(s) finished; repair run 1 saved with 12 of 50
+    /// generations done".
     pub fn describe(&self) -> String {
         let s = &self.settings;
         let mut text = format!(
@@ -308,7 +314,7 @@ impl Checkpoint {
         );
         if let Some(c) = &self.current {
             text.push_str(&format!(
-                "; {} run {} saved after generation {} of {}",
+                "; {} run {} saved with {} of {} generations done",
                 method_name(c.method),
                 c.run + 1,
                 c.state.completed_generations,
@@ -391,7 +397,7 @@ pub struct Check<'a> {
     /// Which engine.
     pub engine: PlantEngine,
     /// An evaluator of the session's FMU and settings on that engine.
-    pub evaluator: &'a GaitEvaluator,
+    pub evaluator: &'a dyn GaitBackend,
 }
 
 /// Options that do not change the result.
@@ -413,23 +419,23 @@ impl RunControl {
         self.stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst))
     }
 
-    /// Saves the checkpoint and records what it holds.
-    fn save(&self, ck: &Checkpoint, dir: &Path) -> Result<()> {
-        let _held = self.saved.as_ref().map(|m| m.lock());
+    /// Saves the checkpoint, records what it holds, and writes the result files `then` writes, all while
+    /// holding [`RunControl::saved`], so an immediate stop never leaves a file half written.
+    fn save(&self, ck: &Checkpoint, dir: &Path, then: impl FnOnce() -> Result<()>) -> Result<()> {
+        let held = self.saved.as_ref().map(|m| m.lock());
         ck.save(dir)?;
-        if let Some(Ok(mut text)) = _held {
+        if let Some(Ok(mut text)) = held {
             *text = ck.describe();
+            return then();
         }
-        Ok(())
+        then()
     }
 }
 
 /// Metrics of a chromosome as the report shows them.
-pub fn gait_summary(ev: &GaitEvaluator, x: &[f64]) -> Result<GaitSummary> {
+pub fn gait_summary(ev: &dyn GaitBackend, x: &[f64]) -> Result<GaitSummary> {
     let m = ev.simulate(x)?;
-    let fitness = ev
-        .fitness()
-        .of(&fitness_inputs(&m, ev.master_config().duration));
+    let fitness = ev.fitness().of(&fitness_inputs(&m, ev.duration()));
     Ok(GaitSummary {
         velocity: m.velocity,
         vibration: m.vibration,
@@ -493,8 +499,9 @@ fn header(s: &Settings, threads: usize) -> String {
         format!("; metric definitions {:?}", s.metrics)
     };
     format!(
-        "FMU `{}`; robot {robot}; methods {}; {} run(s) of population {} x {} generations; {} s evaluations; seed {}; \
+        "{} `{}`; robot {robot}; methods {}; {} run(s) of population {} x {} generations; {} s evaluations; seed {}; \
          seed gait {}{plant}{engine}{metrics}; {} thread(s).\n\n{fitness}",
+        if s.ssp.is_some() { "SSP system" } else { "FMU" },
         s.fmu.display(),
         s.methods_label(),
         s.runs,
@@ -511,7 +518,7 @@ fn header(s: &Settings, threads: usize) -> String {
 pub fn write_results(
     dir: &Path,
     ck: &Checkpoint,
-    ev: &GaitEvaluator,
+    ev: &dyn GaitBackend,
     check: Option<&Check>,
 ) -> Result<Option<BestGait>> {
     let runs = ck.all_runs();
@@ -568,7 +575,7 @@ pub fn write_results(
         "best gait of {} run {} (fitness {:.6}, seed {})",
         best.method, best.run, best.fitness, best.seed
     );
-    crate::best_fmu::write_best_fmu(&ck.settings.fmu, &dir.join("best.fmu"), &params, &note)?;
+    ev.write_best(dir, &params, &note)?;
     Ok(Some(best))
 }
 
@@ -587,7 +594,7 @@ fn best_vector(r: &RunSummary) -> Option<Vec<f64>> {
 pub fn run(
     dir: &Path,
     mut ck: Checkpoint,
-    ev: &GaitEvaluator,
+    ev: &dyn GaitBackend,
     check: Option<&Check>,
     ctl: &RunControl,
 ) -> Result<bool> {
@@ -618,7 +625,7 @@ pub fn run(
                 );
             }
         }
-        ctl.save(&ck, dir)?;
+        ctl.save(&ck, dir, || Ok(()))?;
     }
     let total = (s.methods.len() * s.runs * s.ga.generations) as u64;
     let done_before = (ck.finished.len() * s.ga.generations) as u64
@@ -643,7 +650,7 @@ pub fn run(
         ck.hand_tuned = Some(gait_summary(ev, &hand).context("simulating the hand-tuned gait")?);
         eta.add_time(t0.elapsed().as_secs_f64(), ev.simulated_seconds() - sim0);
         ck.progress = Some(eta.clone());
-        ctl.save(&ck, dir)?;
+        ctl.save(&ck, dir, || Ok(()))?;
     }
     let pb = if ctl.progress {
         ProgressBar::new(total)
@@ -752,8 +759,9 @@ pub fn run(
                     elapsed_s: elapsed,
                 });
                 ck.progress = Some(eta.clone());
-                ctl.save(&ck, dir)?;
-                report::write_generations_csv(&dir.join("generations.csv"), &ck.all_runs())?;
+                ctl.save(&ck, dir, || {
+                    report::write_generations_csv(&dir.join("generations.csv"), &ck.all_runs())
+                })?;
             }
             let result = ga.result();
             let t0 = Instant::now();
@@ -788,8 +796,7 @@ pub fn run(
                 best_check,
             });
             ck.progress = Some(eta.clone());
-            ctl.save(&ck, dir)?;
-            write_results(dir, &ck, ev, check)?;
+            ctl.save(&ck, dir, || write_results(dir, &ck, ev, check).map(|_| ()))?;
             wrote_results = true;
         }
     }

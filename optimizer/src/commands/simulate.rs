@@ -4,18 +4,24 @@ use std::io::Write;
 use std::path::Path;
 use std::time::Instant;
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 
 use optimizer::evaluate::{GaitEvaluator, simulated_time};
 use optimizer::report::fall_text;
-use sim::metrics::GaitMetrics;
+use optimizer::ssp_eval::SspSetup;
+use sim::metrics::{FallDetector, GaitMetrics};
+use sim::ssp::Exchange;
 
-use super::{PlantSetup, evaluator, read_urdf};
-use crate::cli::{SimulateArgs, check_duration, parse_assignments};
+use super::{PlantSetup, evaluator, read_urdf, ssp_evaluator};
+use crate::cli::{ExchangeArg, SimulateArgs, check_duration, parse_assignments};
 use optimizer::session::PlantEngine;
 
-/// Simulates the gait the arguments describe and prints its metrics.
-pub fn run(a: SimulateArgs) -> Result<()> {
+/// What a `--params` best.json gives (none without it): its `parameters`, and the plant it was optimized on
+/// (engine, rigid abductors, per-leg multibodies) where the command line does not say otherwise.
+type FromBest = (Vec<(String, f64)>, Option<PlantEngine>, bool, bool);
+
+/// The `parameters` and plant of a `--params` best.json (see [`FromBest`]).
+fn best_json_parameters(a: &SimulateArgs) -> Result<FromBest> {
     let mut values: Vec<(String, f64)> = vec![];
     let mut engine = a.plant.engine;
     let (mut rigid_abductors, mut per_leg_multibodies) =
@@ -58,8 +64,21 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         rigid_abductors |= flag("rigid_abductors");
         per_leg_multibodies |= flag("per_leg_multibodies");
     }
-    values.extend(parse_assignments(&a.set)?);
+    Ok((values, engine, rigid_abductors, per_leg_multibodies))
+}
+
+/// Simulates the gait the arguments describe and prints its metrics.
+pub fn run(a: SimulateArgs) -> Result<()> {
     check_duration(a.duration)?;
+    if let Some(ssp) = a.ssp.clone() {
+        return run_ssp(&a, &ssp);
+    }
+    let fmu = a
+        .fmu
+        .clone()
+        .context("give the FMU with --fmu FILE or the system with --ssp FILE")?;
+    let (mut values, engine, rigid_abductors, per_leg_multibodies) = best_json_parameters(&a)?;
+    values.extend(parse_assignments(&a.set)?);
     let urdf = read_urdf(a.plant.urdf.as_deref())?;
     let plant = PlantSetup {
         rigid_abductors,
@@ -68,7 +87,7 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         urdf: urdf.as_ref(),
     };
     let ev = evaluator(
-        &a.fmu,
+        &fmu,
         a.duration,
         1,
         &values,
@@ -111,10 +130,37 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         Some(path) => write_trajectory(&ev, &x, path)?,
     };
     let wall = t0.elapsed().as_secs_f64();
-    let fitness = ev.fitness_of(&metrics);
+    let names: Vec<&str> = ev
+        .parameter_specs()
+        .iter()
+        .map(|p| p.name.as_str())
+        .collect();
+    let fall = ev.master_config().metrics.fall;
+    report(
+        &a,
+        &names,
+        &x,
+        &metrics,
+        ev.fitness_of(&metrics),
+        &fall,
+        wall,
+    );
+    Ok(())
+}
+
+/// Prints the parameters and metrics (the same for `--fmu` and `--ssp`).
+fn report(
+    a: &SimulateArgs,
+    names: &[&str],
+    x: &[f64],
+    metrics: &GaitMetrics,
+    fitness: f64,
+    fall: &FallDetector,
+    wall: f64,
+) {
     println!("parameters:");
-    for (p, v) in ev.parameter_specs().iter().zip(&x) {
-        println!("  {:<9} {v}", p.name);
+    for (p, v) in names.iter().zip(x) {
+        println!("  {p:<9} {v}");
     }
     println!(
         "metrics over {:.2} s (sampled every 30 ms):",
@@ -130,24 +176,29 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         "  static margin mean / min  {:.2} / {:.2} mm",
         metrics.static_margin_mean, metrics.static_margin_min
     );
-    println!(
-        "  duty factor (paw contact) FL {:.3}  FR {:.3}  HL {:.3}  HR {:.3}",
-        metrics.duty_factor[0],
-        metrics.duty_factor[1],
-        metrics.duty_factor[2],
-        metrics.duty_factor[3]
-    );
+    if metrics.duty_factor.iter().all(|d| d.is_finite()) {
+        println!(
+            "  duty factor (paw contact) FL {:.3}  FR {:.3}  HL {:.3}  HR {:.3}",
+            metrics.duty_factor[0],
+            metrics.duty_factor[1],
+            metrics.duty_factor[2],
+            metrics.duty_factor[3]
+        );
+    } else {
+        println!("  duty factor (paw contact) n/a (the plant has no contact_XX outputs)");
+    }
     match metrics.fall {
         None => println!("  fall               no"),
-        Some(f) => println!(
-            "  fall               {}",
-            fall_text(&f, &ev.master_config().metrics.fall)
-        ),
+        Some(f) => println!("  fall               {}", fall_text(&f, fall)),
     }
-    // The exact value too, so a best.json can be checked against a re-simulation.
+    // The exact values too, so a best.json (and the --ssp path) can be checked against a re-simulation.
     println!("  fitness, lower is better  {fitness:.4}  (exactly {fitness:?})");
+    println!(
+        "  exact              velocity {:?} vibration {:?} wsm {:?}",
+        metrics.velocity, metrics.vibration, metrics.wsm_mean
+    );
     // Real time: the simulated time actually run (a fall ends the simulation early).
-    let simulated = simulated_time(&metrics, a.duration);
+    let simulated = simulated_time(metrics, a.duration);
     eprintln!(
         "simulated {simulated:.2} s{} in {wall:.2} s wall ({:.1}x real time)",
         if metrics.fall.is_some() {
@@ -160,6 +211,125 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     if let Some(p) = &a.csv {
         eprintln!("trajectory: {}", p.display());
     }
+}
+
+/// `simulate --ssp`: the system's gait component gets the gait parameters (from `--params`, `--set
+/// COMPONENT.NAME=VALUE` or its start values), the other `--set` values go to their components, and the
+/// metrics are the plant component's outputs. The CSV has every output connector the SSD declares.
+fn run_ssp(a: &SimulateArgs, path: &Path) -> Result<()> {
+    let (json, _, _, _) = best_json_parameters(a)?;
+    let mut sets: Vec<(String, String)> = vec![];
+    for s in &a.set {
+        let (k, v) = s
+            .split_once('=')
+            .with_context(|| format!("'{s}' is not COMPONENT.NAME=VALUE"))?;
+        sets.push((k.trim().to_string(), v.trim().to_string()));
+    }
+    let exchange = match a.exchange {
+        ExchangeArg::Jacobi => Exchange::Jacobi,
+        ExchangeArg::GaussSeidel => Exchange::GaussSeidel,
+    };
+    let urdf = read_urdf(a.plant.urdf.as_deref())?;
+    let plant = PlantSetup {
+        rigid_abductors: a.plant.rigid_abductors,
+        per_leg_multibodies: a.plant.per_leg_multibodies,
+        engine: a.plant.engine.unwrap_or_default(),
+        urdf: urdf.as_ref(),
+    };
+    if !a.metrics.choice()?.is_default() {
+        bail!(
+            "--ssp takes its metrics from the plant FMU, which computes the default definitions: the metric options (--vibration, --wsm-support, ...) need --fmu"
+        );
+    }
+    let fitness = a.fitness.fitness()?;
+    // Which component holds the gait parameters: open once without the --set values to find out.
+    let setup = |fixed: Vec<(String, String)>| SspSetup {
+        ssp: path.to_path_buf(),
+        duration: a.duration,
+        fixed,
+        engine: plant.engine,
+        step: a.step,
+        exchange,
+    };
+    let probe = ssp_evaluator(setup(vec![]), &plant, fitness, 1)?;
+    let gait = probe.gait_component().to_string();
+    let specs = probe.parameter_specs().to_vec();
+    drop(probe);
+    let mut x = vec![];
+    for p in &specs {
+        let full = format!("{gait}.{}", p.name);
+        let from_set = sets.iter().rev().find(|(k, _)| *k == full).map(|(_, v)| {
+            v.parse::<f64>()
+                .with_context(|| format!("--set {full}={v}: not a number"))
+        });
+        let value = match from_set {
+            Some(v) => v?,
+            None => json
+                .iter()
+                .rev()
+                .find(|(k, _)| *k == p.name || *k == full)
+                .map(|(_, v)| *v)
+                .or(p.start)
+                .unwrap_or(0.5 * (p.min + p.max)),
+        };
+        x.push(value);
+    }
+    let gait_names: Vec<String> = specs.iter().map(|p| format!("{gait}.{}", p.name)).collect();
+    let mut fixed: Vec<(String, String)> = json
+        .iter()
+        .filter(|(k, _)| k.contains('.') && !gait_names.contains(k))
+        .map(|(k, v)| (k.clone(), format!("{v}")))
+        .collect();
+    fixed.extend(sets.into_iter().filter(|(k, _)| !gait_names.contains(k)));
+    let ev = ssp_evaluator(setup(fixed), &plant, fitness, 1)?;
+    eprintln!(
+        "system {}: gait parameters of '{}', metrics from '{}', {} s steps, {:?} exchange",
+        path.display(),
+        ev.gait_component(),
+        ev.plant_component(),
+        ev.step(),
+        exchange
+    );
+    let t0 = Instant::now();
+    let metrics = match &a.csv {
+        None => ev.simulate_with_duty_factors(&x)?,
+        Some(csv_path) => {
+            let mut w = csv::Writer::from_path(csv_path)
+                .with_context(|| format!("creating {}", csv_path.display()))?;
+            let mut header = vec!["time".to_string()];
+            header.extend(ev.recorded());
+            w.write_record(&header)?;
+            let mut err = None;
+            let mut row: Vec<String> = Vec::with_capacity(header.len());
+            let m = ev.simulate_observed(&x, &mut |t, v| {
+                row.clear();
+                row.push(format!("{t:.3}"));
+                for x in v {
+                    row.push(format!("{x:.6}"));
+                }
+                if let Err(e) = w.write_record(&row) {
+                    err.get_or_insert(e);
+                }
+            })?;
+            if let Some(e) = err {
+                return Err(e).with_context(|| format!("writing {}", csv_path.display()));
+            }
+            w.flush()?;
+            m
+        }
+    };
+    let wall = t0.elapsed().as_secs_f64();
+    let names: Vec<&str> = specs.iter().map(|p| p.name.as_str()).collect();
+    let fall = sim::master::MasterConfig::default().metrics.fall;
+    report(
+        a,
+        &names,
+        &x,
+        &metrics,
+        ev.fitness_of(&metrics),
+        &fall,
+        wall,
+    );
     Ok(())
 }
 
