@@ -608,7 +608,9 @@ pub fn run(
         .collect();
     if let Some(c) = check {
         let name = c.engine.name();
+        let mut changed = false;
         if s.seed_gait && ck.hand_tuned_check.is_none() {
+            changed = true;
             ck.hand_tuned_check = Some(
                 gait_summary(c.evaluator, &hand)
                     .with_context(|| format!("simulating the hand-tuned gait on {name}"))?,
@@ -619,13 +621,18 @@ pub fn run(
             if r.best_check.is_none()
                 && let Some(x) = best_vector(r)
             {
+                changed = true;
                 r.best_check = Some(
                     gait_summary(c.evaluator, &x)
                         .with_context(|| format!("re-simulating a best gait on {name}"))?,
                 );
             }
         }
-        ctl.save(&ck, dir, || Ok(()))?;
+        // Only when something was added: the first checkpoint of a new session should hold its first
+        // generation.
+        if changed {
+            ctl.save(&ck, dir, || Ok(()))?;
+        }
     }
     let total = (s.methods.len() * s.runs * s.ga.generations) as u64;
     let done_before = (ck.finished.len() * s.ga.generations) as u64
