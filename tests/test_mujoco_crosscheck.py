@@ -122,13 +122,15 @@ def results(fmu_path, tmp_path_factory):
 def test_the_set_points_driving_mujoco_are_the_masters(results):
     """fmpy's outputs of cpg.fmu, step by step, are the targets the Rust master gave the plant."""
     for name, r in results.items():
-        rows = list(csv.DictReader(open(r["trajectory"])))
+        with open(r["trajectory"]) as f:
+            rows = list(csv.DictReader(line for line in f if not line.startswith("#")))
         assert len(rows) == 12000
         for i, leg in enumerate(mj.LEGS):
-            for j, col in ((0, "hip"), (2, "knee")):
+            for j, col in ((0, "hip"), (1, "abductor"), (2, "knee")):
                 master = np.array([float(row[f"target_{col}_{leg}"]) for row in rows])
-                # The CSV has 6 decimals.
-                assert np.abs(master - r["set_points"][:12000, 3 * i + j]).max() < 1e-6, (name, leg, col)
+                # The CSV has the set points in deg with 4 decimals.
+                mine = np.degrees(r["set_points"][:12000, 3 * i + j])
+                assert np.abs(master - mine).max() < 6e-5, (name, leg, col)
 
 
 @pytest.mark.parametrize("engine", ["tree", "rapier"])
