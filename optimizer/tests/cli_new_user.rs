@@ -590,19 +590,21 @@ fn a_second_ctrl_c_stops_at_once_and_keeps_the_saved_checkpoint() {
     let out_dir = dir.join("out");
     let o = out_dir.to_str().unwrap();
     let fmu = cpg_fmu();
-    // Generations of 24 gaits x 2 s: long enough that the second Ctrl-C arrives mid-generation.
+    // Generations long enough that the second Ctrl-C arrives mid-generation: 24 gaits x 12 s on Rapier,
+    // about 25 s here (the tree engine, optimized in dev builds since issue 13, takes 0.2 s a generation).
     let child = Command::new(BIN)
         .args([
             "--fmu",
             fmu.to_str().unwrap(),
             "--engine",
-            "tree",
+            "rapier",
+            "--no-engine-check",
             "--population",
             "24",
             "--generations",
             "50",
             "--duration",
-            "2",
+            "12",
             "--out",
             o,
         ])
