@@ -17,7 +17,7 @@ use optimizer::session::PlantEngine;
     about = "Optimize the crawl gait of a CPG FMU on a simulated Sony AIBO ERS-7",
     long_about = "Runs a genetic algorithm (SBX crossover, polynomial mutation, bound projection) over the 7 CPG \
 parameters muFL, OFL, muHL, OHL, omega_sw, KFL, KHL of an FMI 2.0 Co-Simulation FMU. Every chromosome is \
-co-simulated with a model of the ERS-7 (Rapier, or with --engine tree our faster tree simulator) at 1 ms and scored by velocity, vibration and stability margin. \
+co-simulated with a model of the ERS-7 (our tree simulator, or with --engine rapier Rapier) at 1 ms and scored by velocity, vibration and stability margin. \
 Constraints on the posture are handled by repair or by Deb's tournament rules.\n\nExample: optimizer --fmu \
 target/fmu/cpg.fmu --method both --runs 30 --seed-gait",
     args_conflicts_with_subcommands = true,
@@ -161,6 +161,11 @@ pub struct OptimizeArgs {
     #[command(flatten)]
     pub plant: PlantFlags,
     #[command(flatten)]
+    pub metrics: MetricFlags,
+    /// Do not re-simulate each run's best gait (and the hand-tuned gait) on the other engine for summary.md.
+    #[arg(long)]
+    pub no_engine_check: bool,
+    #[command(flatten)]
     pub fitness: FitnessFlags,
     /// Runs of the session in progress at once (each deterministic on its own: the results do not
     /// change). Default: 1 while the workers are at most half a population, else about two evaluations
@@ -230,6 +235,8 @@ pub struct SimulateArgs {
     pub exchange: ExchangeArg,
     #[command(flatten)]
     pub plant: PlantFlags,
+    #[command(flatten)]
+    pub metrics: MetricFlags,
     #[command(flatten)]
     pub fitness: FitnessFlags,
     #[arg(long, help = ISOLATE_HELP, conflicts_with_all = ["csv", "replay"])]
@@ -308,9 +315,111 @@ pub struct PlantFlags {
     /// Faster plant (about 0.7x the cost per step): one multibody per leg, the trunk made of four welded quarters (it flexes up to 0.1 deg).
     #[arg(long)]
     pub per_leg_multibodies: bool,
-    /// Physics engine: rapier (Rapier multibody) or tree (our reduced-coordinate simulator, several times faster; see models/README.md).
-    #[arg(long, value_enum, default_value_t = PlantEngine::Rapier)]
-    pub engine: PlantEngine,
+    /// Physics engine [default: tree]: tree (our reduced-coordinate simulator, about 10x faster, checked against
+    /// Rapier and MuJoCo; see models/README.md) or rapier (Rapier multibody). `simulate --params best.json`
+    /// takes the engine and plant options recorded there unless this is given; a resumed session keeps its own.
+    #[arg(long, value_enum)]
+    pub engine: Option<PlantEngine>,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
+pub enum VibrationStatArg {
+    /// Standard deviation (g), the default.
+    Sd,
+    /// Variance (g^2).
+    Variance,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
+pub enum VibrationAxesArg {
+    /// Sum over x, y, z, the default.
+    Axes,
+    /// The acceleration's magnitude.
+    Magnitude,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
+pub enum WsmSupportArg {
+    /// All four paws, the default.
+    All,
+    /// Only the paws in contact (= the static margin).
+    Contact,
+}
+
+/// Metric definitions and fitness weights (optimize and simulate; a session keeps its own on resume). The
+/// defaults are the project's definitions; see sim::metrics and README "Metric scale".
+#[derive(Args, Debug, Clone)]
+pub struct MetricFlags {
+    /// Vibration statistic of the trunk acceleration.
+    #[arg(long, value_enum, default_value = "sd")]
+    pub vibration: VibrationStatArg,
+    /// Vibration of each axis (summed) or of the magnitude.
+    #[arg(long, value_enum, default_value = "axes")]
+    pub vibration_axes: VibrationAxesArg,
+    /// Acceleration box filter in 1 ms steps (1 = unfiltered).
+    #[arg(long, default_value_t = 30)]
+    pub accel_filter_steps: usize,
+    /// Accelerometer position in the trunk frame, X,Y,Z in m (default: the trunk's centre of mass).
+    #[arg(long, value_name = "X,Y,Z")]
+    pub imu_point: Option<String>,
+    /// Paws spanning the WSM polygon.
+    #[arg(long, value_enum, default_value = "all")]
+    pub wsm_support: WsmSupportArg,
+    /// Shift the CoM along the heading by this much (m) before taking margins.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub com_shift: f64,
+}
+
+/// Three comma-separated finite numbers.
+fn three(s: &str, what: &str) -> Result<[f64; 3]> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .with_context(|| format!("{what} '{s}': expected three comma-separated numbers"))?;
+    match v[..] {
+        [a, b, c] if v.iter().all(|x| x.is_finite()) => Ok([a, b, c]),
+        _ => bail!("{what} '{s}': expected three finite comma-separated numbers"),
+    }
+}
+
+impl MetricFlags {
+    /// The metric definitions these flags select.
+    pub fn choice(&self) -> Result<optimizer::gait::MetricChoice> {
+        use sim::metrics::{MetricDefinition, VibrationAxes, VibrationStatistic, WsmSupport};
+        if self.accel_filter_steps == 0 {
+            bail!("--accel-filter-steps must be at least 1 (1 = unfiltered)");
+        }
+        if !self.com_shift.is_finite() || self.com_shift.abs() > 0.5 {
+            bail!(
+                "--com-shift {} m: give a shift within 0.5 m",
+                self.com_shift
+            );
+        }
+        Ok(optimizer::gait::MetricChoice {
+            definition: MetricDefinition {
+                vibration_statistic: match self.vibration {
+                    VibrationStatArg::Sd => VibrationStatistic::StandardDeviation,
+                    VibrationStatArg::Variance => VibrationStatistic::Variance,
+                },
+                vibration_axes: match self.vibration_axes {
+                    VibrationAxesArg::Axes => VibrationAxes::SumOfAxes,
+                    VibrationAxesArg::Magnitude => VibrationAxes::Magnitude,
+                },
+                wsm_support: match self.wsm_support {
+                    WsmSupportArg::All => WsmSupport::AllPaws,
+                    WsmSupportArg::Contact => WsmSupport::ContactPaws,
+                },
+                com_shift: self.com_shift,
+            },
+            imu_point: self
+                .imu_point
+                .as_deref()
+                .map(|s| three(s, "--imu-point"))
+                .transpose()?,
+            accel_window_steps: (self.accel_filter_steps != 30).then_some(self.accel_filter_steps),
+        })
+    }
 }
 
 /// The fitness weights (`f = vibration weight x vibration + velocity weight / v + backward slope x (m/s
@@ -343,6 +452,13 @@ pub struct FitnessFlags {
     /// Added (times 1 + the share of the evaluation missed) when the robot falls [default: 20].
     #[arg(long, value_name = "W")]
     pub fall_penalty: Option<f64>,
+    /// Minimum mean static margin (mm, paws in contact): a gait below it loses --static-margin-penalty per mm
+    /// short [default: none].
+    #[arg(long, value_name = "MM", allow_negative_numbers = true)]
+    pub min_static_margin: Option<f64>,
+    /// Fitness added per mm of mean static margin below --min-static-margin [default: 0.01].
+    #[arg(long, value_name = "W")]
+    pub static_margin_penalty: Option<f64>,
 }
 
 impl FitnessFlags {
@@ -351,7 +467,7 @@ impl FitnessFlags {
         self.list().iter().any(|(_, v)| v.is_some())
     }
 
-    fn list(&self) -> [(&'static str, Option<f64>); 7] {
+    fn list(&self) -> [(&'static str, Option<f64>); 9] {
         [
             ("--vibration-weight", self.vibration_weight),
             ("--velocity-weight", self.velocity_weight),
@@ -360,6 +476,8 @@ impl FitnessFlags {
             ("--velocity-floor", self.velocity_floor),
             ("--backward-slope", self.backward_slope),
             ("--fall-penalty", self.fall_penalty),
+            ("--min-static-margin", self.min_static_margin),
+            ("--static-margin-penalty", self.static_margin_penalty),
         ]
     }
 
@@ -368,7 +486,9 @@ impl FitnessFlags {
         for (flag, v) in self.list() {
             if let Some(v) = v {
                 let positive = matches!(flag, "--wsm-max" | "--velocity-floor");
-                if !v.is_finite() || v < 0.0 || (positive && v == 0.0) {
+                // A minimum margin may be negative (a tolerated overhang).
+                let signed = flag == "--min-static-margin";
+                if !v.is_finite() || (!signed && v < 0.0) || (positive && v == 0.0) {
                     bail!(
                         "{flag} {v}: must be a finite number {} (a negative weight would reward what the term penalises)",
                         if positive { "above 0" } else { "of at least 0" }
@@ -385,6 +505,10 @@ impl FitnessFlags {
             velocity_floor: self.velocity_floor.unwrap_or(d.velocity_floor),
             backward_slope: self.backward_slope.unwrap_or(d.backward_slope),
             fall_penalty: self.fall_penalty.unwrap_or(d.fall_penalty),
+            min_static_margin: self.min_static_margin,
+            static_margin_penalty: self
+                .static_margin_penalty
+                .unwrap_or(d.static_margin_penalty),
         })
     }
 }

@@ -27,7 +27,7 @@ use sim::plant::UrdfSource;
 use crate::backend::GaitBackend;
 use crate::evaluate::{GaitEvaluator, Workers, fitness_inputs};
 use crate::ga::{ConstraintHandling, EvalError, Evaluator, Ga, GaConfig, GaState};
-use crate::gait::{Fitness, GaitProblem, PARAMETERS};
+use crate::gait::{Fitness, GaitProblem, MetricChoice, PARAMETERS};
 use crate::progress::{EtaEstimator, duration_text, median};
 use crate::report::replay::{ReplayHeader, ReplayRecorder};
 use crate::report::{self, GaitSummary, GenerationRow, RunSummary};
@@ -57,9 +57,13 @@ pub struct Settings {
     /// Plant with one multibody per leg (trunk quarters welded): about 0.7x the cost per step.
     #[serde(default)]
     pub per_leg_multibodies: bool,
-    /// The physics engine of the plant (sessions from before the choice existed used Rapier).
-    #[serde(default)]
+    /// The physics engine of the plant. A checkpoint without the field is from before the choice existed, when
+    /// every session ran on Rapier: it reads as Rapier (not as today's default), so it resumes exactly.
+    #[serde(default = "PlantEngine::before_the_choice")]
     pub engine: PlantEngine,
+    /// The metric definitions (`--vibration` ...; sessions from before the choice used today's).
+    #[serde(default)]
+    pub metrics: MetricChoice,
     /// Evaluate through this SSP system (`--ssp`) instead of `fmu` on the in-process plant; `fmu` then
     /// holds the same path.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -127,14 +131,35 @@ pub fn gait_problem(urdf: Option<&UrdfFile>, bounds: Vec<(f64, f64)>) -> Result<
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum PlantEngine {
-    /// Rapier 0.36 multibody (the default).
-    #[default]
+    /// Rapier 0.36 multibody (the design's plant; every session's best gaits are re-simulated on it).
     Rapier,
-    /// The reduced-coordinate tree simulator written for this robot (several times faster).
+    /// The reduced-coordinate tree simulator written for this robot (about 10x faster; the default).
+    #[default]
     Tree,
 }
 
 impl PlantEngine {
+    /// The engine of sessions and best.json files written before the engine was recorded: Rapier.
+    pub fn before_the_choice() -> PlantEngine {
+        PlantEngine::Rapier
+    }
+
+    /// The other engine: the one a session's best gaits are checked on.
+    pub fn other(self) -> PlantEngine {
+        match self {
+            PlantEngine::Rapier => PlantEngine::Tree,
+            PlantEngine::Tree => PlantEngine::Rapier,
+        }
+    }
+
+    /// Lower-case name, as on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            PlantEngine::Rapier => "rapier",
+            PlantEngine::Tree => "tree",
+        }
+    }
+
     /// The plant's engine setting.
     pub fn to_sim(self) -> sim::plant::Engine {
         match self {
@@ -190,6 +215,9 @@ pub struct Checkpoint {
     pub current: Vec<CurrentRun>,
     /// Metrics of the hand-tuned gait (with `seed_gait`).
     pub hand_tuned: Option<GaitSummary>,
+    /// Metrics of the hand-tuned gait on the check engine (with `seed_gait` and a check).
+    #[serde(default)]
+    pub hand_tuned_check: Option<GaitSummary>,
     /// The session's clock and ETA estimator (absent in checkpoints from before it existed).
     #[serde(default)]
     pub progress: Option<EtaEstimator>,
@@ -265,6 +293,7 @@ impl Checkpoint {
             finished: vec![],
             current: vec![],
             hand_tuned: None,
+            hand_tuned_check: None,
             progress: None,
         }
     }
@@ -390,6 +419,7 @@ impl Checkpoint {
             rows: c.rows.clone(),
             best_params: None,
             best: None,
+            best_check: None,
         }));
         runs.sort_by_key(|r| self.order_of(&r.method, r.run));
         runs
@@ -420,6 +450,37 @@ pub struct BestGait {
     pub metrics: GaitSummary,
     /// The FMU optimized.
     pub fmu: PathBuf,
+    /// The physics engine the metrics are from (`optimizer simulate --params` uses it). A best.json without it
+    /// is from before the engine was recorded: Rapier.
+    #[serde(default = "PlantEngine::before_the_choice")]
+    pub engine: PlantEngine,
+    /// Plant with rigid abductors.
+    #[serde(default)]
+    pub rigid_abductors: bool,
+    /// Plant with one multibody per leg (Rapier only).
+    #[serde(default)]
+    pub per_leg_multibodies: bool,
+    /// Its metrics re-simulated on the other engine, if the session checked them.
+    #[serde(default)]
+    pub check: Option<EngineMetrics>,
+}
+
+/// Metrics of a gait on a named engine.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EngineMetrics {
+    /// The engine.
+    pub engine: PlantEngine,
+    /// The metrics.
+    pub metrics: GaitSummary,
+}
+
+/// The second engine a session re-simulates its best gaits on, so that a gait that only works on one engine is
+/// visible in `summary.md`.
+pub struct Check<'a> {
+    /// Which engine.
+    pub engine: PlantEngine,
+    /// An evaluator of the session's FMU and settings on that engine.
+    pub evaluator: &'a dyn GaitBackend,
 }
 
 /// Options that do not change the result.
@@ -625,7 +686,13 @@ pub fn fitness_text(f: &Fitness) -> String {
         f.wsm_weight,
         f.wsm_max,
         f.fall_penalty
-    )
+    ) + &match f.min_static_margin {
+        None => String::new(),
+        Some(m) => format!(
+            ", plus {} per mm of mean static margin below {m} mm",
+            f.static_margin_penalty
+        ),
+    }
 }
 
 /// Runs to keep in progress at once for `workers` evaluation workers and a population of `population`:
@@ -657,7 +724,7 @@ fn header(s: &Settings, workers: &str) -> String {
         (true, true) => "; plant with rigid abductors and per-leg multibodies",
     };
     let engine = match s.engine {
-        PlantEngine::Rapier => "",
+        PlantEngine::Rapier => "; Rapier physics engine",
         PlantEngine::Tree => "; tree physics engine",
     };
     let robot = match &s.urdf {
@@ -675,9 +742,14 @@ fn header(s: &Settings, workers: &str) -> String {
             fitness_text(&s.fitness)
         )
     };
+    let metrics = if s.metrics.is_default() {
+        String::new()
+    } else {
+        format!("; metric definitions {:?}", s.metrics)
+    };
     format!(
         "{} `{}`; robot {robot}; methods {}; {} run(s) of population {} x {} generations; {} s evaluations; seed {}; \
-         seed gait {}{plant}{engine}; {workers}.\n\n{fitness}",
+         seed gait {}{plant}{engine}{metrics}; {workers}.\n\n{fitness}",
         if s.ssp.is_some() { "SSP system" } else { "FMU" },
         s.fmu.display(),
         s.methods_label(),
@@ -697,13 +769,20 @@ pub fn write_results(
     ck: &Checkpoint,
     ev: &dyn GaitBackend,
     workers: &str,
+    check: Option<&Check>,
 ) -> Result<Option<BestGait>> {
     let runs = ck.all_runs();
     report::write_generations_csv(&dir.join("generations.csv"), &runs)?;
+    let engine_check = check.map(|c| report::EngineCheck {
+        engine: ck.settings.engine.name(),
+        check: c.engine.name(),
+        hand_tuned: ck.hand_tuned_check.as_ref(),
+    });
     let md = report::summary_markdown(
         &ck.finished,
         ck.hand_tuned.as_ref(),
         &header(&ck.settings, workers),
+        engine_check.as_ref(),
     );
     fs::write(dir.join("summary.md"), md)?;
     report::fitness_svg(&dir.join("fitness.svg"), &runs)?;
@@ -727,6 +806,16 @@ pub fn write_results(
             .collect(),
         metrics,
         fmu: ck.settings.fmu.clone(),
+        engine: ck.settings.engine,
+        rigid_abductors: ck.settings.rigid_abductors,
+        per_leg_multibodies: ck.settings.per_leg_multibodies,
+        check: match (check, run.best_check) {
+            (Some(c), Some(m)) => Some(EngineMetrics {
+                engine: c.engine,
+                metrics: m,
+            }),
+            _ => None,
+        },
     };
     write_atomic(
         &dir.join("best.json"),
@@ -743,6 +832,15 @@ pub fn write_results(
     Ok(Some(best))
 }
 
+/// The parameter vector ([`PARAMETERS`] order) of a run's best chromosome.
+fn best_vector(r: &RunSummary) -> Option<Vec<f64>> {
+    let p = r.best_params.as_ref()?;
+    PARAMETERS
+        .iter()
+        .map(|n| p.iter().find(|(k, _)| k == n).map(|(_, v)| *v))
+        .collect()
+}
+
 /// What the run threads of a session share.
 struct Shared<'a> {
     dir: &'a Path,
@@ -751,6 +849,8 @@ struct Shared<'a> {
     hand: Vec<f64>,
     ev: &'a dyn GaitBackend,
     workers: &'a dyn Workers,
+    /// The second engine every run's best gait is re-simulated on.
+    check: Option<&'a Check<'a>>,
     ck: Mutex<Checkpoint>,
     /// The runs still to start, in the session's order.
     todo: Mutex<std::collections::VecDeque<(ConstraintHandling, usize)>>,
@@ -853,6 +953,7 @@ pub fn run(
     mut ck: Checkpoint,
     ev: &dyn GaitBackend,
     workers: &dyn Workers,
+    check: Option<&Check>,
     ctl: &RunControl,
 ) -> Result<bool> {
     fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
@@ -865,6 +966,31 @@ pub fn run(
         .collect();
     ck.version = CHECKPOINT_VERSION;
     ck.sort();
+    // The check engine's re-simulations (summary.md's "on both engines" rows) that the checkpoint lacks.
+    let mut check_added = false;
+    if let Some(c) = check {
+        let name = c.engine.name();
+        let changed = &mut check_added;
+        if s.seed_gait && ck.hand_tuned_check.is_none() {
+            *changed = true;
+            ck.hand_tuned_check = Some(
+                gait_summary(c.evaluator, &hand)
+                    .with_context(|| format!("simulating the hand-tuned gait on {name}"))?,
+            );
+        }
+        // Runs finished before checks existed (or by a call without one).
+        for r in ck.finished.iter_mut() {
+            if r.best_check.is_none()
+                && let Some(x) = best_vector(r)
+            {
+                *changed = true;
+                r.best_check = Some(
+                    gait_summary(c.evaluator, &x)
+                        .with_context(|| format!("re-simulating a best gait on {name}"))?,
+                );
+            }
+        }
+    }
     let total = (s.methods.len() * s.runs * s.ga.generations) as u64;
     let done_before = (ck.finished.len() * s.ga.generations) as u64
         + ck.current
@@ -884,7 +1010,7 @@ pub fn run(
     eta.set_total_generations(total);
     // A resumed session's settings may have changed (--runs, --fmu) and a version-1 checkpoint becomes
     // version 2: save now. A new session's checkpoint appears with its first result (as it always did).
-    let mut save_now = dir.join(CHECKPOINT).exists();
+    let mut save_now = dir.join(CHECKPOINT).exists() || check_added;
     if s.seed_gait && ck.hand_tuned.is_none() {
         let t0 = Instant::now();
         let sim0 = ev.simulated_seconds();
@@ -925,6 +1051,7 @@ pub fn run(
         hand,
         ev,
         workers,
+        check,
         ck: Mutex::new(ck),
         todo: Mutex::new(todo),
         started: AtomicUsize::new(0),
@@ -979,7 +1106,7 @@ pub fn run(
     }
     if nothing_to_do {
         // Resuming a finished session: nothing ran, so (re)write the files from the checkpoint.
-        write_results(dir, &ck, ev, &workers.describe())?;
+        write_results(dir, &ck, ev, &workers.describe(), check)?;
     }
     Ok(true)
 }
@@ -1143,7 +1270,7 @@ fn run_one(sh: &Shared, method: ConstraintHandling, run: usize) -> Result<RunEnd
         serial.files_s += t_files.elapsed().as_secs_f64();
     }
     let result = ga.result();
-    let (best_params, best) = match &result.best {
+    let (best_params, best, best_check) = match &result.best {
         Some(ind) => (
             Some(
                 PARAMETERS
@@ -1153,8 +1280,14 @@ fn run_one(sh: &Shared, method: ConstraintHandling, run: usize) -> Result<RunEnd
                     .collect(),
             ),
             Some(gait_summary(sh.ev, &ind.x).context("re-simulating the best gait")?),
+            match sh.check {
+                Some(c) => Some(gait_summary(c.evaluator, &ind.x).with_context(|| {
+                    format!("re-simulating the best gait on {}", c.engine.name())
+                })?),
+                None => None,
+            },
         ),
-        None => (None, None),
+        None => (None, None, None),
     };
     let mut ck = sh.ck.lock().expect("not poisoned");
     ck.current.retain(|c| !(c.method == method && c.run == run));
@@ -1164,6 +1297,7 @@ fn run_one(sh: &Shared, method: ConstraintHandling, run: usize) -> Result<RunEnd
         rows,
         best_params,
         best,
+        best_check,
     });
     ck.sort();
     {
@@ -1174,7 +1308,7 @@ fn run_one(sh: &Shared, method: ConstraintHandling, run: usize) -> Result<RunEnd
     // The result files too while the save lock is held, so an immediate stop never leaves one half written.
     save_described(sh.ctl, &ck, || {
         ck.save_main(sh.dir)?;
-        write_results(sh.dir, &ck, sh.ev, &sh.workers.describe()).map(|_| ())
+        write_results(sh.dir, &ck, sh.ev, &sh.workers.describe(), sh.check).map(|_| ())
     })?;
     // Finished runs live in checkpoint.json; a run file left behind by a kill here is ignored on resume.
     let _ = fs::remove_file(run_file(sh.dir, method, run));

@@ -18,7 +18,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let plant = PlantSetup {
         rigid_abductors: a.plant.rigid_abductors,
         per_leg_multibodies: a.plant.per_leg_multibodies,
-        engine: a.plant.engine,
+        engine: a.plant.engine.unwrap_or_default(),
         urdf: urdf.as_ref(),
     };
     let ev = backend(
@@ -28,6 +28,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
         a.threads,
         &[],
         &plant,
+        &Default::default(),
         fitness,
         a.isolate,
     )?;
@@ -55,8 +56,9 @@ pub fn run(a: BenchArgs) -> Result<()> {
             seed_gait: false,
             rigid_abductors: a.plant.rigid_abductors,
             per_leg_multibodies: a.plant.per_leg_multibodies,
-            engine: a.plant.engine,
+            engine: plant.engine,
             urdf: urdf.clone(),
+            metrics: Default::default(),
             fitness,
             bounds: ev
                 .parameter_specs()
@@ -72,6 +74,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
             ck,
             ev.as_ref(),
             ev.as_ref(),
+            None,
             &RunControl::default(),
         )?;
         let wall = t0.elapsed().as_secs_f64();

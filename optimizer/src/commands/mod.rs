@@ -12,7 +12,7 @@ use clap::ValueEnum;
 
 use optimizer::backend::GaitBackend;
 use optimizer::evaluate::GaitEvaluator;
-use optimizer::gait::Fitness;
+use optimizer::gait::{Fitness, MetricChoice};
 use optimizer::isolate::WorkerCommand;
 use optimizer::session::{PlantEngine, UrdfFile, gait_problem, urdf_source};
 use optimizer::ssp_eval::{SspEvaluator, SspSetup};
@@ -41,19 +41,22 @@ pub fn evaluator(
     threads: usize,
     fixed: &[(String, f64)],
     plant: &PlantSetup,
+    metrics: &MetricChoice,
     fitness: Fitness,
 ) -> Result<GaitEvaluator> {
-    evaluator_with(fmu, duration, threads, fixed, plant, fitness, false)
+    evaluator_with(fmu, duration, threads, fixed, plant, metrics, fitness, false)
 }
 
 /// [`evaluator`], with `isolate`: each evaluation thread's FMU instance in a child process (`--isolate`),
 /// this program re-run as `__isolated-worker` with the same FMU, duration, plant and `--set` values.
+#[allow(clippy::too_many_arguments)]
 pub fn evaluator_with(
     fmu: &Path,
     duration: f64,
     threads: usize,
     fixed: &[(String, f64)],
     plant: &PlantSetup,
+    metrics: &MetricChoice,
     fitness: Fitness,
     isolate: bool,
 ) -> Result<GaitEvaluator> {
@@ -63,7 +66,7 @@ pub fn evaluator_with(
             fmu.display()
         );
     }
-    let master = MasterConfig {
+    let mut master = MasterConfig {
         duration,
         ..MasterConfig::default()
     };
@@ -83,16 +86,27 @@ pub fn evaluator_with(
         })?;
     }
     let worker = if isolate {
+        if !metrics.is_default() {
+            bail!(
+                "--isolate computes the default metric definitions in its workers: the metric options (--vibration, --wsm-support, ...) need a run without --isolate"
+            );
+        }
         Some(worker_command(fmu, duration, fixed, plant)?)
     } else {
         None
     };
+    master.metrics.definition = metrics.definition;
+    let defaults = PlantConfig::default();
     let plant = PlantConfig {
         rigid_abductors: plant.rigid_abductors,
         per_leg_multibodies: plant.per_leg_multibodies,
         engine: plant.engine.to_sim(),
         urdf,
-        ..PlantConfig::default()
+        imu_point: metrics.imu_point,
+        accel_window_steps: metrics
+            .accel_window_steps
+            .unwrap_or(defaults.accel_window_steps),
+        ..defaults
     };
     let ev = match worker {
         Some(worker) => GaitEvaluator::new_isolated(fmu, plant, master, fitness, threads, worker)?,
@@ -131,6 +145,7 @@ pub fn ssp_evaluator(
 
 /// The evaluator of a command: the SSP system when given (Jacobi, the FMUs' step), else the FMU on the
 /// in-process plant (with `isolate`, in worker processes).
+// Each argument is one setting every command resolves on its own; a struct for one call site each would add nothing.
 #[allow(clippy::too_many_arguments)]
 pub fn backend(
     fmu: Option<&Path>,
@@ -139,6 +154,7 @@ pub fn backend(
     threads: usize,
     fixed: &[(String, f64)],
     plant: &PlantSetup,
+    metrics: &MetricChoice,
     fitness: Fitness,
     isolate: bool,
 ) -> Result<Box<dyn GaitBackend>> {
@@ -146,6 +162,9 @@ pub fn backend(
         (Some(_), _) if isolate => bail!(
             "--isolate works with --fmu only: the SSP system's FMUs run in this process (run the system \
              without --isolate)"
+        ),
+        (Some(_), _) if !metrics.is_default() => bail!(
+            "--ssp takes its metrics from the plant FMU, which computes the default definitions: the metric options (--vibration, --wsm-support, ...) need --fmu"
         ),
         (Some(ssp), _) => {
             let fixed: Vec<(String, String)> = fixed
@@ -163,7 +182,7 @@ pub fn backend(
             Ok(Box::new(ssp_evaluator(setup, plant, fitness, threads)?))
         }
         (None, Some(fmu)) => Ok(Box::new(evaluator_with(
-            fmu, duration, threads, fixed, plant, fitness, isolate,
+            fmu, duration, threads, fixed, plant, metrics, fitness, isolate,
         )?)),
         (None, None) => bail!("give the FMU with --fmu FILE or the system with --ssp FILE"),
     }
@@ -234,9 +253,17 @@ pub fn isolated_worker(a: crate::cli::WorkerArgs) -> Result<()> {
     let plant = PlantSetup {
         rigid_abductors: a.plant.rigid_abductors,
         per_leg_multibodies: a.plant.per_leg_multibodies,
-        engine: a.plant.engine,
+        engine: a.plant.engine.unwrap_or_default(),
         urdf: urdf.as_ref(),
     };
-    let ev = evaluator(&a.fmu, a.duration, 1, &fixed, &plant, Fitness::default())?;
+    let ev = evaluator(
+        &a.fmu,
+        a.duration,
+        1,
+        &fixed,
+        &plant,
+        &MetricChoice::default(),
+        Fitness::default(),
+    )?;
     optimizer::isolate::serve(|x| ev.simulate(x))
 }

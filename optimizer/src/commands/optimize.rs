@@ -13,9 +13,9 @@ use optimizer::backend::GaitBackend;
 use optimizer::evaluate::Workers;
 use optimizer::ga::{GaConfig, Survival};
 use optimizer::gait::PARAMETERS;
-use optimizer::session::{self, Checkpoint, RunControl, Settings};
+use optimizer::session::{self, Check, Checkpoint, RunControl, Settings};
 
-use super::{PlantSetup, backend, read_urdf};
+use super::{PlantSetup, backend, evaluator, read_urdf};
 use crate::cli::{OptimizeArgs, SurvivalArg, check_duration, parse_assignments};
 
 /// Exit status of a session stopped by Ctrl-C (128 + SIGINT, as shells report it).
@@ -79,8 +79,8 @@ pub fn run(a: OptimizeArgs) -> Result<ExitCode> {
     if a.mpi {
         return run_mpi(a);
     }
-    let (dir, ck, ev) = prepare(&a)?;
-    execute(&a, &dir, ck, ev.as_ref(), ev.as_ref())
+    let (dir, ck, ev, check) = prepare(&a)?;
+    execute(&a, &dir, ck, ev.as_ref(), ev.as_ref(), check.as_ref())
 }
 
 /// `--mpi` on a build without MPI.
@@ -122,25 +122,30 @@ fn run_mpi(a: OptimizeArgs) -> Result<ExitCode> {
                 .next()
                 .unwrap_or_else(|| "optimizer".into())
         );
-        let (dir, ck, ev) = prepare(&a)?;
-        return execute(&a, &dir, ck, ev.as_ref(), ev.as_ref());
+        let (dir, ck, ev, check) = prepare(&a)?;
+        return execute(&a, &dir, ck, ev.as_ref(), ev.as_ref(), check.as_ref());
     }
     if mpi.rank() != 0 {
         mpi.serve(a.threads)?;
         return Ok(ExitCode::SUCCESS);
     }
-    let prepared = prepare(&a).and_then(|(dir, ck, ev)| {
+    let prepared = prepare(&a).and_then(|(dir, ck, ev, check)| {
         if ck.settings.ssp.is_some() {
             bail!(
                 "--mpi does not take an SSP system yet (--ssp): optimize the FMU with --fmu, or drop --mpi"
             );
         }
+        if !ck.settings.metrics.is_default() {
+            bail!(
+                "--mpi's worker ranks compute the default metric definitions: the metric options (--vibration, --wsm-support, ...) need a run without --mpi"
+            );
+        }
         // Rank 0's own evaluator (the same settings the worker ranks get).
         drop(ev);
         let local = EvalSetup::of(&ck.settings).build(a.threads)?;
-        Ok((dir, ck, local))
+        Ok((dir, ck, local, check))
     });
-    let (dir, ck, ev) = match prepared {
+    let (dir, ck, ev, check) = match prepared {
         Ok(p) => p,
         Err(e) => {
             mpi.stop_workers();
@@ -160,12 +165,22 @@ fn run_mpi(a: OptimizeArgs) -> Result<ExitCode> {
     let setup = EvalSetup::of(&ck.settings);
     let root_threads = a.mpi_root_threads.unwrap_or(ev.threads());
     mpi.lead(&setup, &ev, root_threads, limits, &hint, |workers| {
-        execute(&a, &dir, ck, &ev, workers)
+        execute(&a, &dir, ck, &ev, workers, check.as_ref())
     })?
 }
 
-/// The session's folder and checkpoint (new, or read for `--resume`) and rank 0's evaluator.
-fn prepare(a: &OptimizeArgs) -> Result<(PathBuf, Checkpoint, Box<dyn GaitBackend>)> {
+/// What [`prepare`] makes: the session's folder and checkpoint, rank 0's evaluator, and the evaluator of the
+/// check engine (`None` with `--no-engine-check` or `--ssp`).
+type Prepared = (
+    PathBuf,
+    Checkpoint,
+    Box<dyn GaitBackend>,
+    Option<optimizer::evaluate::GaitEvaluator>,
+);
+
+/// The session's folder and checkpoint (new, or read for `--resume`), rank 0's evaluator and the check
+/// engine's.
+fn prepare(a: &OptimizeArgs) -> Result<Prepared> {
     let (dir, ck) = if let Some(dir) = &a.resume {
         if a.plant.urdf.is_some() || a.fitness.any() {
             bail!(
@@ -238,7 +253,8 @@ fn prepare(a: &OptimizeArgs) -> Result<(PathBuf, Checkpoint, Box<dyn GaitBackend
                 fixed: parse_assignments(&a.set)?,
                 rigid_abductors: a.plant.rigid_abductors,
                 per_leg_multibodies: a.plant.per_leg_multibodies,
-                engine: a.plant.engine,
+                engine: a.plant.engine.unwrap_or_default(),
+                metrics: a.metrics.choice()?,
                 urdf,
                 fitness,
                 ssp: a.ssp.clone(),
@@ -258,9 +274,32 @@ fn prepare(a: &OptimizeArgs) -> Result<(PathBuf, Checkpoint, Box<dyn GaitBackend
             engine: ck.settings.engine,
             urdf: ck.settings.urdf.as_ref(),
         },
+        &ck.settings.metrics,
         ck.settings.fitness,
         a.isolate,
     )?;
+    // The same gaits on the other engine, for summary.md (per-leg multibodies are a Rapier option).
+    let check_engine = ck.settings.engine.other();
+    // An SSP session's plant is the system's FMU: no in-process check.
+    let check_ev = if a.no_engine_check || ck.settings.ssp.is_some() {
+        None
+    } else {
+        Some(evaluator(
+            &ck.settings.fmu,
+            ck.settings.duration,
+            a.threads,
+            &ck.settings.fixed,
+            &PlantSetup {
+                rigid_abductors: ck.settings.rigid_abductors,
+                per_leg_multibodies: ck.settings.per_leg_multibodies
+                    && check_engine == optimizer::session::PlantEngine::Rapier,
+                engine: check_engine,
+                urdf: ck.settings.urdf.as_ref(),
+            },
+            &ck.settings.metrics,
+            ck.settings.fitness,
+        )?)
+    };
     if ck.settings.bounds.is_empty() {
         let mut bounds: Vec<(f64, f64)> = ev
             .parameter_specs()
@@ -292,7 +331,7 @@ fn prepare(a: &OptimizeArgs) -> Result<(PathBuf, Checkpoint, Box<dyn GaitBackend
         }
         ck.settings.bounds = bounds;
     }
-    Ok((dir, ck, ev))
+    Ok((dir, ck, ev, check_ev))
 }
 
 /// Runs the session on `workers` (this process's threads or MPI ranks) and reports.
@@ -302,7 +341,12 @@ fn execute(
     ck: Checkpoint,
     ev: &dyn GaitBackend,
     workers: &dyn Workers,
+    check_ev: Option<&optimizer::evaluate::GaitEvaluator>,
 ) -> Result<ExitCode> {
+    let check = check_ev.map(|evaluator| Check {
+        engine: ck.settings.engine.other(),
+        evaluator,
+    });
     let s = &ck.settings;
     eprintln!(
         "optimizing {} with {} on {}: {} run(s) x {} x {} generations, {} s evaluations -> {}",
@@ -330,7 +374,7 @@ fn execute(
         saved: Some(saved.clone()),
     };
     let t0 = Instant::now();
-    if !session::run(dir, ck, ev, workers, &ctl)? {
+    if !session::run(dir, ck, ev, workers, check.as_ref(), &ctl)? {
         let text = saved.lock().map(|t| t.clone()).unwrap_or_default();
         let why = if stop.load(Ordering::SeqCst) {
             "interrupted"

@@ -61,6 +61,7 @@ pub fn run(a: ReplayArgs) -> Result<()> {
             engine: s.engine,
             urdf: s.urdf.as_ref(),
         },
+        &s.metrics,
         s.fitness,
     )
     .with_context(|| {
@@ -107,6 +108,7 @@ fn from_report_files(dir: &Path) -> Result<Checkpoint> {
                 rows: vec![row],
                 best_params: None,
                 best: None,
+                best_check: None,
             }),
         }
     }
@@ -167,10 +169,13 @@ fn from_report_files(dir: &Path) -> Result<Checkpoint> {
         .lines()
         .find(|l| l.starts_with("FMU "))
         .unwrap_or("");
+    // best.json records the engine since issue 13; older folders say it in summary.md's header.
     let engine = if header.contains("tree physics engine") {
         PlantEngine::Tree
-    } else {
+    } else if header.contains("Rapier physics engine") {
         PlantEngine::Rapier
+    } else {
+        best.engine
     };
     let duration = header
         .split("; ")
@@ -202,14 +207,16 @@ fn from_report_files(dir: &Path) -> Result<Checkpoint> {
             rigid_abductors: header.contains("rigid abductors"),
             per_leg_multibodies: header.contains("per-leg multibodies"),
             engine,
-            // Not in those files: the built-in ERS-7 and the default fitness weights.
+            // Not in those files: the built-in ERS-7, the default fitness weights and metric definitions.
             urdf: None,
             fitness: Default::default(),
+            metrics: Default::default(),
             ssp: None,
         },
         finished: runs,
         current: vec![],
         hand_tuned: None,
+        hand_tuned_check: None,
         progress: None,
     })
 }

@@ -18,9 +18,16 @@ use sim::ssp::Exchange;
 use super::{PlantSetup, evaluator_with, read_urdf, ssp_evaluator};
 use crate::cli::{ExchangeArg, SimulateArgs, check_duration, parse_assignments};
 
-/// The `parameters` of a `--params` best.json.
-fn best_json_parameters(a: &SimulateArgs) -> Result<Vec<(String, f64)>> {
+/// What a `--params` best.json gives (none without it): its `parameters`, and the plant it was optimized on
+/// (engine, rigid abductors, per-leg multibodies) where the command line does not say otherwise.
+type FromBest = (Vec<(String, f64)>, Option<PlantEngine>, bool, bool);
+
+/// The `parameters` and plant of a `--params` best.json (see [`FromBest`]).
+fn best_json_parameters(a: &SimulateArgs) -> Result<FromBest> {
     let mut values: Vec<(String, f64)> = vec![];
+    let mut engine = a.plant.engine;
+    let (mut rigid_abductors, mut per_leg_multibodies) =
+        (a.plant.rigid_abductors, a.plant.per_leg_multibodies);
     if let Some(p) = &a.params {
         let text =
             std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
@@ -41,8 +48,25 @@ fn best_json_parameters(a: &SimulateArgs) -> Result<Vec<(String, f64)>> {
                 .with_context(|| format!("{}: parameter {k} is not a number", p.display()))?;
             values.push((k.clone(), v));
         }
+        // The plant the gait was optimized on, unless the command line says otherwise. A best.json without an
+        // engine is from before it was recorded, when every session ran on Rapier.
+        if engine.is_none() {
+            let recorded = match best.get("engine") {
+                None => PlantEngine::before_the_choice(),
+                Some(e) => serde_json::from_value(e.clone()).with_context(|| {
+                    format!(
+                        "{}: \"engine\" is {e}, expected \"tree\" or \"rapier\"",
+                        p.display()
+                    )
+                })?,
+            };
+            engine = Some(recorded);
+        }
+        let flag = |name: &str| best.get(name).and_then(|v| v.as_bool()).unwrap_or(false);
+        rigid_abductors |= flag("rigid_abductors");
+        per_leg_multibodies |= flag("per_leg_multibodies");
     }
-    Ok(values)
+    Ok((values, engine, rigid_abductors, per_leg_multibodies))
 }
 
 /// Simulates the gait the arguments describe and prints its metrics.
@@ -58,13 +82,13 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         .fmu
         .clone()
         .context("give the FMU with --fmu FILE or the system with --ssp FILE")?;
-    let mut values = best_json_parameters(&a)?;
+    let (mut values, engine, rigid_abductors, per_leg_multibodies) = best_json_parameters(&a)?;
     values.extend(parse_assignments(&a.set)?);
     let urdf = read_urdf(a.plant.urdf.as_deref())?;
     let plant = PlantSetup {
-        rigid_abductors: a.plant.rigid_abductors,
-        per_leg_multibodies: a.plant.per_leg_multibodies,
-        engine: a.plant.engine,
+        rigid_abductors,
+        per_leg_multibodies,
+        engine: engine.unwrap_or_default(),
         urdf: urdf.as_ref(),
     };
     let ev = evaluator_with(
@@ -73,9 +97,24 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         1,
         &values,
         &plant,
+        &a.metrics.choice()?,
         a.fitness.fitness()?,
         a.isolate,
     )?;
+    eprintln!(
+        "plant: {} engine{}{}",
+        plant.engine.name(),
+        if plant.rigid_abductors {
+            ", rigid abductors"
+        } else {
+            ""
+        },
+        if plant.per_leg_multibodies {
+            ", per-leg multibodies"
+        } else {
+            ""
+        }
+    );
     // The chromosome is the FMU's start values; the --set/--params values are applied before it, so put them
     // into the chromosome too.
     let x: Vec<f64> = ev
@@ -140,10 +179,7 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         let title = format!("Gait replay: {}", fmu.display());
         let subtitle = format!(
             "{source}; {} engine; {} s at 1 ms, frames every 10 ms",
-            match a.plant.engine {
-                PlantEngine::Rapier => "Rapier",
-                PlantEngine::Tree => "tree",
-            },
+            plant.engine.name(),
             a.duration
         );
         let header = replay_header(&ev, &x, &metrics, &title, &subtitle);
@@ -222,7 +258,7 @@ fn report(
 /// COMPONENT.NAME=VALUE` or its start values), the other `--set` values go to their components, and the
 /// metrics are the plant component's outputs. The CSV has every output connector the SSD declares.
 fn run_ssp(a: &SimulateArgs, path: &Path) -> Result<()> {
-    let json = best_json_parameters(a)?;
+    let (json, _, _, _) = best_json_parameters(a)?;
     let mut sets: Vec<(String, String)> = vec![];
     for s in &a.set {
         let (k, v) = s
@@ -238,9 +274,14 @@ fn run_ssp(a: &SimulateArgs, path: &Path) -> Result<()> {
     let plant = PlantSetup {
         rigid_abductors: a.plant.rigid_abductors,
         per_leg_multibodies: a.plant.per_leg_multibodies,
-        engine: a.plant.engine,
+        engine: a.plant.engine.unwrap_or_default(),
         urdf: urdf.as_ref(),
     };
+    if !a.metrics.choice()?.is_default() {
+        bail!(
+            "--ssp takes its metrics from the plant FMU, which computes the default definitions: the metric options (--vibration, --wsm-support, ...) need --fmu"
+        );
+    }
     let fitness = a.fitness.fitness()?;
     // Which component holds the gait parameters: open once without the --set values to find out.
     let setup = |fixed: Vec<(String, String)>| SspSetup {
