@@ -44,7 +44,9 @@ pub fn evaluator(
     metrics: &MetricChoice,
     fitness: Fitness,
 ) -> Result<GaitEvaluator> {
-    evaluator_with(fmu, duration, threads, fixed, plant, metrics, fitness, false)
+    evaluator_with(
+        fmu, duration, threads, fixed, plant, metrics, fitness, false,
+    )
 }
 
 /// [`evaluator`], with `isolate`: each evaluation thread's FMU instance in a child process (`--isolate`),
