@@ -31,8 +31,9 @@ fn fails(args: &[&str], code: i32) -> String {
         !stderr.contains("panicked"),
         "optimizer {args:?} panicked:\n{stderr}"
     );
+    // An error line (simulate names its plant first; clap adds usage after it).
     assert!(
-        stderr.starts_with("error: "),
+        stderr.lines().any(|l| l.starts_with("error: ")),
         "optimizer {args:?}:\n{stderr}"
     );
     stderr
