@@ -13,7 +13,6 @@
 
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicU64, Ordering};
 
 use anyhow::{Context, Result, bail};
 use rayon::prelude::*;
@@ -22,6 +21,7 @@ use sim::master::{MasterConfig, ParameterSpec, real_parameters};
 use sim::metrics::{Fall, FallReason, GaitMetrics};
 use sim::ssp::{Exchange, Observer, Probe, ResolvedParameter, RunConfig, Ssp, SystemInstance};
 
+use crate::evaluate::SimulationCounts;
 use crate::ga::{EvalError, Evaluator};
 use crate::gait::{Fitness, PARAMETERS};
 use crate::session::PlantEngine;
@@ -76,10 +76,7 @@ pub struct SspEvaluator {
     fitness: Fitness,
     pool: rayon::ThreadPool,
     workers: Mutex<Vec<SystemInstance>>,
-    simulations: AtomicU64,
-    falls: AtomicU64,
-    /// Simulated time run so far (us).
-    simulated_us: AtomicU64,
+    counts: SimulationCounts,
 }
 
 fn has_output(ssp: &Ssp, c: usize, name: &str, ty: VariableType) -> bool {
@@ -220,9 +217,7 @@ impl SspEvaluator {
             fitness,
             pool,
             workers: Mutex::new(vec![]),
-            simulations: AtomicU64::new(0),
-            falls: AtomicU64::new(0),
-            simulated_us: AtomicU64::new(0),
+            counts: SimulationCounts::default(),
             ssp,
         };
         // Fail now, not in a worker thread, if the system cannot be instantiated.
@@ -258,17 +253,17 @@ impl SspEvaluator {
 
     /// Simulations run so far.
     pub fn simulations(&self) -> u64 {
-        self.simulations.load(Ordering::Relaxed)
+        self.counts.simulations()
     }
 
     /// Simulations so far whose robot fell.
     pub fn falls(&self) -> u64 {
-        self.falls.load(Ordering::Relaxed)
+        self.counts.falls()
     }
 
     /// Simulated time run so far (s), summed over the simulations (a fall ends one early).
     pub fn simulated_seconds(&self) -> f64 {
-        self.simulated_us.load(Ordering::Relaxed) as f64 * 1e-6
+        self.counts.simulated_seconds()
     }
 
     /// The fitness settings.
@@ -343,12 +338,12 @@ impl SspEvaluator {
         let mut worker = match taken {
             Some(w) => w,
             None => {
-                let n = self.simulations.load(Ordering::Relaxed);
+                let n = self.counts.simulations();
                 let prefix = format!("worker-{}-{n}-", rayon::current_thread_index().unwrap_or(0));
                 self.ssp.instantiate(&prefix)?
             }
         };
-        self.simulations.fetch_add(1, Ordering::Relaxed);
+        self.counts.started();
         let result = match observer {
             None => worker
                 .run(&self.config, &params, &self.probes, Some(self.fallen), None)
@@ -359,12 +354,7 @@ impl SspEvaluator {
         self.workers.lock().expect("not poisoned").push(worker);
         let (outcome, duty) = result?;
         let m = self.metrics(&outcome.values, outcome.end_time, duty);
-        if m.fall.is_some() {
-            self.falls.fetch_add(1, Ordering::Relaxed);
-        }
-        let run = crate::evaluate::simulated_time(&m, self.master.duration);
-        self.simulated_us
-            .fetch_add((run * 1e6).round() as u64, Ordering::Relaxed);
+        self.counts.finished(&m, self.master.duration);
         Ok(m)
     }
 

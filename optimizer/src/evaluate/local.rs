@@ -37,11 +37,7 @@ pub struct GaitEvaluator {
     fixed: Vec<(u32, f64)>,
     pool: rayon::ThreadPool,
     workers: Mutex<Vec<CoSimulation>>,
-    simulations: AtomicU64,
-    /// Simulations whose robot fell.
-    falls: AtomicU64,
-    /// Simulated plant time run so far (us): a fall ends a simulation early.
-    simulated_us: AtomicU64,
+    counts: SimulationCounts,
     /// With `--isolate`: the FMU runs in child processes instead (see [`crate::isolate`]).
     isolated: Option<IsolatedPool>,
 }
@@ -130,9 +126,7 @@ impl GaitEvaluator {
             fixed: vec![],
             pool,
             workers: Mutex::new(vec![]),
-            simulations: AtomicU64::new(0),
-            falls: AtomicU64::new(0),
-            simulated_us: AtomicU64::new(0),
+            counts: SimulationCounts::default(),
             isolated: None,
         };
         Ok(ev)
@@ -161,17 +155,17 @@ impl GaitEvaluator {
 
     /// Simulations run so far.
     pub fn simulations(&self) -> u64 {
-        self.simulations.load(Ordering::Relaxed)
+        self.counts.simulations()
     }
 
     /// Simulations so far whose robot fell.
     pub fn falls(&self) -> u64 {
-        self.falls.load(Ordering::Relaxed)
+        self.counts.falls()
     }
 
     /// Simulated plant time run so far (s), summed over the simulations (a fall ends one early).
     pub fn simulated_seconds(&self) -> f64 {
-        self.simulated_us.load(Ordering::Relaxed) as f64 * 1e-6
+        self.counts.simulated_seconds()
     }
 
     /// The plant settings.
@@ -191,7 +185,7 @@ impl GaitEvaluator {
 
     fn new_worker(&self) -> Result<CoSimulation> {
         let plant = Plant::new(self.plant.clone()).context("building the ERS-7 plant")?;
-        let n = self.simulations.load(Ordering::Relaxed);
+        let n = self.counts.simulations();
         let name = format!(
             "cpg-worker-{}-{n}",
             rayon::current_thread_index().unwrap_or(0)
@@ -208,21 +202,12 @@ impl GaitEvaluator {
     /// Simulates one chromosome (in [`PARAMETERS`] order) on a pooled worker.
     pub fn simulate(&self, x: &[f64]) -> Result<GaitMetrics> {
         if let Some(pool) = &self.isolated {
-            self.simulations.fetch_add(1, Ordering::Relaxed);
+            self.counts.started();
             let m = pool.simulate(x)?;
-            self.count(&m);
+            self.counts.finished(&m, self.master.duration);
             return Ok(m);
         }
         self.with_worker(|w| w.evaluate(&self.params_of(x)))
-    }
-
-    fn count(&self, m: &GaitMetrics) {
-        if m.fall.is_some() {
-            self.falls.fetch_add(1, Ordering::Relaxed);
-        }
-        let run = simulated_time(m, self.master.duration);
-        self.simulated_us
-            .fetch_add((run * 1e6).round() as u64, Ordering::Relaxed);
     }
 
     /// Simulates one chromosome, calling `observer` every step (for a trajectory file or a replay page).
@@ -272,11 +257,11 @@ impl GaitEvaluator {
             None => self.new_worker()?,
         };
         if count {
-            self.simulations.fetch_add(1, Ordering::Relaxed);
+            self.counts.started();
         }
         let result = f(&mut worker);
         if let (true, Ok(m)) = (count, &result) {
-            self.count(m);
+            self.counts.finished(m, self.master.duration);
         }
         // A worker whose FMU failed is still reusable: the next evaluation resets it.
         self.workers.lock().expect("not poisoned").push(worker);
@@ -335,6 +320,49 @@ impl Evaluated {
             fell: false,
             simulated_s: 0.0,
         }
+    }
+}
+
+/// What an evaluator has simulated so far: simulations, falls and the plant time actually run (shared by
+/// the in-process and the SSP evaluator; re-simulations for reports are not counted).
+#[derive(Debug, Default)]
+pub struct SimulationCounts {
+    simulations: AtomicU64,
+    /// Simulations whose robot fell.
+    falls: AtomicU64,
+    /// Simulated time run so far (us): a fall ends a simulation early.
+    simulated_us: AtomicU64,
+}
+
+impl SimulationCounts {
+    /// Counts a simulation that starts.
+    pub fn started(&self) {
+        self.simulations.fetch_add(1, Ordering::Relaxed);
+    }
+
+    /// Counts what a finished simulation of `duration` seconds ran: its fall, and its time until then.
+    pub fn finished(&self, m: &GaitMetrics, duration: f64) {
+        if m.fall.is_some() {
+            self.falls.fetch_add(1, Ordering::Relaxed);
+        }
+        let run = simulated_time(m, duration);
+        self.simulated_us
+            .fetch_add((run * 1e6).round() as u64, Ordering::Relaxed);
+    }
+
+    /// Simulations started so far.
+    pub fn simulations(&self) -> u64 {
+        self.simulations.load(Ordering::Relaxed)
+    }
+
+    /// Simulations so far whose robot fell.
+    pub fn falls(&self) -> u64 {
+        self.falls.load(Ordering::Relaxed)
+    }
+
+    /// Simulated time run so far (s), summed over the simulations.
+    pub fn simulated_seconds(&self) -> f64 {
+        self.simulated_us.load(Ordering::Relaxed) as f64 * 1e-6
     }
 }
 

@@ -19,7 +19,7 @@ use serde::{Deserialize, Serialize};
 use sim::master::{MasterConfig, resolve_parameters};
 use sim::plant::PlantConfig;
 
-pub use local::{Evaluated, GaitEvaluator, fitness_inputs, simulated_time};
+pub use local::{Evaluated, GaitEvaluator, SimulationCounts, fitness_inputs, simulated_time};
 
 use crate::ga::Evaluator;
 use crate::gait::Fitness;
