@@ -96,6 +96,19 @@ impl Ers7Model {
         Plant::from_urdf_str(cfg, urdf).map_err(|e| format!("the plant cannot be built: {e}"))
     }
 
+    /// The plant of the current parameters (rebuilt only when they changed) at t = 0, no samples yet, the
+    /// targets from the current inputs.
+    fn restart(&mut self) -> Result<(), String> {
+        let cfg = self.plant_config();
+        if *self.plant.config() != cfg {
+            self.plant = Self::build(&self.urdf, cfg)?;
+        }
+        self.plant.reset();
+        self.recorder.reset();
+        self.update_targets();
+        Ok(())
+    }
+
     /// The servo targets of the current inputs (rad, abductors 0).
     fn update_targets(&mut self) {
         let rad = std::f64::consts::PI / 180.0;
@@ -153,13 +166,7 @@ impl Model for Ers7Model {
     fn reset(&mut self) -> Result<(), String> {
         self.params = start_params();
         self.inputs = start_inputs();
-        let cfg = self.plant_config();
-        if *self.plant.config() != cfg {
-            self.plant = Self::build(&self.urdf, cfg)?;
-        }
-        self.plant.reset();
-        self.recorder.reset();
-        self.update_targets();
+        self.restart()?;
         self.read_out();
         Ok(())
     }
@@ -225,13 +232,7 @@ impl Model for Ers7Model {
     }
 
     fn initialize(&mut self) -> Result<(), String> {
-        let cfg = self.plant_config();
-        if *self.plant.config() != cfg {
-            self.plant = Self::build(&self.urdf, cfg)?;
-        }
-        self.plant.reset();
-        self.recorder.reset();
-        self.update_targets();
+        self.restart()?;
         // The first metrics sample, at t = 0 (the master's step k = 0).
         self.recorder.record(&self.plant.sense());
         self.read_out();
