@@ -9,17 +9,22 @@ use anyhow::Result;
 use sim::master::ParameterSpec;
 use sim::metrics::GaitMetrics;
 
-use crate::evaluate::{GaitEvaluator, Workers};
+use crate::evaluate::{Evaluated, GaitEvaluator, Workers, evaluate_counted};
 use crate::gait::Fitness;
 use crate::ssp_eval::SspEvaluator;
 
 /// A gait evaluator a session can run (see the module docs).
 /// The GA's side of it ([`Evaluator`](crate::ga::Evaluator) and the counters) is [`Workers`], which MPI implements too.
-pub trait GaitBackend: Workers {
+pub trait GaitBackend: Workers + Send + Sync {
     /// The 7 parameters' declared ranges and start values, in chromosome order.
     fn parameter_specs(&self) -> &[ParameterSpec];
     /// Simulates one chromosome.
     fn simulate(&self, x: &[f64]) -> Result<GaitMetrics>;
+    /// The fitness of one chromosome on the calling thread, whether the robot fell and the plant time
+    /// simulated (what an MPI worker rank reports); a failed or panicking simulation fails only it.
+    fn evaluate_counted(&self, x: &[f64]) -> Evaluated {
+        evaluate_counted(x, self.duration(), self.fitness(), |x| self.simulate(x))
+    }
     /// The fitness settings.
     fn fitness(&self) -> &Fitness;
     /// Simulated seconds per evaluation.

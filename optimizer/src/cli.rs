@@ -53,17 +53,9 @@ does not return within 10x the longest evaluation (at least 2 s), fails that chr
 /// The hidden worker subcommand's arguments: what makes its evaluator the same as the parent's.
 #[derive(Args, Debug)]
 pub struct WorkerArgs {
-    /// The FMU.
+    /// The evaluation settings (JSON, written by the parent).
     #[arg(long, value_name = "FILE")]
-    pub fmu: PathBuf,
-    /// Simulated seconds per evaluation.
-    #[arg(long)]
-    pub duration: f64,
-    /// Parameters set before every evaluation.
-    #[arg(long = "set", value_name = "NAME=VALUE")]
-    pub set: Vec<String>,
-    #[command(flatten)]
-    pub plant: PlantFlags,
+    pub setup: PathBuf,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]

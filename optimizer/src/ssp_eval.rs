@@ -470,20 +470,11 @@ impl SspEvaluator {
 
 impl Evaluator for SspEvaluator {
     fn evaluate(&self, batch: &[Vec<f64>]) -> Vec<Result<f64, EvalError>> {
+        use crate::backend::GaitBackend;
         self.pool.install(|| {
             batch
                 .par_iter()
-                .map(|x| {
-                    let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.simulate(x)));
-                    match run {
-                        Ok(r) => r
-                            .map(|m| self.fitness_of(&m))
-                            .map_err(|e| EvalError::new(format!("{e:#}"))),
-                        Err(_) => Err(EvalError::new(format!(
-                            "internal error: the SSP simulation of {x:?} panicked; please report this bug"
-                        ))),
-                    }
-                })
+                .map(|x| self.evaluate_counted(x).fitness)
                 .collect()
         })
     }

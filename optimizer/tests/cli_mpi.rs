@@ -14,7 +14,7 @@ use std::sync::{Mutex, MutexGuard, OnceLock};
 use std::time::{Duration, Instant};
 
 mod common;
-use common::cpg_fmu;
+use common::{cpg_fmu, crawl_ssp};
 
 /// The session of the issue: population 10, 3 generations, 2 s evaluations, tree engine, both methods,
 /// 2 runs.
@@ -40,10 +40,14 @@ fn one_at_a_time() -> MutexGuard<'static, ()> {
     LOCK.lock().unwrap_or_else(|p| p.into_inner())
 }
 
-fn scratch(name: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
+fn scratch_path(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_TARGET_TMPDIR"))
         .join("cli_mpi")
-        .join(name);
+        .join(name)
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = scratch_path(name);
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(d.parent().unwrap()).unwrap();
     d
@@ -265,6 +269,87 @@ fn parallel_runs_without_mpi_give_the_plain_result_files() {
         "--parallel-runs 3",
     );
     assert_same_as_plain(&dir, "--parallel-runs 3");
+}
+
+/// `--mpi` with an SSP system, non-default metric definitions and `--isolate`: every rank evaluates with the
+/// session's settings, so each gives its plain run's result files (a smaller session: one method, one run).
+#[test]
+fn ssp_metric_options_and_isolate_on_mpi_give_their_plain_result_files() {
+    let _one = one_at_a_time();
+    let (fmu, ssp) = (cpg_fmu(), crawl_ssp());
+    let small = [
+        "--population",
+        "8",
+        "--generations",
+        "2",
+        "--duration",
+        "1",
+        "--engine",
+        "tree",
+        "--method",
+        "repair",
+        "--no-engine-check",
+        "--threads",
+        "1",
+    ];
+    // Metric options that reach the plant (the accelerometer) and the metrics (statistic, WSM support).
+    let metrics = [
+        "--vibration",
+        "variance",
+        "--wsm-support",
+        "contact",
+        "--accel-filter-steps",
+        "10",
+        "--imu-point",
+        "0.05,0,0.02",
+    ];
+    let with_fmu = |extra: &[&'static str]| -> Vec<String> {
+        let mut v = vec!["--fmu".to_string(), fmu.to_str().unwrap().to_string()];
+        v.extend(metrics.iter().chain(extra).map(|s| s.to_string()));
+        v
+    };
+    let cases: [(&str, Vec<String>); 3] = [
+        ("ssp", vec!["--ssp".into(), ssp.to_str().unwrap().into()]),
+        ("metrics", with_fmu(&[])),
+        ("isolate", with_fmu(&["--isolate"])),
+    ];
+    for (name, case) in cases {
+        let args = |dir: &Path, mpi: bool| -> Vec<String> {
+            let mut v = case.clone();
+            v.extend(small.iter().map(|s| s.to_string()));
+            v.extend(["--out".into(), dir.to_str().unwrap().into()]);
+            if mpi {
+                v.push("--mpi".into());
+            }
+            v
+        };
+        let (p, m) = (
+            scratch(&format!("{name}-plain")),
+            scratch(&format!("{name}-mpi")),
+        );
+        ok(plain(&args(&p, false)), &format!("{name}: plain run"));
+        let out = ok(mpirun(2, &args(&m, true)), &format!("{name}: mpirun -n 2"));
+        let err = text(&out.stderr);
+        assert!(
+            err.contains("on 2 MPI rank(s), 2 worker thread(s)") && err.contains("MPI: "),
+            "{name}: the worker rank did not evaluate:\n{err}"
+        );
+        assert_eq!(
+            csv_without_wall_time(&p),
+            csv_without_wall_time(&m),
+            "{name}: generations.csv differs from the plain run"
+        );
+        assert_eq!(best_json(&p), best_json(&m), "{name}: best.json differs");
+        if name == "ssp" {
+            assert!(m.join("best.ssp").is_file(), "{name}: no best.ssp");
+        }
+    }
+    // The isolated workers compute the same metric definitions as the in-process plant.
+    assert_eq!(
+        csv_without_wall_time(&scratch_path("metrics-plain")),
+        csv_without_wall_time(&scratch_path("isolate-plain")),
+        "--isolate with metric options differs from the in-process run"
+    );
 }
 
 /// The pid of the optimizer process of MPI rank `rank` started by the mpirun `mpirun`.

@@ -8,17 +8,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 mod common;
-use common::cpg_fmu;
-
-fn crawl_ssp() -> PathBuf {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/fmu/crawl.ssp");
-    assert!(
-        p.is_file(),
-        "{} is missing: run cargo xtask fmu",
-        p.display()
-    );
-    p
-}
+use common::{cpg_fmu, crawl_ssp};
 
 fn scratch(name: &str) -> PathBuf {
     let d = Path::new(env!("CARGO_TARGET_TMPDIR"))

@@ -7,10 +7,11 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
-use optimizer::evaluate::GaitEvaluator;
+use optimizer::evaluate::{EvalSetup, GaitEvaluator};
 use optimizer::ga::Evaluator;
 use optimizer::gait::Fitness;
 use optimizer::isolate::WorkerCommand;
+use optimizer::session::PlantEngine;
 use sim::master::MasterConfig;
 use sim::plant::{Engine, PlantConfig};
 
@@ -44,22 +45,22 @@ fn master() -> MasterConfig {
 }
 
 fn worker(fmu: &Path) -> WorkerCommand {
-    WorkerCommand {
-        program: PathBuf::from(env!("CARGO_BIN_EXE_optimizer")),
-        args: [
-            "__isolated-worker",
-            "--fmu",
-            &fmu.display().to_string(),
-            "--duration",
-            &format!("{DURATION:?}"),
-            "--engine",
-            "tree",
-        ]
-        .iter()
-        .map(|s| s.to_string())
-        .collect(),
-        keep: vec![],
+    // What `--isolate` starts: the optimizer's hidden worker subcommand with these settings.
+    EvalSetup {
+        fmu: fmu.to_path_buf(),
+        ssp: None,
+        duration: DURATION,
+        fixed: vec![],
+        rigid_abductors: false,
+        per_leg_multibodies: false,
+        engine: PlantEngine::Tree,
+        urdf: None,
+        metrics: Default::default(),
+        fitness: Fitness::default(),
+        isolate: true,
     }
+    .worker_command(PathBuf::from(env!("CARGO_BIN_EXE_optimizer")))
+    .unwrap()
 }
 
 /// A chromosome (muFL, OFL, muHL, OHL, omega_sw, KFL, KHL) with the given muFL.

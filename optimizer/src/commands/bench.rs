@@ -2,12 +2,14 @@
 
 use std::time::Instant;
 
-use anyhow::Result;
+use anyhow::{Result, bail};
+
+use optimizer::evaluate::EvalSetup;
 
 use optimizer::ga::GaConfig;
 use optimizer::session::{self, Checkpoint, RunControl, Settings, method_name};
 
-use super::{PlantSetup, backend, read_urdf};
+use super::read_urdf;
 use crate::cli::{BenchArgs, check_duration};
 
 /// Times one run per method and prints the wall times.
@@ -15,23 +17,24 @@ pub fn run(a: BenchArgs) -> Result<()> {
     check_duration(a.duration)?;
     let urdf = read_urdf(a.plant.urdf.as_deref())?;
     let fitness = a.fitness.fitness()?;
-    let plant = PlantSetup {
+    let Some(fmu) = a.ssp.clone().or(a.fmu.clone()) else {
+        bail!("give the FMU with --fmu FILE or the system with --ssp FILE");
+    };
+    let engine = a.plant.engine.unwrap_or_default();
+    let ev = EvalSetup {
+        fmu,
+        ssp: a.ssp.clone(),
+        duration: a.duration,
+        fixed: vec![],
         rigid_abductors: a.plant.rigid_abductors,
         per_leg_multibodies: a.plant.per_leg_multibodies,
-        engine: a.plant.engine.unwrap_or_default(),
-        urdf: urdf.as_ref(),
-    };
-    let ev = backend(
-        a.fmu.as_deref(),
-        a.ssp.as_deref(),
-        a.duration,
-        a.threads,
-        &[],
-        &plant,
-        &Default::default(),
+        engine,
+        urdf: urdf.clone(),
+        metrics: Default::default(),
         fitness,
-        a.isolate,
-    )?;
+        isolate: a.isolate,
+    }
+    .build(a.threads)?;
     println!(
         "GA bench: population {} x {} generations, {} s evaluations, {} thread(s)",
         a.population,
@@ -56,7 +59,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
             seed_gait: false,
             rigid_abductors: a.plant.rigid_abductors,
             per_leg_multibodies: a.plant.per_leg_multibodies,
-            engine: plant.engine,
+            engine,
             urdf: urdf.clone(),
             metrics: Default::default(),
             fitness,

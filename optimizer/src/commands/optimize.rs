@@ -10,12 +10,12 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 
 use optimizer::backend::GaitBackend;
-use optimizer::evaluate::Workers;
+use optimizer::evaluate::{EvalSetup, Workers};
 use optimizer::ga::{GaConfig, Survival};
 use optimizer::gait::PARAMETERS;
 use optimizer::session::{self, Check, Checkpoint, RunControl, Settings};
 
-use super::{PlantSetup, backend, evaluator, read_urdf};
+use super::read_urdf;
 use crate::cli::{OptimizeArgs, SurvivalArg, check_duration, parse_assignments};
 
 /// Exit status of a session stopped by Ctrl-C (128 + SIGINT, as shells report it).
@@ -97,16 +97,10 @@ fn run_mpi(_: OptimizeArgs) -> Result<ExitCode> {
 /// `--mpi`: rank 0 leads the session, the other ranks evaluate.
 #[cfg(feature = "mpi")]
 fn run_mpi(a: OptimizeArgs) -> Result<ExitCode> {
-    use optimizer::evaluate::EvalSetup;
     use optimizer::evaluate::mpi::{FaultLimits, Mpi};
 
     if !(a.mpi_silence_limit.is_finite() && a.mpi_silence_limit > 0.0) {
         bail!("--mpi-silence-limit must be a positive number of seconds");
-    }
-    if a.isolate {
-        bail!(
-            "--isolate does not combine with --mpi yet (MPI worker ranks run their FMU instances in-process): drop one of them"
-        );
     }
     let mpi = Mpi::init()?;
     if mpi.size() == 1 {
@@ -129,22 +123,7 @@ fn run_mpi(a: OptimizeArgs) -> Result<ExitCode> {
         mpi.serve(a.threads)?;
         return Ok(ExitCode::SUCCESS);
     }
-    let prepared = prepare(&a).and_then(|(dir, ck, ev, check)| {
-        if ck.settings.ssp.is_some() {
-            bail!(
-                "--mpi does not take an SSP system yet (--ssp): optimize the FMU with --fmu, or drop --mpi"
-            );
-        }
-        if !ck.settings.metrics.is_default() {
-            bail!(
-                "--mpi's worker ranks compute the default metric definitions: the metric options (--vibration, --wsm-support, ...) need a run without --mpi"
-            );
-        }
-        // Rank 0's own evaluator (the same settings the worker ranks get).
-        drop(ev);
-        let local = EvalSetup::of(&ck.settings).build(a.threads)?;
-        Ok((dir, ck, local, check))
-    });
+    let prepared = prepare(&a);
     let (dir, ck, ev, check) = match prepared {
         Ok(p) => p,
         Err(e) => {
@@ -162,11 +141,17 @@ fn run_mpi(a: OptimizeArgs) -> Result<ExitCode> {
         dir.display(),
         dir.display()
     );
-    let setup = EvalSetup::of(&ck.settings);
+    // Every rank evaluates with the session's settings, as rank 0 does.
+    let setup = EvalSetup::of(&ck.settings, a.isolate);
     let root_threads = a.mpi_root_threads.unwrap_or(ev.threads());
-    mpi.lead(&setup, &ev, root_threads, limits, &hint, |workers| {
-        execute(&a, &dir, ck, &ev, workers, check.as_ref())
-    })?
+    mpi.lead(
+        &setup,
+        ev.as_ref(),
+        root_threads,
+        limits,
+        &hint,
+        |workers| execute(&a, &dir, ck, ev.as_ref(), workers, check.as_ref()),
+    )?
 }
 
 /// What [`prepare`] makes: the session's folder and checkpoint, rank 0's evaluator, and the evaluator of the
@@ -262,43 +247,14 @@ fn prepare(a: &OptimizeArgs) -> Result<Prepared> {
         )
     };
     let mut ck = ck;
-    let ev = backend(
-        Some(&ck.settings.fmu),
-        ck.settings.ssp.as_deref(),
-        ck.settings.duration,
-        a.threads,
-        &ck.settings.fixed,
-        &PlantSetup {
-            rigid_abductors: ck.settings.rigid_abductors,
-            per_leg_multibodies: ck.settings.per_leg_multibodies,
-            engine: ck.settings.engine,
-            urdf: ck.settings.urdf.as_ref(),
-        },
-        &ck.settings.metrics,
-        ck.settings.fitness,
-        a.isolate,
-    )?;
-    // The same gaits on the other engine, for summary.md (per-leg multibodies are a Rapier option).
-    let check_engine = ck.settings.engine.other();
-    // An SSP session's plant is the system's FMU: no in-process check.
+    let setup = EvalSetup::of(&ck.settings, a.isolate);
+    let ev = setup.build(a.threads)?;
+    // The same gaits on the other engine, for summary.md. An SSP session's plant is the system's FMU: no
+    // in-process check.
     let check_ev = if a.no_engine_check || ck.settings.ssp.is_some() {
         None
     } else {
-        Some(evaluator(
-            &ck.settings.fmu,
-            ck.settings.duration,
-            a.threads,
-            &ck.settings.fixed,
-            &PlantSetup {
-                rigid_abductors: ck.settings.rigid_abductors,
-                per_leg_multibodies: ck.settings.per_leg_multibodies
-                    && check_engine == optimizer::session::PlantEngine::Rapier,
-                engine: check_engine,
-                urdf: ck.settings.urdf.as_ref(),
-            },
-            &ck.settings.metrics,
-            ck.settings.fitness,
-        )?)
+        Some(setup.on_other_engine().build_fmu(a.threads)?)
     };
     if ck.settings.bounds.is_empty() {
         let mut bounds: Vec<(f64, f64)> = ev

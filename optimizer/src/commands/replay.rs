@@ -11,11 +11,11 @@ use std::path::Path;
 
 use anyhow::{Context, Result, bail};
 
+use optimizer::evaluate::EvalSetup;
 use optimizer::ga::{ConstraintHandling, GaConfig};
 use optimizer::report::{GaitSummary, GenerationRow, RunSummary};
 use optimizer::session::{self, BestGait, Checkpoint, PlantEngine, Settings};
 
-use super::{PlantSetup, evaluator};
 use crate::cli::ReplayArgs;
 
 /// Writes the replay pages, fitness.svg and index.html of a results folder.
@@ -50,21 +50,7 @@ pub fn run(a: ReplayArgs) -> Result<()> {
         ck.settings.ssp = None;
     }
     let s = &ck.settings;
-    let ev = evaluator(
-        &s.fmu,
-        s.duration,
-        1,
-        &s.fixed,
-        &PlantSetup {
-            rigid_abductors: s.rigid_abductors,
-            per_leg_multibodies: s.per_leg_multibodies,
-            engine: s.engine,
-            urdf: s.urdf.as_ref(),
-        },
-        &s.metrics,
-        s.fitness,
-    )
-    .with_context(|| {
+    let ev = EvalSetup::of(s, false).build_fmu(1).with_context(|| {
         format!(
             "the session's FMU {} (relative paths are from where the session ran; give --fmu FILE)",
             s.fmu.display()

@@ -7,15 +7,14 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 
-use optimizer::evaluate::{GaitEvaluator, simulated_time};
+use optimizer::evaluate::{EvalSetup, GaitEvaluator, simulated_time};
 use optimizer::report::fall_text;
 use optimizer::report::replay::ReplayRecorder;
 use optimizer::session::{PlantEngine, replay_header};
-use optimizer::ssp_eval::SspSetup;
 use sim::metrics::{FallDetector, GaitMetrics};
 use sim::ssp::Exchange;
 
-use super::{PlantSetup, evaluator_with, read_urdf, ssp_evaluator};
+use super::read_urdf;
 use crate::cli::{ExchangeArg, SimulateArgs, check_duration, parse_assignments};
 
 /// What a `--params` best.json gives (none without it): its `parameters`, and the plant it was optimized on
@@ -85,22 +84,20 @@ pub fn run(a: SimulateArgs) -> Result<()> {
     let (mut values, engine, rigid_abductors, per_leg_multibodies) = best_json_parameters(&a)?;
     values.extend(parse_assignments(&a.set)?);
     let urdf = read_urdf(a.plant.urdf.as_deref())?;
-    let plant = PlantSetup {
+    let plant = EvalSetup {
+        fmu: fmu.clone(),
+        ssp: None,
+        duration: a.duration,
+        fixed: values.clone(),
         rigid_abductors,
         per_leg_multibodies,
         engine: engine.unwrap_or_default(),
-        urdf: urdf.as_ref(),
+        urdf,
+        metrics: a.metrics.choice()?,
+        fitness: a.fitness.fitness()?,
+        isolate: a.isolate,
     };
-    let ev = evaluator_with(
-        &fmu,
-        a.duration,
-        1,
-        &values,
-        &plant,
-        &a.metrics.choice()?,
-        a.fitness.fitness()?,
-        a.isolate,
-    )?;
+    let ev = plant.build_fmu(1)?;
     eprintln!(
         "plant: {} engine{}{}",
         plant.engine.name(),
@@ -271,28 +268,21 @@ fn run_ssp(a: &SimulateArgs, path: &Path) -> Result<()> {
         ExchangeArg::GaussSeidel => Exchange::GaussSeidel,
     };
     let urdf = read_urdf(a.plant.urdf.as_deref())?;
-    let plant = PlantSetup {
+    let plant = EvalSetup {
+        fmu: path.to_path_buf(),
+        ssp: Some(path.to_path_buf()),
+        duration: a.duration,
+        fixed: vec![],
         rigid_abductors: a.plant.rigid_abductors,
         per_leg_multibodies: a.plant.per_leg_multibodies,
         engine: a.plant.engine.unwrap_or_default(),
-        urdf: urdf.as_ref(),
+        urdf,
+        metrics: a.metrics.choice()?,
+        fitness: a.fitness.fitness()?,
+        isolate: false,
     };
-    if !a.metrics.choice()?.is_default() {
-        bail!(
-            "--ssp takes its metrics from the plant FMU, which computes the default definitions: the metric options (--vibration, --wsm-support, ...) need --fmu"
-        );
-    }
-    let fitness = a.fitness.fitness()?;
     // Which component holds the gait parameters: open once without the --set values to find out.
-    let setup = |fixed: Vec<(String, String)>| SspSetup {
-        ssp: path.to_path_buf(),
-        duration: a.duration,
-        fixed,
-        engine: plant.engine,
-        step: a.step,
-        exchange,
-    };
-    let probe = ssp_evaluator(setup(vec![]), &plant, fitness, 1)?;
+    let probe = plant.build_ssp(a.step, exchange, vec![], 1)?;
     let gait = probe.gait_component().to_string();
     let specs = probe.parameter_specs().to_vec();
     drop(probe);
@@ -322,7 +312,7 @@ fn run_ssp(a: &SimulateArgs, path: &Path) -> Result<()> {
         .map(|(k, v)| (k.clone(), format!("{v}")))
         .collect();
     fixed.extend(sets.into_iter().filter(|(k, _)| !gait_names.contains(k)));
-    let ev = ssp_evaluator(setup(fixed), &plant, fitness, 1)?;
+    let ev = plant.build_ssp(a.step, exchange, fixed, 1)?;
     eprintln!(
         "system {}: gait parameters of '{}', metrics from '{}', {} s steps, {:?} exchange",
         path.display(),

@@ -277,28 +277,39 @@ impl GaitEvaluator {
     /// [`GaitEvaluator::evaluate_one`], with whether the robot fell and the plant time simulated (what an
     /// MPI worker rank reports to rank 0's counters).
     pub fn evaluate_counted(&self, x: &[f64]) -> Evaluated {
-        // A panic in one simulation (a bug in the plant, say) fails that chromosome, not the run.
-        let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.simulate(x)));
-        match run {
-            Ok(Ok(m)) => Evaluated {
-                fitness: Ok(self.fitness_of(&m)),
-                fell: m.fall.is_some(),
-                simulated_s: simulated_time(&m, self.master.duration),
-            },
-            Ok(Err(e)) => Evaluated::failed(EvalError::new(format!("{e:#}"))),
-            Err(p) => Evaluated::failed(EvalError::new(format!(
-                "internal error: the simulation of {x:?} panicked ({}); please report this bug",
-                p.downcast_ref::<&str>()
-                    .map(|s| s.to_string())
-                    .or_else(|| p.downcast_ref::<String>().cloned())
-                    .unwrap_or_default()
-            ))),
-        }
+        evaluate_counted(x, self.master.duration, &self.fitness, |x| self.simulate(x))
     }
 
     /// The fitness of measured metrics.
     pub fn fitness_of(&self, m: &GaitMetrics) -> f64 {
         self.fitness.of(&fitness_inputs(m, self.master.duration))
+    }
+}
+
+/// The fitness of chromosome `x` simulated by `simulate` for `duration` seconds, whether the robot fell and
+/// the plant time simulated. A failed or panicking simulation (a bug in the plant, say) fails only this
+/// chromosome, not the run.
+pub fn evaluate_counted(
+    x: &[f64],
+    duration: f64,
+    fitness: &Fitness,
+    simulate: impl FnOnce(&[f64]) -> Result<GaitMetrics>,
+) -> Evaluated {
+    let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| simulate(x)));
+    match run {
+        Ok(Ok(m)) => Evaluated {
+            fitness: Ok(fitness.of(&fitness_inputs(&m, duration))),
+            fell: m.fall.is_some(),
+            simulated_s: simulated_time(&m, duration),
+        },
+        Ok(Err(e)) => Evaluated::failed(EvalError::new(format!("{e:#}"))),
+        Err(p) => Evaluated::failed(EvalError::new(format!(
+            "internal error: the simulation of {x:?} panicked ({}); please report this bug",
+            p.downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| p.downcast_ref::<String>().cloned())
+                .unwrap_or_default()
+        ))),
     }
 }
 

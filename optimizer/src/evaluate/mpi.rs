@@ -28,7 +28,8 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result, bail};
 use mpi::Threading;
 
-use super::{EvalSetup, GaitEvaluator, Workers};
+use super::{EvalSetup, Workers};
+use crate::backend::GaitBackend;
 use crate::ga::{EvalError, Evaluator};
 use link::Link;
 use wire::Msg;
@@ -134,8 +135,8 @@ impl Mpi {
         let ev = serde_json::from_slice::<EvalSetup>(&setup)
             .context("reading rank 0's evaluation setup")
             .and_then(|s| s.build(threads));
-        let ev = match ev {
-            Ok(ev) => Arc::new(ev),
+        let ev: Arc<dyn GaitBackend> = match ev {
+            Ok(ev) => Arc::from(ev),
             Err(e) => {
                 self.link.send(0, &Msg::Failed(format!("{e:#}")));
                 while !matches!(self.link.try_recv(), Some((0, Ok(Msg::Stop)))) {
@@ -233,7 +234,7 @@ impl Mpi {
     pub fn lead<T: Send>(
         &self,
         setup: &EvalSetup,
-        local: &GaitEvaluator,
+        local: &dyn GaitBackend,
         root_threads: usize,
         limits: FaultLimits,
         hint: &str,
@@ -574,7 +575,7 @@ impl Hub {
     }
 
     /// One of rank 0's evaluation threads: takes tasks until the hub closes.
-    fn local_worker(&self, ev: &GaitEvaluator) {
+    fn local_worker(&self, ev: &dyn GaitBackend) {
         loop {
             let task = {
                 let mut q = self.queue.lock().expect("not poisoned");
@@ -588,14 +589,16 @@ impl Hub {
                     q = self.wake.wait(q).expect("not poisoned");
                 }
             };
-            let _ = task.reply.send((task.index, ev.evaluate_one(&task.x)));
+            let _ = task
+                .reply
+                .send((task.index, ev.evaluate_counted(&task.x).fitness));
         }
     }
 }
 
 /// The GA's evaluator on rank 0: every batch is spread over the threads of all ranks.
 pub struct MpiEvaluator<'a> {
-    local: &'a GaitEvaluator,
+    local: &'a dyn GaitBackend,
     hub: &'a Hub,
     ranks: usize,
     workers: usize,
