@@ -14,3 +14,4 @@ pub mod master;
 pub mod metrics;
 pub mod plant;
 pub mod ssp;
+mod xml_edit;

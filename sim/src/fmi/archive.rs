@@ -1,14 +1,14 @@
 //! Safe extraction of `.fmu` archives, and rewriting of start values in a copy of one.
 
+use std::borrow::Cow;
 use std::collections::HashMap;
 use std::fs::File;
 use std::io::{Read, Write};
 use std::path::{Component, Path, PathBuf};
 
-use quick_xml::events::{BytesStart, Event};
-
 use super::model_description::{ModelDescription, VariableType};
 use super::{FmiError, OpenOptions};
+use crate::xml_edit::AttributeEdit;
 
 /// Default bound on the bytes extracted from one FMU (1 GiB).
 pub const DEFAULT_MAX_EXTRACTED_BYTES: u64 = 1 << 30;
@@ -305,74 +305,28 @@ fn format_real(v: f64) -> String {
 
 /// Re-emits the XML event by event, changing only `start` on the type element of the named variables.
 fn replace_starts(xml: &str, replacements: &HashMap<&str, String>) -> Result<String, FmiError> {
-    let mut reader = quick_xml::Reader::from_str(xml);
-    let mut writer = quick_xml::Writer::new(Vec::with_capacity(xml.len() + 64));
-    let mut current: Option<String> = None;
-    let malformed = |reader: &quick_xml::Reader<&[u8]>, e: String| {
-        let (line, column) =
-            super::model_description::line_column(xml, reader.error_position() as usize);
+    crate::xml_edit::edit_attribute(
+        xml,
+        &AttributeEdit {
+            owner: b"ScalarVariable",
+            child: &|c| {
+                matches!(
+                    c,
+                    b"Real" | b"Integer" | b"Enumeration" | b"Boolean" | b"String"
+                )
+            },
+            attribute: "start",
+            new_value: &|name| replacements.get(name).map(|v| Cow::Borrowed(v.as_str())),
+        },
+    )
+    .map_err(|e| {
+        let (line, column) = e.line_column(xml);
         FmiError::MalformedXml {
             line,
             column,
-            message: e,
+            message: e.message,
         }
-    };
-    loop {
-        let event = reader
-            .read_event()
-            .map_err(|e| malformed(&reader, e.to_string()))?;
-        let event = match event {
-            Event::Eof => break,
-            Event::Start(e) if e.name().as_ref() == b"ScalarVariable" => {
-                current = e
-                    .try_get_attribute("name")
-                    .ok()
-                    .flatten()
-                    .and_then(|a| a.unescape_value().ok().map(|v| v.into_owned()));
-                Event::Start(e)
-            }
-            Event::End(e) => {
-                if e.name().as_ref() == b"ScalarVariable" {
-                    current = None;
-                }
-                Event::End(e)
-            }
-            Event::Start(e) => Event::Start(rewrite(e, &current, replacements)),
-            Event::Empty(e) => Event::Empty(rewrite(e, &current, replacements)),
-            other => other,
-        };
-        writer
-            .write_event(event)
-            .map_err(|e| malformed(&reader, e.to_string()))?;
-    }
-    String::from_utf8(writer.into_inner())
-        .map_err(|e| FmiError::InvalidModelDescription(e.to_string()))
-}
-
-fn rewrite<'a>(
-    e: BytesStart<'a>,
-    current: &Option<String>,
-    replacements: &HashMap<&str, String>,
-) -> BytesStart<'a> {
-    let Some(value) = current.as_deref().and_then(|n| replacements.get(n)) else {
-        return e;
-    };
-    if !matches!(
-        e.name().as_ref(),
-        b"Real" | b"Integer" | b"Enumeration" | b"Boolean" | b"String"
-    ) {
-        return e;
-    }
-    let name = String::from_utf8_lossy(e.name().as_ref()).into_owned();
-    let mut out = BytesStart::new(name);
-    for attr in e.attributes().flatten() {
-        if attr.key.as_ref() == b"start" {
-            out.push_attribute(("start", value.as_str()));
-        } else {
-            out.push_attribute(attr);
-        }
-    }
-    out
+    })
 }
 
 #[cfg(test)]

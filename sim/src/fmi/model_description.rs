@@ -3,6 +3,7 @@
 use quick_xml::events::{BytesStart, Event};
 
 use super::FmiError;
+use crate::xml_edit::line_column;
 
 /// The parsed content of an FMI 2.0 `modelDescription.xml`.
 #[derive(Debug, Clone, PartialEq)]
@@ -403,18 +404,6 @@ fn edit_distance(a: &str, b: &str) -> usize {
         std::mem::swap(&mut prev, &mut cur);
     }
     prev[b.len()]
-}
-
-/// 1-based (line, column) of a byte offset.
-pub(crate) fn line_column(text: &str, offset: usize) -> (usize, usize) {
-    let offset = offset.min(text.len());
-    let before = &text.as_bytes()[..offset];
-    let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
-    let line_start = before
-        .iter()
-        .rposition(|&b| b == b'\n')
-        .map_or(0, |p| p + 1);
-    (line, offset - line_start + 1)
 }
 
 /// The attributes of one element, unescaped.
@@ -1018,11 +1007,5 @@ mod tests {
             ModelDescription::parse(&not_output),
             Err(FmiError::InvalidModelDescription(_))
         ));
-    }
-
-    #[test]
-    fn line_column_counts_from_one() {
-        assert_eq!(line_column("ab\ncd", 4), (2, 2));
-        assert_eq!(line_column("ab", 0), (1, 1));
     }
 }

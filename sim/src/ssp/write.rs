@@ -1,6 +1,7 @@
 //! Writing SSP files: the typed structs of [`super::ssd`] back to XML (quick-xml does the escaping),
 //! `.ssp` archives, and a copy of an `.ssp` with some parameter values and resources replaced.
 
+use std::borrow::Cow;
 use std::collections::HashMap;
 use std::io::{Read, Write};
 use std::path::Path;
@@ -12,6 +13,7 @@ use super::ssd::{
     ParameterValue, SspUnit, SystemStructure,
 };
 use super::{SSD_NAME, SspError};
+use crate::xml_edit::AttributeEdit;
 
 const NS_SSC: &str = "http://ssp-standard.org/SSP1/SystemStructureCommon";
 const NS_SSD: &str = "http://ssp-standard.org/SSP1/SystemStructureDescription";
@@ -354,63 +356,29 @@ fn rewrite_ssv(
     file: &str,
     values: &HashMap<String, String>,
 ) -> Result<String, SspError> {
-    let mut reader = quick_xml::Reader::from_str(text);
-    let mut writer = quick_xml::Writer::new(Vec::with_capacity(text.len() + 64));
-    let mut current: Option<String> = None;
-    let bad = |reader: &quick_xml::Reader<&[u8]>, e: String| SspError::MalformedXml {
-        file: file.to_string(),
-        line: text[..(reader.buffer_position() as usize).min(text.len())]
-            .matches('\n')
-            .count()
-            + 1,
-        column: 1,
-        message: e,
-    };
-    loop {
-        let event = reader
-            .read_event()
-            .map_err(|e| bad(&reader, e.to_string()))?;
-        let local = |e: &BytesStart| {
-            let n = e.name();
-            let n = n.as_ref();
-            n[n.iter().rposition(|&b| b == b':').map_or(0, |p| p + 1)..].to_vec()
-        };
-        let event = match event {
-            Event::Eof => break,
-            Event::Start(e) if local(&e) == b"Parameter" => {
-                current = e
-                    .try_get_attribute("name")
-                    .ok()
-                    .flatten()
-                    .and_then(|a| a.unescape_value().ok().map(|v| v.into_owned()));
-                Event::Start(e)
-            }
-            Event::End(e) => {
-                if e.local_name().as_ref() == b"Parameter" {
-                    current = None;
-                }
-                Event::End(e)
-            }
-            Event::Empty(e) if current.as_ref().is_some_and(|n| values.contains_key(n)) => {
-                let new = &values[current.as_ref().expect("checked")];
-                let name = String::from_utf8_lossy(e.name().as_ref()).into_owned();
-                let mut out = BytesStart::new(name);
-                for a in e.attributes().flatten() {
-                    if a.key.as_ref() == b"value" {
-                        out.push_attribute(("value", new.as_str()));
-                    } else {
-                        out.push_attribute(a);
-                    }
-                }
-                Event::Empty(out)
-            }
-            other => other,
-        };
-        writer
-            .write_event(event)
-            .map_err(|e| bad(&reader, e.to_string()))?;
-    }
-    String::from_utf8(writer.into_inner()).map_err(|e| bad(&reader, e.to_string()))
+    crate::xml_edit::edit_attribute(
+        text,
+        &AttributeEdit {
+            owner: b"Parameter",
+            child: &|c| {
+                matches!(
+                    c,
+                    b"Real" | b"Integer" | b"Boolean" | b"String" | b"Enumeration"
+                )
+            },
+            attribute: "value",
+            new_value: &|name| values.get(name).map(|v| Cow::Borrowed(v.as_str())),
+        },
+    )
+    .map_err(|e| {
+        let (line, column) = e.line_column(text);
+        SspError::MalformedXml {
+            file: file.to_string(),
+            line,
+            column,
+            message: e.message,
+        }
+    })
 }
 
 /// Writes `dst`: a copy of the `.ssp` `src` in which the entries named in `replace` get new bytes, and

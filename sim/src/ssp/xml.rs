@@ -5,6 +5,8 @@
 
 use quick_xml::events::{BytesStart, Event};
 
+use crate::xml_edit::line_column;
+
 /// One XML element: local name, unescaped attributes (local names too) and child elements. Text is
 /// ignored (SSD and SSV carry everything in attributes).
 #[derive(Debug, Clone, PartialEq)]
@@ -36,17 +38,6 @@ fn local(name: &[u8]) -> String {
         None => name,
     };
     String::from_utf8_lossy(name).into_owned()
-}
-
-fn line_column(text: &str, offset: usize) -> (usize, usize) {
-    let offset = offset.min(text.len());
-    let before = &text.as_bytes()[..offset];
-    let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
-    let start = before
-        .iter()
-        .rposition(|&b| b == b'\n')
-        .map_or(0, |p| p + 1);
-    (line, offset - start + 1)
 }
 
 fn element(e: &BytesStart<'_>, text: &str, pos: usize) -> Result<Node, XmlError> {
