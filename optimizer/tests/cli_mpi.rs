@@ -14,7 +14,22 @@ use std::sync::{Mutex, MutexGuard, OnceLock};
 use std::time::{Duration, Instant};
 
 mod common;
-use common::{cpg_fmu, crawl_ssp};
+use common::{cpg_fmu, crawl_ssp, csv_without_wall_time, succeeded as ok, text};
+
+fn scratch(name: &str) -> PathBuf {
+    common::scratch("cli_mpi", name)
+}
+
+/// Where [`scratch`] puts `name`, as it is now.
+fn scratch_path(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join("cli_mpi")
+        .join(name)
+}
+
+fn best_json(dir: &Path) -> serde_json::Value {
+    common::read_json(&dir.join("best.json"))
+}
 
 /// The session of the issue: population 10, 3 generations, 2 s evaluations, tree engine, both methods,
 /// 2 runs.
@@ -38,23 +53,6 @@ const DEADLINE: Duration = Duration::from_secs(180);
 fn one_at_a_time() -> MutexGuard<'static, ()> {
     static LOCK: Mutex<()> = Mutex::new(());
     LOCK.lock().unwrap_or_else(|p| p.into_inner())
-}
-
-fn scratch_path(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join("cli_mpi")
-        .join(name)
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let d = scratch_path(name);
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(d.parent().unwrap()).unwrap();
-    d
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
 }
 
 fn session_args(out: &Path, extra: &[&str]) -> Vec<String> {
@@ -138,16 +136,6 @@ fn mpirun(n: usize, args: &[String]) -> Output {
     wait_deadline(spawn_mpirun(n, args), &format!("mpirun -n {n}"))
 }
 
-fn ok(out: Output, what: &str) -> Output {
-    assert!(
-        out.status.success(),
-        "{what} failed ({}):\n{}",
-        out.status,
-        text(&out.stderr)
-    );
-    out
-}
-
 fn plain(args: &[String]) -> Output {
     let child = Command::new(env!("CARGO_BIN_EXE_optimizer"))
         .args(args)
@@ -157,25 +145,6 @@ fn plain(args: &[String]) -> Output {
         .spawn()
         .unwrap();
     wait_deadline(child, "optimizer")
-}
-
-/// `generations.csv` without the wall_time_s column (the one value that is not reproducible).
-fn csv_without_wall_time(dir: &Path) -> Vec<Vec<String>> {
-    let path = dir.join("generations.csv");
-    let mut r = csv::Reader::from_path(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    assert_eq!(r.headers().unwrap().get(8), Some("wall_time_s"));
-    r.records()
-        .map(|rec| {
-            let mut row: Vec<String> = rec.unwrap().iter().map(String::from).collect();
-            row.truncate(8);
-            row
-        })
-        .collect()
-}
-
-fn best_json(dir: &Path) -> serde_json::Value {
-    let s = std::fs::read_to_string(dir.join("best.json")).unwrap();
-    serde_json::from_str(&s).unwrap()
 }
 
 /// The session without MPI on one thread, run once for all tests.

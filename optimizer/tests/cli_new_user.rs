@@ -11,40 +11,16 @@ use std::time::{Duration, Instant};
 use optimizer::session::Checkpoint;
 
 mod common;
-use common::cpg_fmu;
+use common::{cpg_fmu, run, run_ok as ok, text};
 
-const BIN: &str = env!("CARGO_BIN_EXE_optimizer");
-
+/// An empty scratch folder.
 fn scratch(name: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join("cli_new_user")
-        .join(name);
-    let _ = std::fs::remove_dir_all(&d);
+    let d = common::scratch("cli_new_user", name);
     std::fs::create_dir_all(&d).unwrap();
     d
 }
 
-fn run(args: &[&str]) -> Output {
-    Command::new(BIN)
-        .args(args)
-        .output()
-        .expect("running the optimizer binary")
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
-
-fn ok(args: &[&str]) -> Output {
-    let out = run(args);
-    assert!(
-        out.status.success(),
-        "optimizer {args:?} failed ({}):\n{}",
-        out.status,
-        text(&out.stderr)
-    );
-    out
-}
+const BIN: &str = env!("CARGO_BIN_EXE_optimizer");
 
 /// Runs and asserts a clean refusal (exit 1, `error:` first, no panic); returns stderr.
 fn refused(args: &[&str]) -> String {

@@ -5,7 +5,7 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Stdio};
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
@@ -14,80 +14,14 @@ use optimizer::gait::PARAMETERS;
 use optimizer::session::{Checkpoint, PlantEngine};
 use sim::fmi::{Fmu, StartValue};
 
-const GENERATIONS_HEADER: [&str; 9] = [
-    "run",
-    "method",
-    "generation",
-    "best",
-    "mean",
-    "worst",
-    "feasible_share",
-    "simulations",
-    "wall_time_s",
-];
-
 mod common;
-use common::cpg_fmu;
+use common::{
+    GENERATIONS_HEADER, cpg_fmu, csv_without_wall_time, read_csv, read_json, run as optimizer,
+    run_ok as optimizer_ok, text,
+};
 
 fn scratch(name: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join("cli_optimize")
-        .join(name);
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(d.parent().unwrap()).unwrap();
-    d
-}
-
-fn optimizer(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_optimizer"))
-        .args(args)
-        .output()
-        .expect("running the optimizer binary")
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
-
-/// Runs the optimizer and asserts success.
-fn optimizer_ok(args: &[&str]) -> Output {
-    let out = optimizer(args);
-    assert!(
-        out.status.success(),
-        "optimizer {args:?} failed ({}):\n{}",
-        out.status,
-        text(&out.stderr)
-    );
-    out
-}
-
-/// `generations.csv` as (header, rows).
-fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
-    let mut r = csv::Reader::from_path(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let header = r.headers().unwrap().iter().map(String::from).collect();
-    let rows = r
-        .records()
-        .map(|rec| rec.unwrap().iter().map(String::from).collect())
-        .collect();
-    (header, rows)
-}
-
-/// `generations.csv` without the wall_time_s column.
-fn csv_without_wall_time(dir: &Path) -> Vec<Vec<String>> {
-    let (header, rows) = read_csv(&dir.join("generations.csv"));
-    assert_eq!(header, GENERATIONS_HEADER, "generations.csv header");
-    rows.into_iter()
-        .map(|mut r| {
-            assert_eq!(r.len(), 9, "row {r:?}");
-            r.remove(8);
-            r
-        })
-        .collect()
-}
-
-fn read_json(path: &Path) -> serde_json::Value {
-    let s = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    serde_json::from_str(&s).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+    common::scratch("cli_optimize", name)
 }
 
 fn f(s: &str) -> f64 {

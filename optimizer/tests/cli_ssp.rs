@@ -8,29 +8,10 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 mod common;
-use common::{cpg_fmu, crawl_ssp};
+use common::{cpg_fmu, crawl_ssp, run_ok as optimizer_ok};
 
 fn scratch(name: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join("cli_ssp")
-        .join(name);
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(d.parent().unwrap()).unwrap();
-    d
-}
-
-fn optimizer_ok(args: &[&str]) -> Output {
-    let out = Command::new(env!("CARGO_BIN_EXE_optimizer"))
-        .args(args)
-        .output()
-        .expect("running the optimizer binary");
-    assert!(
-        out.status.success(),
-        "optimizer {args:?} failed ({}):\n{}",
-        out.status,
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
+    common::scratch("cli_ssp", name)
 }
 
 /// `(velocity, vibration, wsm, fitness)` from simulate's "exact" lines.
