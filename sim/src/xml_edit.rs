@@ -2,8 +2,6 @@
 //! `best.fmu` does to its `modelDescription.xml` (the `start` of the optimized parameters) and `best.ssp` to
 //! its `.ssv` files (the `value` of the parameters it sets).
 
-use std::borrow::Cow;
-
 use quick_xml::events::{BytesStart, Event};
 
 /// 1-based (line, column) of a byte offset.
@@ -31,17 +29,22 @@ impl XmlEditError {
     }
 }
 
+/// The elements that carry a variable's typed value, in FMI 2.0 model descriptions and SSP 1.0 parameter
+/// sets alike.
+pub(crate) const VALUE_ELEMENTS: &[&[u8]] =
+    &[b"Real", b"Integer", b"Enumeration", b"Boolean", b"String"];
+
 /// What to change: in every element whose local name is `owner` and whose `name` attribute `new_value`
-/// maps to a value, the attribute `attribute` of each child element whose local name `child` accepts.
+/// maps to a value, the attribute `attribute` of each child element whose local name is in `children`.
 pub(crate) struct AttributeEdit<'a> {
     /// The local name of the element that names the variable (`ScalarVariable`, `Parameter`).
     pub owner: &'a [u8],
-    /// Which child elements carry the value (by local name).
-    pub child: &'a dyn Fn(&[u8]) -> bool,
+    /// The local names of the child elements that carry the value.
+    pub children: &'a [&'a [u8]],
     /// The attribute replaced on those children (`start`, `value`).
     pub attribute: &'a str,
     /// The new value text of a variable, by the owner's `name`; `None` leaves it alone.
-    pub new_value: &'a dyn Fn(&str) -> Option<Cow<'a, str>>,
+    pub new_value: &'a dyn Fn(&str) -> Option<&'a str>,
 }
 
 /// The local name of an element (after any `prefix:`).
@@ -50,11 +53,14 @@ fn local(name: &[u8]) -> &[u8] {
 }
 
 /// Re-emits `text` event by event with the edit applied; every other event is written back unchanged.
-pub(crate) fn edit_attribute(text: &str, edit: &AttributeEdit) -> Result<String, XmlEditError> {
+pub(crate) fn edit_attribute<'a>(
+    text: &str,
+    edit: &AttributeEdit<'a>,
+) -> Result<String, XmlEditError> {
     let mut reader = quick_xml::Reader::from_str(text);
     let mut writer = quick_xml::Writer::new(Vec::with_capacity(text.len() + 64));
     // The new value of the owner element we are inside, if it has one.
-    let mut value: Option<Cow<str>> = None;
+    let mut value: Option<&'a str> = None;
     let fail = |reader: &quick_xml::Reader<&[u8]>, message: String| XmlEditError {
         offset: reader.error_position() as usize,
         message,
@@ -80,8 +86,8 @@ pub(crate) fn edit_attribute(text: &str, edit: &AttributeEdit) -> Result<String,
                 }
                 Event::End(e)
             }
-            Event::Start(e) => Event::Start(replace(e, value.as_deref(), edit)),
-            Event::Empty(e) => Event::Empty(replace(e, value.as_deref(), edit)),
+            Event::Start(e) => Event::Start(replace(e, value, edit)),
+            Event::Empty(e) => Event::Empty(replace(e, value, edit)),
             other => other,
         };
         writer
@@ -97,7 +103,7 @@ pub(crate) fn edit_attribute(text: &str, edit: &AttributeEdit) -> Result<String,
 /// `e` with `edit.attribute` set to `value` if it is a value-carrying child inside an owner being edited.
 fn replace<'e>(e: BytesStart<'e>, value: Option<&str>, edit: &AttributeEdit) -> BytesStart<'e> {
     let Some(value) = value else { return e };
-    if !(edit.child)(local(e.name().as_ref())) {
+    if !edit.children.contains(&local(e.name().as_ref())) {
         return e;
     }
     let name = String::from_utf8_lossy(e.name().as_ref()).into_owned();
@@ -134,9 +140,9 @@ mod tests {
             xml,
             &AttributeEdit {
                 owner: b"Parameter",
-                child: &|c| c == b"Real",
+                children: &[b"Real"],
                 attribute: "value",
-                new_value: &|n| (n == "a").then_some(Cow::Borrowed("7.5")),
+                new_value: &|n| (n == "a").then_some("7.5"),
             },
         )
         .ok()
@@ -153,7 +159,7 @@ mod tests {
             "<a><b></a>",
             &AttributeEdit {
                 owner: b"a",
-                child: &|_| true,
+                children: VALUE_ELEMENTS,
                 attribute: "v",
                 new_value: &|_| None,
             },

@@ -271,13 +271,7 @@ impl GaitEvaluator {
     /// The fitness of one chromosome on the calling thread (any thread: rayon's, or an MPI worker's). A failed
     /// or panicking simulation fails only this chromosome.
     pub fn evaluate_one(&self, x: &[f64]) -> Result<f64, EvalError> {
-        self.evaluate_counted(x).fitness
-    }
-
-    /// [`GaitEvaluator::evaluate_one`], with whether the robot fell and the plant time simulated (what an
-    /// MPI worker rank reports to rank 0's counters).
-    pub fn evaluate_counted(&self, x: &[f64]) -> Evaluated {
-        evaluate_counted(x, self.master.duration, &self.fitness, |x| self.simulate(x))
+        crate::backend::GaitBackend::evaluate_counted(self, x).fitness
     }
 
     /// The fitness of measured metrics.

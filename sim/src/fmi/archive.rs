@@ -1,6 +1,5 @@
 //! Safe extraction of `.fmu` archives, and rewriting of start values in a copy of one.
 
-use std::borrow::Cow;
 use std::collections::HashMap;
 use std::fs::File;
 use std::io::{Read, Write};
@@ -8,7 +7,7 @@ use std::path::{Component, Path, PathBuf};
 
 use super::model_description::{ModelDescription, VariableType};
 use super::{FmiError, OpenOptions};
-use crate::xml_edit::AttributeEdit;
+use crate::xml_edit::{AttributeEdit, VALUE_ELEMENTS};
 
 /// Default bound on the bytes extracted from one FMU (1 GiB).
 pub const DEFAULT_MAX_EXTRACTED_BYTES: u64 = 1 << 30;
@@ -309,14 +308,9 @@ fn replace_starts(xml: &str, replacements: &HashMap<&str, String>) -> Result<Str
         xml,
         &AttributeEdit {
             owner: b"ScalarVariable",
-            child: &|c| {
-                matches!(
-                    c,
-                    b"Real" | b"Integer" | b"Enumeration" | b"Boolean" | b"String"
-                )
-            },
+            children: VALUE_ELEMENTS,
             attribute: "start",
-            new_value: &|name| replacements.get(name).map(|v| Cow::Borrowed(v.as_str())),
+            new_value: &|name| replacements.get(name).map(String::as_str),
         },
     )
     .map_err(|e| {

@@ -1,7 +1,6 @@
 //! Writing SSP files: the typed structs of [`super::ssd`] back to XML (quick-xml does the escaping),
 //! `.ssp` archives, and a copy of an `.ssp` with some parameter values and resources replaced.
 
-use std::borrow::Cow;
 use std::collections::HashMap;
 use std::io::{Read, Write};
 use std::path::Path;
@@ -13,7 +12,7 @@ use super::ssd::{
     ParameterValue, SspUnit, SystemStructure,
 };
 use super::{SSD_NAME, SspError};
-use crate::xml_edit::AttributeEdit;
+use crate::xml_edit::{AttributeEdit, VALUE_ELEMENTS};
 
 const NS_SSC: &str = "http://ssp-standard.org/SSP1/SystemStructureCommon";
 const NS_SSD: &str = "http://ssp-standard.org/SSP1/SystemStructureDescription";
@@ -360,14 +359,9 @@ fn rewrite_ssv(
         text,
         &AttributeEdit {
             owner: b"Parameter",
-            child: &|c| {
-                matches!(
-                    c,
-                    b"Real" | b"Integer" | b"Boolean" | b"String" | b"Enumeration"
-                )
-            },
+            children: VALUE_ELEMENTS,
             attribute: "value",
-            new_value: &|name| values.get(name).map(|v| Cow::Borrowed(v.as_str())),
+            new_value: &|name| values.get(name).map(String::as_str),
         },
     )
     .map_err(|e| {
