@@ -2,23 +2,26 @@
 the same URDF, servo law, speed-limited references, set points of cpg.fmu (fmpy) and metrics, on the hand-tuned gait
 and on the recorded best gaits of the two experiments (docs/experiment: tree engine, docs/experiment-rapier: Rapier).
 
-Measured (2026-12-15; velocity m/s, vibration g, WSM mm, fitness), MuJoCo / tree / Rapier:
+Measured (2026-12-15, the Rapier gaits 2026-12-21 from the re-recorded docs/experiment-rapier; velocity m/s,
+vibration g, WSM mm, fitness), MuJoCo / tree / Rapier:
 
 | gait | MuJoCo | tree | Rapier |
 |---|---|---|---|
 | hand-tuned | 0.0388, 0.299, 60.75, 0.4935 | 0.0382, 0.297, 60.71, 0.4972 | 0.0436, 0.292, 59.06, 0.4572 |
 | tree tournament | 0.0850, 0.347, 62.01, 0.3622 | 0.0848, 0.285, 61.10, 0.3237 | 0.0841, 0.342, 61.99, 0.3607 |
 | tree repair | 0.0767, 0.302, 55.51, 0.3511 | 0.0776, 0.263, 56.21, 0.3244 | 0.0675, 0.292, 56.40, 0.3651 |
-| Rapier tournament | 0.0685, 0.273, 55.87, 0.3504 | 0.0689, 0.258, 56.33, 0.3400 | 0.0675, 0.243, 56.24, 0.3342 |
-| Rapier repair | 0.0847, 0.324, 59.90, 0.3489 | 0.0846, 0.316, 60.59, 0.3437 | 0.0842, 0.312, 60.13, 0.3425 |
+| Rapier tournament | 0.0653, 0.277, 58.60, 0.3600 | 0.0660, 0.271, 59.20, 0.3541 | 0.0688, 0.250, 58.56, 0.3343 |
+| Rapier repair | 0.0834, 0.336, 52.49, 0.3620 | 0.0790, 0.305, 52.63, 0.3497 | 0.0938, 0.304, 51.34, 0.3273 |
 
 The pass bands are frozen from these numbers. The issue's bands (velocity 5 %, WSM 2 mm, vibration 10 %, fitness
-5 %) hold for the tree engine on every gait that was not optimized on it. A gait optimized on an engine exploits it:
-the tree engine's own best gaits vibrate 13-18 % less there than in MuJoCo (fitness 8-11 % better), Rapier's best
-tournament gait 11 % less on Rapier; those get the measured bands plus a margin. Rapier's velocity differs from
-MuJoCo's by 12 % on two gaits. The ranking of the four optimized gaits is not the same on the three engines (they
-are within 4 % of each other in MuJoCo), only the hand-tuned gait is the worst on all of them: that is what is
-asserted. MuJoCo's own vibration moves by more than these bands with its contact settings (tree tournament gait:
+5 %) hold for the tree engine on every gait that was not optimized on it but one: on Rapier's best repair gait its
+velocity is 5.3 % below MuJoCo's. A gait optimized on an engine exploits it: the tree engine's own best gaits
+vibrate 13-18 % less there than in MuJoCo (fitness 8-11 % better), Rapier's two best gaits 10 % less on Rapier
+(fitness 7 and 10 % better); those get the measured bands plus a margin. Rapier's velocity differs from MuJoCo's by
+12 % on three gaits. The ranking of the four optimized gaits is not the same on the three engines (they are within
+3.2 % of each other in MuJoCo, less than the engines disagree with it on one gait): what is asserted is the
+ranking of every pair MuJoCo separates by more than 25 % (the hand-tuned gait against each optimized one), and
+that the hand-tuned gait is the worst on all three. MuJoCo's own vibration moves by more than these bands with its contact settings (tree tournament gait:
 0.32-0.44 g for solref 2-20 ms with and without noslip), so vibration is the least certain metric of all three.
 """
 
@@ -45,7 +48,7 @@ GAITS = {
         muFL=770.7202, OFL=-12.8360, muHL=32.1433, OHL=-13.0423, omega_sw=6.5422, KFL=56.7261, KHL=6.6286
     ),
     "Rapier tournament": dict(
-        muFL=339.3956, OFL=-17.3180, muHL=80.8744, OHL=-17.0624, omega_sw=7.7766, KFL=60.0670, KHL=18.7821
+        muFL=362.7124, OFL=-16.2430, muHL=33.5937, OHL=-12.3925, omega_sw=8.6967, KFL=59.5811, KHL=13.4418
     ),
     "Rapier repair": json.loads((ROOT / "docs/experiment-rapier/best.json").read_text())["parameters"],
 }
@@ -59,14 +62,14 @@ BANDS = {
         "tree tournament": (0.05, 2.0, 0.25, 0.15),  # vibration -17.8 %, fitness -10.6 %
         "tree repair": (0.05, 2.0, 0.20, 0.12),  # vibration -12.9 %, fitness -7.6 %
         "Rapier tournament": ISSUE,
-        "Rapier repair": ISSUE,
+        "Rapier repair": (0.07, 2.0, 0.12, 0.05),  # velocity -5.3 %, vibration -9.5 %
     },
     "rapier": {
         "hand-tuned": (0.17, 2.5, 0.10, 0.10),  # velocity +12.4 %, WSM -1.7 mm, fitness -7.4 %
         "tree tournament": ISSUE,
         "tree repair": (0.17, 2.0, 0.10, 0.07),  # velocity -12.0 %, fitness +4.0 %
-        "Rapier tournament": (0.05, 2.0, 0.16, 0.07),  # vibration -10.8 %, fitness -4.6 %
-        "Rapier repair": ISSUE,
+        "Rapier tournament": (0.08, 2.0, 0.13, 0.10),  # velocity +5.3 %, vibration -9.7 %, fitness -7.1 %
+        "Rapier repair": (0.17, 2.0, 0.13, 0.13),  # velocity +12.4 %, WSM -1.2 mm, vibration -9.5 %, fitness -9.6 %
     },
 }
 
@@ -152,9 +155,32 @@ def test_engine_agrees_with_mujoco(results, engine):
     assert not failures, "\n".join(failures)
 
 
+# Two gaits must rank the same on every engine when MuJoCo's fitness of one is this much above the other's: more
+# than the largest disagreement of an engine with MuJoCo on one gait (11 %, the tree engine on its best tournament gait)
+# plus the other gait's. Closer pairs (the optimized gaits lie within a few % of each other) are within what the
+# engines' contact models decide, and are not asserted.
+RANKING_GAP = 1.25
+
+
+def test_gaits_that_mujoco_separates_rank_the_same_on_every_engine(results):
+    names = list(results)
+    pairs = [
+        (a, b)
+        for a in names
+        for b in names
+        if results[a]["mujoco"]["fitness"] > RANKING_GAP * results[b]["mujoco"]["fitness"]
+    ]
+    # The hand-tuned gait against every optimized one, at least.
+    assert len(pairs) >= len(names) - 1, pairs
+    for engine in ("tree", "rapier"):
+        flipped = [(a, b) for a, b in pairs if not results[a][engine]["fitness"] > results[b][engine]["fitness"]]
+        assert not flipped, (engine, flipped, {n: r[engine]["fitness"] for n, r in results.items()})
+
+
 def test_the_hand_tuned_gait_ranks_last_on_every_engine(results):
     for engine in ("mujoco", "tree", "rapier"):
         f = {name: r[engine]["fitness"] for name, r in results.items()}
-        best_other = min(v for k, v in f.items() if k != "hand-tuned")
-        # At least 25 % worse than every optimized gait (measured 34-49 %).
-        assert f["hand-tuned"] > 1.25 * best_other and f["hand-tuned"] == max(f.values()), (engine, f)
+        worst_optimized = max(v for k, v in f.items() if k != "hand-tuned")
+        # At least 15 % worse than every optimized gait, the worst of them included (measured 25-42 %: Rapier's
+        # hand-tuned 0.4572 against the tree repair gait's 0.3651 there is the closest).
+        assert f["hand-tuned"] > 1.15 * worst_optimized, (engine, f)
