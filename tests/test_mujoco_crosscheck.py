@@ -21,8 +21,9 @@ vibrate 13-18 % less there than in MuJoCo (fitness 8-11 % better), Rapier's two 
 12 % on three gaits. The ranking of the four optimized gaits is not the same on the three engines (they are within
 3.2 % of each other in MuJoCo, less than the engines disagree with it on one gait): what is asserted is the
 ranking of every pair MuJoCo separates by more than 25 % (the hand-tuned gait against each optimized one), and
-that the hand-tuned gait is the worst on all three. MuJoCo's own vibration moves by more than these bands with its contact settings (tree tournament gait:
-0.32-0.44 g for solref 2-20 ms with and without noslip), so vibration is the least certain metric of all three.
+that the hand-tuned gait is the worst on all three. MuJoCo's own vibration moves by more than these bands with its
+contact settings (tree tournament gait: 0.32-0.44 g for solref 2-20 ms with and without noslip), so vibration is
+the least certain metric of all three.
 """
 
 import csv
@@ -39,18 +40,25 @@ import mujoco_ers7 as mj
 
 ROOT = Path(__file__).resolve().parent.parent
 
-# Parameters of the recorded best gaits: the two best.json files (exact) and the other method's best from the
-# summaries (4 decimals, as printed there).
+def recorded_best(experiment, method):
+    """The best gait of `method` in docs/`experiment`: best.json's parameters (exact) if it is that method's,
+    else the summary's "Best parameters" line (4 decimals, as printed there)."""
+    best = json.loads((ROOT / "docs" / experiment / "best.json").read_text())
+    if best["method"] == method:
+        return best["parameters"]
+    summary = (ROOT / "docs" / experiment / "summary.md").read_text()
+    line = re.search(rf"^- {method} \(run \d+\): (.*)$", summary, re.MULTILINE)
+    assert line, f"no best {method} gait in docs/{experiment}/summary.md"
+    return {k: float(v) for k, v in re.findall(r"(\w+) = (\S+?)(?:,|$)", line.group(1))}
+
+
+# The recorded best gaits of the two experiments.
 GAITS = {
     "hand-tuned": {},
-    "tree tournament": json.loads((ROOT / "docs/experiment/best.json").read_text())["parameters"],
-    "tree repair": dict(
-        muFL=770.7202, OFL=-12.8360, muHL=32.1433, OHL=-13.0423, omega_sw=6.5422, KFL=56.7261, KHL=6.6286
-    ),
-    "Rapier tournament": dict(
-        muFL=362.7124, OFL=-16.2430, muHL=33.5937, OHL=-12.3925, omega_sw=8.6967, KFL=59.5811, KHL=13.4418
-    ),
-    "Rapier repair": json.loads((ROOT / "docs/experiment-rapier/best.json").read_text())["parameters"],
+    "tree tournament": recorded_best("experiment", "tournament"),
+    "tree repair": recorded_best("experiment", "repair"),
+    "Rapier tournament": recorded_best("experiment-rapier", "tournament"),
+    "Rapier repair": recorded_best("experiment-rapier", "repair"),
 }
 
 # (velocity rel., WSM mm, vibration rel., fitness rel.) for each engine: the issue's bands, and the frozen wider
@@ -156,8 +164,8 @@ def test_engine_agrees_with_mujoco(results, engine):
 
 
 # Two gaits must rank the same on every engine when MuJoCo's fitness of one is this much above the other's: more
-# than the largest disagreement of an engine with MuJoCo on one gait (11 %, the tree engine on its best tournament gait)
-# plus the other gait's. Closer pairs (the optimized gaits lie within a few % of each other) are within what the
+# than the largest disagreement of an engine with MuJoCo on one gait (11 %, the tree engine on its best tournament
+# gait) plus the other gait's. Closer pairs (the optimized gaits lie within a few % of each other) are within what the
 # engines' contact models decide, and are not asserted.
 RANKING_GAP = 1.25
 
@@ -180,7 +188,7 @@ def test_gaits_that_mujoco_separates_rank_the_same_on_every_engine(results):
 def test_the_hand_tuned_gait_ranks_last_on_every_engine(results):
     for engine in ("mujoco", "tree", "rapier"):
         f = {name: r[engine]["fitness"] for name, r in results.items()}
-        worst_optimized = max(v for k, v in f.items() if k != "hand-tuned")
-        # At least 15 % worse than every optimized gait, the worst of them included (measured 25-42 %: Rapier's
-        # hand-tuned 0.4572 against the tree repair gait's 0.3651 there is the closest).
-        assert f["hand-tuned"] > 1.15 * worst_optimized, (engine, f)
+        optimized = [v for k, v in f.items() if k != "hand-tuned"]
+        # At least 25 % worse than the best optimized gait (measured 40-54 %) and 15 % worse than the worst one
+        # (measured 25-40 %: Rapier's hand-tuned 0.4572 against the tree repair gait's 0.3651 there is the closest).
+        assert f["hand-tuned"] > 1.25 * min(optimized) and f["hand-tuned"] > 1.15 * max(optimized), (engine, f)
