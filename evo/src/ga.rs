@@ -38,20 +38,24 @@
 
 #![warn(missing_docs)]
 
+mod breeding;
 mod config;
 mod engine;
-mod error;
 mod mutation;
 mod sbx;
 mod selection;
 
-pub use config::{ConstraintHandling, GaConfig, MAX_MATING_ROUNDS, Survival};
-pub use engine::{EvalFailure, Ga, GaResult, GaState, GenerationStats, generation_rng};
-pub use error::GaError;
+pub(crate) use breeding::{Variation, bit_key, breed};
+pub use config::{GaConfig, MAX_MATING_ROUNDS, Survival};
+pub use engine::{Ga, GaResult, GaState, GenerationStats};
+pub(crate) use engine::{GenerationCounts, keep_if_better};
+/// The GA's error is the crate's [`OptimizerError`](crate::OptimizerError).
+pub type GaError = crate::OptimizerError;
+pub use crate::{
+    ConstraintHandling, EvalFailure, Individual, Objective, deb_compare, generation_rng,
+};
 pub use mutation::{clamp_to_bounds, polynomial_mutate_value, polynomial_mutation};
 /// The portable, seedable generator the GA draws from (see [`generation_rng`]).
 pub use rand_chacha::ChaCha8Rng;
 pub use sbx::{SBX_MIN_DISTANCE, sbx_crossover, sbx_variable};
-pub use selection::{
-    Individual, Objective, binary_tournament, deb_compare, penalized_fitness, worst_feasible,
-};
+pub use selection::{binary_tournament, penalized_fitness, worst_feasible};

@@ -1,6 +1,7 @@
 //! What every optimizer of this crate works on: the search space and its cheap constraints ([`Problem`]) and
 //! the expensive objective ([`Evaluator`]), with the two ways one of them can fail for one chromosome.
 
+use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 /// The search space and its constraints: cheap, analytical, no simulation.
@@ -12,7 +13,7 @@ pub trait Problem: Sync {
     /// Writes `g_j(x)` into `g` (length [`Problem::n_constraints`]); `g_j(x) <= 0` means satisfied. Values should
     /// be normalized so that no constraint dominates the total violation by its units.
     fn constraints(&self, x: &[f64], g: &mut [f64]);
-    /// Moves an infeasible `x` to a feasible one (used by [`ConstraintHandling::Repair`](crate::ga::ConstraintHandling::Repair), which calls it only for
+    /// Moves an infeasible `x` to a feasible one (used by [`ConstraintHandling::Repair`], which calls it only for
     /// infeasible chromosomes, then clamps the result to the bounds and checks that it is feasible);
     /// `Err(RepairError::Unsupported)` if the problem has no repair.
     fn repair(&self, x: &mut [f64]) -> Result<(), RepairError>;
@@ -26,6 +27,18 @@ pub trait Problem: Sync {
 pub trait Evaluator: Sync {
     /// Evaluates every chromosome of `batch`; an `Err` (or a non-finite value) marks that chromosome as failed.
     fn evaluate(&self, batch: &[Vec<f64>]) -> Vec<Result<f64, EvalError>>;
+}
+
+/// Several expensive objectives at once (all minimized), for multi-objective optimizers such as
+/// [`Nsga2`](crate::nsga2::Nsga2).
+///
+/// As with [`Evaluator`], only feasible chromosomes are passed in, one result per chromosome is returned, in
+/// order, and a result must not depend on the order or grouping of evaluation.
+pub trait MultiEvaluator: Sync {
+    /// Number of objectives; every successful result holds exactly this many values.
+    fn n_objectives(&self) -> usize;
+    /// Evaluates every chromosome of `batch`; an `Err` (or a non-finite value) marks that chromosome as failed.
+    fn evaluate_objectives(&self, batch: &[Vec<f64>]) -> Vec<Result<Vec<f64>, EvalError>>;
 }
 
 /// Sum of positive constraint values `sum_j max(0, g_j)`.
@@ -49,7 +62,7 @@ pub enum RepairError {
 /// Why one objective evaluation failed (for example, a simulation that diverged).
 ///
 /// A failed evaluation does not stop the GA: the chromosome is ranked below every other one and the message is
-/// reported in [`GenerationStats::failures`](crate::ga::GenerationStats::failures).
+/// reported with the generation's statistics (e.g. [`GenerationStats::failures`](crate::ga::GenerationStats::failures)).
 #[derive(Debug, Clone, PartialEq, Eq, Error)]
 #[error("{message}")]
 pub struct EvalError {
@@ -64,4 +77,26 @@ impl EvalError {
             message: message.into(),
         }
     }
+}
+
+/// One failed objective evaluation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EvalFailure {
+    /// The chromosome whose evaluation failed.
+    pub x: Vec<f64>,
+    /// The evaluator's message (or "objective is not finite (NaN)" for a non-finite value).
+    pub message: String,
+}
+
+/// How infeasible chromosomes are handled (by the GA, CMA-ES and NSGA-II alike).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ConstraintHandling {
+    /// Every infeasible new chromosome is moved into the feasible region by [`Problem::repair`] and then
+    /// evaluated like any other.
+    Repair,
+    /// Deb's (2000) rules: infeasible chromosomes are never evaluated; they rank after every feasible one, by
+    /// their total violation ([`deb_compare`](crate::deb_compare)). The GA's tournaments compete through
+    /// `F(x) = f_max + sum_j max(0, g_j(x))` (see [`penalized_fitness`](crate::ga::penalized_fitness)), which
+    /// picks the same winners.
+    Tournament,
 }

@@ -3,21 +3,12 @@
 use serde::{Deserialize, Serialize};
 
 use super::GaError;
+use crate::ConstraintHandling;
+use crate::checks::{distribution_index, probability};
 
 /// With [`GaConfig::eliminate_duplicates`], breeding stops looking for unique children after this many times
 /// the number of offspring wanted.
 pub const MAX_MATING_ROUNDS: usize = 100;
-
-/// How infeasible chromosomes are handled.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum ConstraintHandling {
-    /// Every infeasible new chromosome is moved into the feasible region by
-    /// [`Problem::repair`](crate::Problem::repair) and then evaluated like any other.
-    Repair,
-    /// Deb's (2000) tournament rules: infeasible chromosomes are never evaluated; they compete through
-    /// `F(x) = f_max + sum_j max(0, g_j(x))` (see [`penalized_fitness`](super::penalized_fitness)).
-    Tournament,
-}
 
 /// How the next population is formed from the current one and the offspring.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -93,30 +84,6 @@ impl Default for GaConfig {
             seed: 0,
             run: 0,
         }
-    }
-}
-
-fn probability(field: &'static str, value: f64) -> Result<(), GaError> {
-    if (0.0..=1.0).contains(&value) {
-        Ok(())
-    } else {
-        Err(GaError::InvalidConfig {
-            field,
-            reason: format!("{value} is not a probability; give a value in [0, 1]"),
-        })
-    }
-}
-
-fn distribution_index(field: &'static str, value: f64) -> Result<(), GaError> {
-    if value.is_finite() && value >= 0.0 {
-        Ok(())
-    } else {
-        Err(GaError::InvalidConfig {
-            field,
-            reason: format!(
-                "{value} is not a distribution index; give a finite value >= 0 (typically 2 to 100)"
-            ),
-        })
     }
 }
 

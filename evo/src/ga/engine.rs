@@ -1,42 +1,17 @@
 //! The generational loop, its statistics and its checkpointable state.
 
-use std::collections::{HashMap, HashSet};
+use std::collections::HashMap;
 
-use rand::{Rng, SeedableRng};
+use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::{
-    ConstraintHandling, GaConfig, GaError, Individual, MAX_MATING_ROUNDS, Objective, Survival,
-    binary_tournament, clamp_to_bounds, deb_compare, penalized_fitness, polynomial_mutation,
-    sbx_crossover,
+    ConstraintHandling, GaConfig, GaError, Individual, Objective, Survival, Variation,
+    binary_tournament, bit_key, breed, clamp_to_bounds, deb_compare, penalized_fitness,
 };
-use crate::{Evaluator, Problem, total_violation};
-
-/// Number of ChaCha8 words reserved for one generation (2^40, far more than any generation draws).
-const WORDS_PER_GENERATION_LOG2: u32 = 40;
-
-/// The random number generator of one generation: ChaCha8 keyed by `seed`, on stream `run`, positioned at word
-/// `generation * 2^40`.
-///
-/// Every generation draws from its own non-overlapping segment, so generation `k` can be reproduced without
-/// replaying generations `0..k` (this is what makes checkpoint/resume exact). Generations up to 2^28 are
-/// distinct.
-pub fn generation_rng(seed: u64, run: u64, generation: u64) -> ChaCha8Rng {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    rng.set_stream(run);
-    rng.set_word_pos(u128::from(generation) << WORDS_PER_GENERATION_LOG2);
-    rng
-}
-
-/// One failed objective evaluation.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct EvalFailure {
-    /// The chromosome whose evaluation failed.
-    pub x: Vec<f64>,
-    /// The evaluator's message (or "objective is not finite (NaN)" for a non-finite value).
-    pub message: String,
-}
+use crate::checks::{check_bounds, checked_violation, evaluate_members};
+use crate::{EvalFailure, Evaluator, Problem, generation_rng};
 
 /// Statistics of one generation's population (after survival).
 ///
@@ -77,6 +52,79 @@ pub struct GenerationStats {
     pub failed_so_far: u64,
     /// The evaluations of this generation that failed, with their messages.
     pub failures: Vec<EvalFailure>,
+}
+
+/// The per-generation counters that [`GenerationStats`] reports besides the population's values.
+#[derive(Debug, Default)]
+pub(crate) struct GenerationCounts {
+    pub evaluations: usize,
+    pub reused: usize,
+    pub repaired: usize,
+    pub skipped_infeasible: usize,
+    pub failures: Vec<EvalFailure>,
+}
+
+impl GenerationStats {
+    /// The statistics of `population` (the members of generation `generation`), with the run's best so far
+    /// and its `(evaluations, failed evaluations)` so far.
+    pub(crate) fn summarize(
+        generation: usize,
+        population: &[Individual],
+        best_so_far: Option<&Individual>,
+        counts: GenerationCounts,
+        (evaluations_so_far, failed_so_far): (u64, u64),
+    ) -> Self {
+        let best_member = best_member(population);
+        let values: Vec<f64> = population.iter().filter_map(Individual::value).collect();
+        let fitness: Vec<f64> = penalized_fitness(population)
+            .into_iter()
+            .flatten()
+            .collect();
+        let feasible = population.iter().filter(|ind| ind.is_feasible()).count();
+        GenerationStats {
+            generation,
+            best: best_member.and_then(Individual::value),
+            mean: mean(&values),
+            worst: values.iter().copied().reduce(f64::max),
+            mean_fitness: mean(&fitness),
+            min_violation: population
+                .iter()
+                .map(|ind| ind.violation)
+                .reduce(f64::min)
+                .unwrap_or(0.0),
+            feasible_share: feasible as f64 / population.len() as f64,
+            best_x: best_member.map(|ind| ind.x.clone()),
+            best_so_far: best_so_far.and_then(Individual::value),
+            evaluations: counts.evaluations,
+            reused: counts.reused,
+            repaired: counts.repaired,
+            skipped_infeasible: counts.skipped_infeasible,
+            evaluations_so_far,
+            failed_so_far,
+            failures: counts.failures,
+        }
+    }
+}
+
+/// The best feasible, successfully evaluated member by Deb's rules (`None` if there is none).
+fn best_member(population: &[Individual]) -> Option<&Individual> {
+    population
+        .iter()
+        .filter(|ind| ind.value().is_some())
+        .min_by(|a, b| deb_compare(a, b))
+}
+
+/// Replaces `best` by the population's best member if that has a lower objective (or `best` is empty).
+pub(crate) fn keep_if_better(best: &mut Option<Individual>, population: &[Individual]) {
+    if let Some(candidate) = best_member(population) {
+        let improves = match best.as_ref().and_then(Individual::value) {
+            None => true,
+            Some(f) => candidate.value().is_some_and(|v| v < f),
+        };
+        if improves {
+            *best = Some(candidate.clone());
+        }
+    }
 }
 
 /// Everything needed to continue a run exactly where it stopped (serialize it with serde, e.g. to JSON).
@@ -132,22 +180,6 @@ pub struct Ga<'a, P: Problem + ?Sized, E: Evaluator + ?Sized> {
     state: GaState,
     /// `state.evaluated` by the bits of the chromosome.
     known: HashMap<Vec<u64>, f64>,
-}
-
-fn check_bounds(bounds: &[(f64, f64)]) -> Result<(), GaError> {
-    if bounds.is_empty() {
-        return Err(GaError::NoVariables);
-    }
-    for (index, &(lower, upper)) in bounds.iter().enumerate() {
-        if !(lower.is_finite() && upper.is_finite() && lower <= upper) {
-            return Err(GaError::InvalidBounds {
-                index,
-                lower,
-                upper,
-            });
-        }
-    }
-    Ok(())
 }
 
 impl<'a, P: Problem + ?Sized, E: Evaluator + ?Sized> Ga<'a, P, E> {
@@ -384,60 +416,28 @@ impl<'a, P: Problem + ?Sized, E: Evaluator + ?Sized> Ga<'a, P, E> {
     fn offspring(&self, rng: &mut ChaCha8Rng) -> Vec<Vec<f64>> {
         let bounds = self.problem.bounds();
         let population = &self.state.population;
-        let count = self.config.offspring_per_generation();
-        let mutation_prob = self.config.mutation_prob_for(bounds.len());
-        let dedupe = self.config.eliminate_duplicates;
-        let mut seen: HashSet<Vec<u64>> = if dedupe {
-            population.iter().map(|ind| bit_key(&ind.x)).collect()
-        } else {
-            HashSet::new()
+        let parents: Vec<&[f64]> = population.iter().map(|ind| ind.x.as_slice()).collect();
+        let variation = Variation {
+            crossover_prob: self.config.crossover_prob,
+            crossover_var_prob: self.config.crossover_var_prob,
+            eta_c: self.config.eta_c,
+            eta_m: self.config.eta_m,
+            mutation_prob: self.config.mutation_prob_for(bounds.len()),
+            eliminate_duplicates: self.config.eliminate_duplicates,
         };
-        let max_children = count.saturating_mul(MAX_MATING_ROUNDS);
-        let mut bred = 0usize;
-        let mut out = Vec::with_capacity(count + 1);
-        while out.len() < count {
-            let a = binary_tournament(population, rng);
-            let b = binary_tournament(population, rng);
-            let (mut c1, mut c2) = if rng.random::<f64>() < self.config.crossover_prob {
-                sbx_crossover(
-                    &population[a].x,
-                    &population[b].x,
-                    bounds,
-                    self.config.eta_c,
-                    self.config.crossover_var_prob,
-                    rng,
-                )
-            } else {
-                (population[a].x.clone(), population[b].x.clone())
-            };
-            for child in [&mut c1, &mut c2] {
-                polynomial_mutation(child, bounds, self.config.eta_m, mutation_prob, rng);
-                clamp_to_bounds(child, bounds);
-            }
-            for child in [c1, c2] {
-                bred += 1;
-                if out.len() < count
-                    && (!dedupe || bred > max_children || seen.insert(bit_key(&child)))
-                {
-                    out.push(child);
-                }
-            }
-        }
-        out
+        breed(
+            &parents,
+            |rng| binary_tournament(population, rng),
+            self.config.offspring_per_generation(),
+            bounds,
+            &variation,
+            rng,
+        )
     }
 
     /// Total violation of `x`, checking that the problem returned finite constraint values.
     fn violation(&self, x: &[f64], g: &mut [f64]) -> Result<f64, GaError> {
-        g.iter_mut().for_each(|v| *v = 0.0);
-        self.problem.constraints(x, g);
-        if let Some((constraint, &value)) = g.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-            return Err(GaError::NonFiniteConstraint {
-                constraint,
-                value,
-                x: x.to_vec(),
-            });
-        }
-        Ok(total_violation(g))
+        checked_violation(self.problem, x, g)
     }
 
     fn assess_and_evaluate(
@@ -485,39 +485,13 @@ impl<'a, P: Problem + ?Sized, E: Evaluator + ?Sized> Ga<'a, P, E> {
             }
         }
         if !to_evaluate.is_empty() {
-            let batch: Vec<Vec<f64>> = to_evaluate
-                .iter()
-                .map(|&i| individuals[i].x.clone())
-                .collect();
-            let results = self.evaluator.evaluate(&batch);
-            if results.len() != batch.len() {
-                return Err(GaError::EvaluatorLength {
-                    expected: batch.len(),
-                    got: results.len(),
-                });
-            }
-            counts.evaluations = batch.len();
-            for (&i, result) in to_evaluate.iter().zip(results) {
-                let ind = &mut individuals[i];
-                ind.objective = match result {
-                    Ok(f) if f.is_finite() => Objective::Value(f),
-                    Ok(f) => {
-                        counts.failures.push(EvalFailure {
-                            x: ind.x.clone(),
-                            message: format!("objective is not finite ({f})"),
-                        });
-                        Objective::Failed
+            counts.failures = evaluate_members(self.evaluator, &mut individuals, &to_evaluate)?;
+            counts.evaluations = to_evaluate.len();
+            if reuse {
+                for &i in &to_evaluate {
+                    if let Objective::Value(f) = individuals[i].objective {
+                        counts.evaluated.push((individuals[i].x.clone(), f));
                     }
-                    Err(e) => {
-                        counts.failures.push(EvalFailure {
-                            x: ind.x.clone(),
-                            message: e.message,
-                        });
-                        Objective::Failed
-                    }
-                };
-                if let (true, Objective::Value(f)) = (reuse, ind.objective) {
-                    counts.evaluated.push((ind.x.clone(), f));
                 }
             }
         }
@@ -567,57 +541,24 @@ impl<'a, P: Problem + ?Sized, E: Evaluator + ?Sized> Ga<'a, P, E> {
         state.evaluations += counts.evaluations as u64;
         state.failed_evaluations += counts.failures.len() as u64;
 
-        let best_member = population
-            .iter()
-            .filter(|ind| ind.value().is_some())
-            .min_by(|a, b| deb_compare(a, b));
-        if let Some(candidate) = best_member {
-            let improves = match state.best.as_ref().and_then(Individual::value) {
-                None => true,
-                Some(best) => candidate.value().is_some_and(|f| f < best),
-            };
-            if improves {
-                state.best = Some(candidate.clone());
-            }
-        }
-
-        let values: Vec<f64> = population.iter().filter_map(Individual::value).collect();
-        let fitness: Vec<f64> = penalized_fitness(&population)
-            .into_iter()
-            .flatten()
-            .collect();
-        let feasible = population.iter().filter(|ind| ind.is_feasible()).count();
-        let stats = GenerationStats {
+        keep_if_better(&mut state.best, &population);
+        let stats = GenerationStats::summarize(
             generation,
-            best: best_member.and_then(Individual::value),
-            mean: mean(&values),
-            worst: values.iter().copied().reduce(f64::max),
-            mean_fitness: mean(&fitness),
-            min_violation: population
-                .iter()
-                .map(|ind| ind.violation)
-                .reduce(f64::min)
-                .unwrap_or(0.0),
-            feasible_share: feasible as f64 / population.len() as f64,
-            best_x: best_member.map(|ind| ind.x.clone()),
-            best_so_far: state.best.as_ref().and_then(Individual::value),
-            evaluations: counts.evaluations,
-            reused: counts.reused,
-            repaired: counts.repaired,
-            skipped_infeasible: counts.skipped,
-            evaluations_so_far: state.evaluations,
-            failed_so_far: state.failed_evaluations,
-            failures: counts.failures,
-        };
+            &population,
+            state.best.as_ref(),
+            GenerationCounts {
+                evaluations: counts.evaluations,
+                reused: counts.reused,
+                repaired: counts.repaired,
+                skipped_infeasible: counts.skipped,
+                failures: counts.failures,
+            },
+            (state.evaluations, state.failed_evaluations),
+        );
         state.population = population;
         state.history.push(stats);
         state.completed_generations = generation + 1;
     }
-}
-
-/// Exact identity of a chromosome (with -0.0 and 0.0 identified), for duplicate elimination.
-fn bit_key(x: &[f64]) -> Vec<u64> {
-    x.iter().map(|&v| (v + 0.0).to_bits()).collect()
 }
 
 fn mean(values: &[f64]) -> Option<f64> {

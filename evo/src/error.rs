@@ -1,14 +1,17 @@
-//! Error types of the GA.
+//! The error every optimizer of the crate stops with: invalid settings, a broken problem definition, an evaluator
+//! that breaks its contract, or a checkpoint that does not fit.
 
 use thiserror::Error;
 
 use crate::RepairError;
 
-/// Errors that stop the GA: invalid settings, a broken problem definition, or a checkpoint that does not fit.
+/// Errors that stop an optimizer (the GA, CMA-ES, NSGA-II): invalid settings, a broken problem definition, an
+/// evaluator that breaks its contract, or a checkpoint that does not fit.
 #[derive(Debug, Clone, PartialEq, Error)]
-pub enum GaError {
-    /// A [`GaConfig`](super::GaConfig) field has an unusable value.
-    #[error("invalid GA setting `{field}`: {reason}")]
+pub enum OptimizerError {
+    /// A setting (of [`GaConfig`](crate::ga::GaConfig), [`CmaesConfig`](crate::cmaes::CmaesConfig) or
+    /// [`Nsga2Config`](crate::nsga2::Nsga2Config)) has an unusable value.
+    #[error("invalid optimizer setting `{field}`: {reason}")]
     InvalidConfig {
         /// Name of the setting.
         field: &'static str,
@@ -100,5 +103,23 @@ pub enum GaError {
     StateMismatch {
         /// What differs.
         reason: String,
+    },
+    /// The optimization has already ended; nothing is left to do.
+    #[error(
+        "the optimization has already finished ({reason}); to continue it, resume with a larger budget, more restarts or a lower target"
+    )]
+    Finished {
+        /// Why it ended.
+        reason: String,
+    },
+    /// A multi-objective evaluator returned a result with the wrong number of objectives.
+    #[error(
+        "the evaluator returned {got} objective values for a chromosome, but it declares {expected}; it must return one value per objective"
+    )]
+    ObjectiveCount {
+        /// Number of objectives declared.
+        expected: usize,
+        /// Number of values returned.
+        got: usize,
     },
 }

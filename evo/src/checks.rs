@@ -1,0 +1,110 @@
+//! Checks every optimizer of the crate makes of its settings, of the problem and of the evaluator's answers.
+
+use crate::{
+    EvalFailure, Evaluator, Individual, Objective, OptimizerError, Problem, total_violation,
+};
+
+/// `Ok` if `value` is a probability in [0, 1]; else an [`OptimizerError::InvalidConfig`] naming `field`.
+pub(crate) fn probability(field: &'static str, value: f64) -> Result<(), OptimizerError> {
+    if (0.0..=1.0).contains(&value) {
+        Ok(())
+    } else {
+        Err(OptimizerError::InvalidConfig {
+            field,
+            reason: format!("{value} is not a probability; give a value in [0, 1]"),
+        })
+    }
+}
+
+/// `Ok` if `value` is a usable SBX or polynomial-mutation distribution index (finite, >= 0).
+pub(crate) fn distribution_index(field: &'static str, value: f64) -> Result<(), OptimizerError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(OptimizerError::InvalidConfig {
+            field,
+            reason: format!(
+                "{value} is not a distribution index; give a finite value >= 0 (typically 2 to 100)"
+            ),
+        })
+    }
+}
+
+/// `Ok` if there is at least one variable and every `(lower, upper)` pair is finite with `lower <= upper`.
+pub(crate) fn check_bounds(bounds: &[(f64, f64)]) -> Result<(), OptimizerError> {
+    if bounds.is_empty() {
+        return Err(OptimizerError::NoVariables);
+    }
+    for (index, &(lower, upper)) in bounds.iter().enumerate() {
+        if !(lower.is_finite() && upper.is_finite() && lower <= upper) {
+            return Err(OptimizerError::InvalidBounds {
+                index,
+                lower,
+                upper,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Total violation of `x` (`g` is scratch space of length [`Problem::n_constraints`]), after checking that the
+/// problem returned finite constraint values.
+pub(crate) fn checked_violation<P: Problem + ?Sized>(
+    problem: &P,
+    x: &[f64],
+    g: &mut [f64],
+) -> Result<f64, OptimizerError> {
+    g.iter_mut().for_each(|v| *v = 0.0);
+    problem.constraints(x, g);
+    if let Some((constraint, &value)) = g.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err(OptimizerError::NonFiniteConstraint {
+            constraint,
+            value,
+            x: x.to_vec(),
+        });
+    }
+    Ok(total_violation(g))
+}
+
+/// `Ok` if the evaluator answered a batch of `expected` chromosomes with `got` results.
+pub(crate) fn evaluator_length(expected: usize, got: usize) -> Result<(), OptimizerError> {
+    if expected == got {
+        Ok(())
+    } else {
+        Err(OptimizerError::EvaluatorLength { expected, got })
+    }
+}
+
+/// Evaluates the members `which` (indices into `members`) in one batch and sets their objective: the value, or
+/// [`Objective::Failed`] for an error or a non-finite value. Returns the failures, in batch order.
+pub(crate) fn evaluate_members<E: Evaluator + ?Sized>(
+    evaluator: &E,
+    members: &mut [Individual],
+    which: &[usize],
+) -> Result<Vec<EvalFailure>, OptimizerError> {
+    let batch: Vec<Vec<f64>> = which.iter().map(|&i| members[i].x.clone()).collect();
+    let results = evaluator.evaluate(&batch);
+    evaluator_length(batch.len(), results.len())?;
+    let mut failures = Vec::new();
+    for (&i, result) in which.iter().zip(results) {
+        let member = &mut members[i];
+        member.objective = match result {
+            Ok(f) if f.is_finite() => Objective::Value(f),
+            Ok(f) => {
+                failures.push(EvalFailure {
+                    x: member.x.clone(),
+                    message: format!("objective is not finite ({f})"),
+                });
+                Objective::Failed
+            }
+            Err(e) => {
+                failures.push(EvalFailure {
+                    x: member.x.clone(),
+                    message: e.message,
+                });
+                Objective::Failed
+            }
+        };
+    }
+    Ok(failures)
+}
