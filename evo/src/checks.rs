@@ -47,6 +47,34 @@ pub(crate) fn check_bounds(bounds: &[(f64, f64)]) -> Result<(), OptimizerError> 
     Ok(())
 }
 
+/// The given initial chromosomes clamped to the bounds, after checking that each has one finite value per
+/// variable (the error names the first bad one by its index).
+pub(crate) fn checked_initial(
+    chromosomes: Vec<Vec<f64>>,
+    bounds: &[(f64, f64)],
+) -> Result<Vec<Vec<f64>>, OptimizerError> {
+    let mut initial = Vec::with_capacity(chromosomes.len());
+    for (index, mut x) in chromosomes.into_iter().enumerate() {
+        let reason = if x.len() != bounds.len() {
+            Some(format!("it has {} values", x.len()))
+        } else {
+            x.iter()
+                .find(|v| !v.is_finite())
+                .map(|bad| format!("it contains {bad}"))
+        };
+        if let Some(reason) = reason {
+            return Err(OptimizerError::InvalidInitial {
+                index,
+                expected: bounds.len(),
+                reason,
+            });
+        }
+        crate::ga::clamp_to_bounds(&mut x, bounds);
+        initial.push(x);
+    }
+    Ok(initial)
+}
+
 /// Total violation of `x` (`g` is scratch space of length [`Problem::n_constraints`]), after checking that the
 /// problem returned finite constraint values.
 pub(crate) fn checked_violation<P: Problem + ?Sized>(
@@ -107,4 +135,45 @@ pub(crate) fn evaluate_members<E: Evaluator + ?Sized>(
         };
     }
     Ok(failures)
+}
+
+/// Serde for an `f64` that may be infinite or NaN (JSON has no such numbers): finite values as numbers, the
+/// others as the strings "inf", "-inf" and "nan". Use with `#[serde(with = "crate::checks::non_finite")]`.
+pub(crate) mod non_finite {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    /// Writes `value` as a number, or as "inf", "-inf" or "nan".
+    pub fn serialize<S: Serializer>(value: &f64, serializer: S) -> Result<S::Ok, S::Error> {
+        if value.is_finite() {
+            serializer.serialize_f64(*value)
+        } else if value.is_nan() {
+            serializer.serialize_str("nan")
+        } else if *value > 0.0 {
+            serializer.serialize_str("inf")
+        } else {
+            serializer.serialize_str("-inf")
+        }
+    }
+
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum NumberOrWord {
+        Number(f64),
+        Word(String),
+    }
+
+    /// Reads a number, or "inf", "-inf" or "nan".
+    pub fn deserialize<'de, D: Deserializer<'de>>(deserializer: D) -> Result<f64, D::Error> {
+        match NumberOrWord::deserialize(deserializer)? {
+            NumberOrWord::Number(v) => Ok(v),
+            NumberOrWord::Word(w) => match w.as_str() {
+                "inf" => Ok(f64::INFINITY),
+                "-inf" => Ok(f64::NEG_INFINITY),
+                "nan" => Ok(f64::NAN),
+                other => Err(serde::de::Error::custom(format!(
+                    "`{other}` is not a number; expected a number, \"inf\", \"-inf\" or \"nan\""
+                ))),
+            },
+        }
+    }
 }

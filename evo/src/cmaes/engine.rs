@@ -8,7 +8,7 @@ use super::{
     BoundTransform, CmaesConfig, Distribution, Iteration, Progress, Regime, RunSummary, Scheme,
     StopReason, StrategyParameters, default_population_real,
 };
-use crate::checks::{check_bounds, checked_violation, evaluate_members};
+use crate::checks::{check_bounds, checked_initial, checked_violation, evaluate_members};
 use crate::ga::{
     GenerationCounts, GenerationStats, clamp_to_bounds, keep_if_better, penalized_fitness,
 };
@@ -155,7 +155,9 @@ impl<'a, P: Problem + ?Sized, E: Evaluator + ?Sized> Cmaes<'a, P, E> {
     ///
     /// `config` must equal the checkpoint's settings except for `max_evaluations`, `target` and
     /// `max_restarts`, which may be changed to extend (or shorten) the optimization; an optimization that had
-    /// finished for a reason the new settings lift goes on.
+    /// finished for a reason the new settings lift goes on. (If the old budget had cut its last generation
+    /// short, that generation did not update the distribution, so the extended run is not bit for bit a run
+    /// started with the larger budget.)
     pub fn from_state(
         config: CmaesConfig,
         state: CmaesState,
@@ -212,20 +214,16 @@ impl<'a, P: Problem + ?Sized, E: Evaluator + ?Sized> Cmaes<'a, P, E> {
         check_bounds(bounds)?;
         let n = bounds.len();
         if let Some(mean) = &config.initial_mean {
-            let reason = if mean.len() != n {
-                Some(format!("it has {} values", mean.len()))
-            } else {
-                mean.iter()
-                    .find(|v| !v.is_finite())
-                    .map(|bad| format!("it contains {bad}"))
-            };
-            if let Some(reason) = reason {
-                return Err(OptimizerError::InvalidInitial {
+            checked_initial(vec![mean.clone()], bounds).map_err(|e| match e {
+                OptimizerError::InvalidInitial {
+                    expected, reason, ..
+                } => OptimizerError::InvalidInitial {
                     index: 0,
-                    expected: n,
+                    expected,
                     reason: format!("the initial mean: {reason}"),
-                });
-            }
+                },
+                other => other,
+            })?;
         }
         let lambda_base = config
             .population

@@ -10,7 +10,7 @@ use super::{
     ConstraintHandling, GaConfig, GaError, Individual, Objective, Survival, Variation,
     binary_tournament, bit_key, breed, clamp_to_bounds, deb_compare, penalized_fitness,
 };
-use crate::checks::{check_bounds, checked_violation, evaluate_members};
+use crate::checks::{check_bounds, checked_initial, checked_violation, evaluate_members};
 use crate::{EvalFailure, Evaluator, Problem, generation_rng};
 
 /// Statistics of one generation's population (after survival).
@@ -225,26 +225,7 @@ impl<'a, P: Problem + ?Sized, E: Evaluator + ?Sized> Ga<'a, P, E> {
                 population: self.config.population,
             });
         }
-        let bounds = self.problem.bounds();
-        let mut initial = Vec::with_capacity(chromosomes.len());
-        for (index, mut x) in chromosomes.into_iter().enumerate() {
-            if x.len() != bounds.len() {
-                return Err(GaError::InvalidInitial {
-                    index,
-                    expected: bounds.len(),
-                    reason: format!("it has {} values", x.len()),
-                });
-            }
-            if let Some(bad) = x.iter().find(|v| !v.is_finite()) {
-                return Err(GaError::InvalidInitial {
-                    index,
-                    expected: bounds.len(),
-                    reason: format!("it contains {bad}"),
-                });
-            }
-            clamp_to_bounds(&mut x, bounds);
-            initial.push(x);
-        }
+        let initial = checked_initial(chromosomes, self.problem.bounds())?;
         self.state.initial = initial;
         Ok(self)
     }

@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 use std::cmp::Ordering;
 
 use super::{Nsga2Config, crowding_distances, hypervolume, non_dominated_fronts, pareto_compare};
-use crate::checks::{check_bounds, checked_violation, evaluator_length};
+use crate::checks::{check_bounds, checked_initial, checked_violation, evaluator_length};
 use crate::ga::{Variation, breed, clamp_to_bounds};
 use crate::{
     ConstraintHandling, EvalFailure, MultiEvaluator, OptimizerError, Problem, generation_rng,
@@ -27,7 +27,8 @@ pub struct Member {
     /// Index of its non-dominated front among the feasible members (0 is the Pareto front); `None` for
     /// infeasible or failed members.
     pub rank: Option<usize>,
-    /// Crowding distance within its front (0 for members without a rank).
+    /// Crowding distance within its front (0 for members without a rank; infinite for a front's extremes).
+    #[serde(with = "crate::checks::non_finite")]
     pub crowding: f64,
 }
 
@@ -115,6 +116,9 @@ pub struct Nsga2State {
     pub n_objectives: usize,
     /// Generations completed (the next generation's index).
     pub completed_generations: usize,
+    /// Chromosomes put into the initial population (clamped to the bounds).
+    #[serde(default)]
+    pub initial: Vec<Vec<f64>>,
     /// The current population, ranked (empty before the first generation).
     pub population: Vec<Member>,
     /// Objective evaluations so far.
@@ -179,12 +183,33 @@ impl<'a, P: Problem + ?Sized, E: MultiEvaluator + ?Sized> Nsga2<'a, P, E> {
             n_variables: problem.bounds().len(),
             n_objectives: evaluator.n_objectives(),
             completed_generations: 0,
+            initial: Vec::new(),
             population: Vec::new(),
             evaluations: 0,
             failed_evaluations: 0,
             history: Vec::new(),
         };
         Self::build(config, state, problem, evaluator)
+    }
+
+    /// Puts these chromosomes into the initial population (clamped to the bounds); random ones fill the rest.
+    ///
+    /// Only allowed before the first generation. Fails if there are more than the population, or one has the
+    /// wrong length or a non-finite gene.
+    pub fn with_initial(mut self, chromosomes: Vec<Vec<f64>>) -> Result<Self, OptimizerError> {
+        if self.state.completed_generations > 0 {
+            return Err(OptimizerError::StateMismatch {
+                reason: "initial chromosomes can only be given before the first generation".into(),
+            });
+        }
+        if chromosomes.len() > self.config.population {
+            return Err(OptimizerError::TooManyInitial {
+                given: chromosomes.len(),
+                population: self.config.population,
+            });
+        }
+        self.state.initial = checked_initial(chromosomes, self.problem.bounds())?;
+        Ok(self)
     }
 
     /// Continues a run from a checkpoint. `config` must equal the checkpoint's settings except for
@@ -322,16 +347,17 @@ impl<'a, P: Problem + ?Sized, E: MultiEvaluator + ?Sized> Nsga2<'a, P, E> {
 
     fn initial(&self, rng: &mut ChaCha8Rng) -> Vec<Vec<f64>> {
         let bounds = self.problem.bounds();
-        (0..self.config.population)
-            .map(|_| {
-                let mut x: Vec<f64> = bounds
-                    .iter()
-                    .map(|&(lower, upper)| lower + rng.random::<f64>() * (upper - lower))
-                    .collect();
-                clamp_to_bounds(&mut x, bounds);
-                x
-            })
-            .collect()
+        let random = self.config.population - self.state.initial.len();
+        let mut out = self.state.initial.clone();
+        out.extend((0..random).map(|_| {
+            let mut x: Vec<f64> = bounds
+                .iter()
+                .map(|&(lower, upper)| lower + rng.random::<f64>() * (upper - lower))
+                .collect();
+            clamp_to_bounds(&mut x, bounds);
+            x
+        }));
+        out
     }
 
     fn offspring(&self, rng: &mut ChaCha8Rng) -> Vec<Vec<f64>> {
@@ -558,4 +584,103 @@ fn survive(pool: Vec<Member>, n: usize) -> Vec<Member> {
         survivors.push(member);
     }
     survivors
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn feasible(objectives: [f64; 2]) -> Member {
+        Member {
+            objectives: Some(objectives.to_vec()),
+            ..Member::new(objectives.to_vec())
+        }
+    }
+
+    fn infeasible(violation: f64) -> Member {
+        Member {
+            violation,
+            ..Member::new(vec![violation, 0.0])
+        }
+    }
+
+    /// Worked by hand: front 0 = {(0,4), (1,2), (4,0)}; front 1 = {(1,5), (2,3), (5,1), (3,3.5)} where (3, 3.5)
+    /// has the smallest crowding; then infeasible members by violation; a failed one last.
+    #[test]
+    fn survival_by_rank_crowding_then_violation() {
+        let failed = Member {
+            failed: true,
+            ..Member::new(vec![9.0, 9.0])
+        };
+        let pool = || {
+            vec![
+                infeasible(0.5),
+                feasible([1.0, 5.0]),
+                feasible([0.0, 4.0]),
+                failed.clone(),
+                feasible([2.0, 3.0]),
+                feasible([1.0, 2.0]),
+                infeasible(0.1),
+                feasible([5.0, 1.0]),
+                feasible([4.0, 0.0]),
+                feasible([3.0, 3.5]),
+                infeasible(2.0),
+            ]
+        };
+        let survivors = survive(pool(), 9);
+        let xs: Vec<Vec<f64>> = survivors.iter().map(|m| m.x.clone()).collect();
+        assert_eq!(survivors.len(), 9);
+        assert_eq!(xs[7], vec![0.1, 0.0], "{xs:?}");
+        assert_eq!(xs[8], vec![0.5, 0.0], "{xs:?}");
+        assert!(survivors[..7].iter().all(Member::is_ranked_feasible));
+        let front0: Vec<&Vec<f64>> = survivors
+            .iter()
+            .filter(|m| m.rank == Some(0))
+            .map(|m| &m.x)
+            .collect();
+        assert_eq!(front0, [&vec![0.0, 4.0], &vec![1.0, 2.0], &vec![4.0, 0.0]]);
+
+        // Five places: front 0 and the two of front 1 with the largest crowding distance, its extremes (1, 5)
+        // and (5, 1) (infinite), kept in pool order.
+        let survivors = survive(pool(), 5);
+        let xs: Vec<Vec<f64>> = survivors.iter().map(|m| m.x.clone()).collect();
+        assert_eq!(
+            xs,
+            [
+                vec![1.0, 5.0],
+                vec![0.0, 4.0],
+                vec![1.0, 2.0],
+                vec![5.0, 1.0],
+                vec![4.0, 0.0]
+            ]
+        );
+        // With everything infeasible or failed, the smallest violations survive and the failed one last.
+        let survivors = survive(vec![failed.clone(), infeasible(3.0), infeasible(1.0)], 3);
+        assert_eq!(survivors[0].violation, 1.0);
+        assert!(survivors[2].failed);
+    }
+
+    #[test]
+    fn constrained_domination() {
+        assert_eq!(
+            constrained_compare(&feasible([9.0, 9.0]), &infeasible(0.01)),
+            Ordering::Less
+        );
+        assert_eq!(
+            constrained_compare(&infeasible(0.2), &infeasible(0.1)),
+            Ordering::Greater
+        );
+        assert_eq!(
+            constrained_compare(&feasible([1.0, 2.0]), &feasible([2.0, 1.0])),
+            Ordering::Equal
+        );
+        let failed = Member {
+            failed: true,
+            ..Member::new(vec![0.0])
+        };
+        assert_eq!(
+            constrained_compare(&failed, &infeasible(1e9)),
+            Ordering::Greater
+        );
+    }
 }
