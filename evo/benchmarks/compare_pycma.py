@@ -22,7 +22,6 @@ import argparse
 import json
 import math
 import os
-import subprocess
 import sys
 import time
 from dataclasses import dataclass
@@ -30,21 +29,12 @@ from dataclasses import dataclass
 import cma
 import numpy as np
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-BINARY = os.path.join(ROOT, "target", "release", "examples", "benchmark")
+from benchmark_io import HERE, build_benchmark, run_benchmark, write_report
+
 TARGET = 1e-8
 CONSTRAINED_TOLERANCE = 1e-4
 SIGMA0 = 0.25
 MAX_RESTARTS = 9
-
-
-def build_benchmark():
-    """Builds the Rust side (`cargo build --release -p evo --example benchmark`)."""
-    subprocess.run(
-        ["cargo", "build", "--release", "-q", "-p", "evo", "--example", "benchmark"],
-        cwd=ROOT,
-        check=True,
-    )
 
 
 # --- test functions, vectorized over rows ---------------------------------------------------------------
@@ -136,8 +126,7 @@ def ours(case, seeds):
     else:
         args = ["cmaes", case.problem, str(case.dim), case.restarts, f"0..{seeds}",
                 str(case.max_evaluations)]
-    out = subprocess.run([BINARY] + args, capture_output=True, text=True, check=True).stdout
-    rows = [json.loads(line) for line in out.splitlines() if line.strip()]
+    rows = run_benchmark(args)
     return [row["evaluations"] if row["reached"] else None for row in rows]
 
 
@@ -235,7 +224,7 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--seeds", type=int, default=30)
     parser.add_argument("--cases", default="", help="comma-separated case names (default: all)")
-    parser.add_argument("--out", default=os.path.join(os.path.dirname(os.path.abspath(__file__)), "pycma.md"))
+    parser.add_argument("--out", default=os.path.join(HERE, "pycma.md"))
     args = parser.parse_args()
     cases = all_cases()
     if args.cases:
@@ -247,16 +236,13 @@ def main():
         row = compare(case, args.seeds)
         print(json.dumps(row), flush=True)
         rows.append(row)
-    header = (
-        f"Our CMA-ES against pycma {cma.__version__}: evaluations to the target, median over {args.seeds} "
-        f"seeds (written by `evo/benchmarks/compare_pycma.py --seeds {args.seeds}` on "
-        f"{time.strftime('%Y-%m-%d')}).\n\n"
+    write_report(
+        args.out,
+        f"Our CMA-ES against pycma {cma.__version__}: evaluations to the target, median over {args.seeds} seeds",
+        f"evo/benchmarks/compare_pycma.py --seeds {args.seeds}",
+        table(rows),
+        rows,
     )
-    with open(args.out, "w") as f:
-        f.write(header + table(rows) + "\n\nRaw results (JSON lines):\n\n```\n")
-        for row in rows:
-            f.write(json.dumps(row) + "\n")
-        f.write("```\n")
     print(table(rows))
 
 

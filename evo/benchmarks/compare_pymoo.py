@@ -17,7 +17,6 @@ The test suite runs a short form (tests/test_evo_crosscheck.py).
 import argparse
 import json
 import os
-import subprocess
 import sys
 import time
 
@@ -28,30 +27,18 @@ from pymoo.indicators.hv import HV
 from pymoo.optimize import minimize
 from pymoo.problems import get_problem
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-BINARY = os.path.join(ROOT, "target", "release", "examples", "benchmark")
+from benchmark_io import HERE, build_benchmark, run_benchmark, write_report
+
 REFERENCE = 1.1
 POPULATION = 100
 GENERATIONS = 100
 PROBLEMS = ("zdt1", "zdt2", "zdt3", "dtlz2")
 
 
-def build_benchmark():
-    """Builds the Rust side (`cargo build --release -p evo --example benchmark`)."""
-    subprocess.run(
-        ["cargo", "build", "--release", "-q", "-p", "evo", "--example", "benchmark"],
-        cwd=ROOT,
-        check=True,
-    )
-
-
 def ours(problem, seeds, population=POPULATION, generations=GENERATIONS):
     """Final hypervolumes of our NSGA-II for seeds 0..seeds-1."""
-    out = subprocess.run(
-        [BINARY, "nsga2", problem, str(population), str(generations), f"0..{seeds}"],
-        capture_output=True, text=True, check=True,
-    ).stdout
-    return [json.loads(line)["hypervolume"] for line in out.splitlines() if line.strip()]
+    rows = run_benchmark(["nsga2", problem, str(population), str(generations), f"0..{seeds}"])
+    return [row["hypervolume"] for row in rows]
 
 
 def pymoo_side(problem, seeds, population=POPULATION, generations=GENERATIONS):
@@ -100,7 +87,7 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--seeds", type=int, default=30)
     parser.add_argument("--problems", default=",".join(PROBLEMS))
-    parser.add_argument("--out", default=os.path.join(os.path.dirname(os.path.abspath(__file__)), "pymoo.md"))
+    parser.add_argument("--out", default=os.path.join(HERE, "pymoo.md"))
     args = parser.parse_args()
     build_benchmark()
     rows = []
@@ -108,17 +95,14 @@ def main():
         row = compare(problem, args.seeds)
         print(json.dumps(row), flush=True)
         rows.append(row)
-    header = (
-        f"Our NSGA-II against pymoo {pymoo.__version__}'s NSGA2: final hypervolume (reference point "
-        f"{REFERENCE} in every objective) after {GENERATIONS} generations of {POPULATION}, median over "
-        f"{args.seeds} seeds (written by `evo/benchmarks/compare_pymoo.py --seeds {args.seeds}` on "
-        f"{time.strftime('%Y-%m-%d')}).\n\n"
+    write_report(
+        args.out,
+        f"Our NSGA-II against pymoo {pymoo.__version__}'s NSGA2: final hypervolume (reference point {REFERENCE} "
+        f"in every objective) after {GENERATIONS} generations of {POPULATION}, median over {args.seeds} seeds",
+        f"evo/benchmarks/compare_pymoo.py --seeds {args.seeds}",
+        table(rows),
+        rows,
     )
-    with open(args.out, "w") as f:
-        f.write(header + table(rows) + "\n\nRaw results (JSON lines):\n\n```\n")
-        for row in rows:
-            f.write(json.dumps(row) + "\n")
-        f.write("```\n")
     print(table(rows))
 
 

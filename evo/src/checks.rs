@@ -1,11 +1,15 @@
 //! Checks every optimizer of the crate makes of its settings, of the problem and of the evaluator's answers.
 
+use std::fmt::Debug;
+
+use rand::Rng;
+
 use crate::{
     EvalFailure, Evaluator, Individual, Objective, OptimizerError, Problem, total_violation,
 };
 
 /// `Ok` if `value` is a probability in [0, 1]; else an [`OptimizerError::InvalidConfig`] naming `field`.
-pub(crate) fn probability(field: &'static str, value: f64) -> Result<(), OptimizerError> {
+fn probability(field: &'static str, value: f64) -> Result<(), OptimizerError> {
     if (0.0..=1.0).contains(&value) {
         Ok(())
     } else {
@@ -17,7 +21,7 @@ pub(crate) fn probability(field: &'static str, value: f64) -> Result<(), Optimiz
 }
 
 /// `Ok` if `value` is a usable SBX or polynomial-mutation distribution index (finite, >= 0).
-pub(crate) fn distribution_index(field: &'static str, value: f64) -> Result<(), OptimizerError> {
+fn distribution_index(field: &'static str, value: f64) -> Result<(), OptimizerError> {
     if value.is_finite() && value >= 0.0 {
         Ok(())
     } else {
@@ -28,6 +32,74 @@ pub(crate) fn distribution_index(field: &'static str, value: f64) -> Result<(), 
             ),
         })
     }
+}
+
+/// `Ok` if a generational optimizer's population (at least 2, for tournaments) and number of generations (at
+/// least 1) are usable.
+pub(crate) fn population_and_generations(
+    population: usize,
+    generations: usize,
+) -> Result<(), OptimizerError> {
+    if population < 2 {
+        return Err(OptimizerError::InvalidConfig {
+            field: "population",
+            reason: format!("{population} is too small; a tournament needs at least 2 individuals"),
+        });
+    }
+    if generations < 1 {
+        return Err(OptimizerError::InvalidConfig {
+            field: "generations",
+            reason: "0 generations would not even evaluate the initial population; give at least 1"
+                .into(),
+        });
+    }
+    Ok(())
+}
+
+/// `Ok` if SBX's and polynomial mutation's settings are usable (probabilities in [0, 1], distribution indices
+/// finite and >= 0).
+pub(crate) fn variation_settings(
+    crossover_prob: f64,
+    crossover_var_prob: f64,
+    mutation_prob: Option<f64>,
+    eta_c: f64,
+    eta_m: f64,
+) -> Result<(), OptimizerError> {
+    probability("crossover_prob", crossover_prob)?;
+    probability("crossover_var_prob", crossover_var_prob)?;
+    if let Some(p) = mutation_prob {
+        probability("mutation_prob", p)?;
+    }
+    distribution_index("eta_c", eta_c)?;
+    distribution_index("eta_m", eta_m)
+}
+
+/// `Ok` if a checkpoint's settings `recorded` equal `comparable` (the given settings `given` with the fields a
+/// resume may change copied from the checkpoint).
+pub(crate) fn same_settings<T: PartialEq + Debug>(
+    comparable: &T,
+    recorded: &T,
+    given: &T,
+) -> Result<(), OptimizerError> {
+    if comparable == recorded {
+        Ok(())
+    } else {
+        Err(OptimizerError::StateMismatch {
+            reason: format!(
+                "the checkpoint was written with {recorded:?} but the run was given {given:?}"
+            ),
+        })
+    }
+}
+
+/// A point drawn uniformly in the box (one draw per variable, in order), clamped against rounding.
+pub(crate) fn uniform_in_box<R: Rng + ?Sized>(bounds: &[(f64, f64)], rng: &mut R) -> Vec<f64> {
+    let mut x: Vec<f64> = bounds
+        .iter()
+        .map(|&(lower, upper)| lower + rng.random::<f64>() * (upper - lower))
+        .collect();
+    crate::ga::clamp_to_bounds(&mut x, bounds);
+    x
 }
 
 /// `Ok` if there is at least one variable and every `(lower, upper)` pair is finite with `lower <= upper`.

@@ -8,7 +8,10 @@ use super::{
     BoundTransform, CmaesConfig, Distribution, Iteration, Progress, Regime, RunSummary, Scheme,
     StopReason, StrategyParameters, default_population_real,
 };
-use crate::checks::{check_bounds, checked_initial, checked_violation, evaluate_members};
+use crate::checks::{
+    check_bounds, checked_initial, checked_violation, evaluate_members, same_settings,
+    uniform_in_box,
+};
 use crate::ga::{
     GenerationCounts, GenerationStats, clamp_to_bounds, keep_if_better, penalized_fitness,
 };
@@ -170,14 +173,7 @@ impl<'a, P: Problem + ?Sized, E: Evaluator + ?Sized> Cmaes<'a, P, E> {
             max_restarts: state.config.max_restarts,
             ..config.clone()
         };
-        if comparable != state.config {
-            return Err(OptimizerError::StateMismatch {
-                reason: format!(
-                    "the checkpoint was written with {:?} but the optimization was given {:?}",
-                    state.config, config
-                ),
-            });
-        }
+        same_settings(&comparable, &state.config, &config)?;
         let n = problem.bounds().len();
         let consistent = state.n_variables == n
             && state.history.len() == state.completed_generations
@@ -363,15 +359,9 @@ impl<'a, P: Problem + ?Sized, E: Evaluator + ?Sized> Cmaes<'a, P, E> {
                 clamp_to_bounds(&mut x0, self.problem.bounds());
                 self.transform.to_genotype(&x0)
             }
-            _ => {
-                let x: Vec<f64> = self
-                    .problem
-                    .bounds()
-                    .iter()
-                    .map(|&(lower, upper)| lower + rng.random::<f64>() * (upper - lower))
-                    .collect();
-                self.transform.to_genotype(&x)
-            }
+            _ => self
+                .transform
+                .to_genotype(&uniform_in_box(self.problem.bounds(), rng)),
         };
         CurrentRun {
             index,

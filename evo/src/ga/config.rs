@@ -4,7 +4,7 @@ use serde::{Deserialize, Serialize};
 
 use super::GaError;
 use crate::ConstraintHandling;
-use crate::checks::{distribution_index, probability};
+use crate::checks::{population_and_generations, variation_settings};
 
 /// With [`GaConfig::eliminate_duplicates`], breeding stops looking for unique children after this many times
 /// the number of offspring wanted.
@@ -90,30 +90,14 @@ impl Default for GaConfig {
 impl GaConfig {
     /// Checks every setting; the error names the first bad one and what is accepted.
     pub fn validate(&self) -> Result<(), GaError> {
-        if self.population < 2 {
-            return Err(GaError::InvalidConfig {
-                field: "population",
-                reason: format!(
-                    "{} is too small; a tournament needs at least 2 individuals",
-                    self.population
-                ),
-            });
-        }
-        if self.generations < 1 {
-            return Err(GaError::InvalidConfig {
-                field: "generations",
-                reason:
-                    "0 generations would not even evaluate the initial population; give at least 1"
-                        .into(),
-            });
-        }
-        probability("crossover_prob", self.crossover_prob)?;
-        probability("crossover_var_prob", self.crossover_var_prob)?;
-        if let Some(p) = self.mutation_prob {
-            probability("mutation_prob", p)?;
-        }
-        distribution_index("eta_c", self.eta_c)?;
-        distribution_index("eta_m", self.eta_m)?;
+        population_and_generations(self.population, self.generations)?;
+        variation_settings(
+            self.crossover_prob,
+            self.crossover_var_prob,
+            self.mutation_prob,
+            self.eta_c,
+            self.eta_m,
+        )?;
         if self.survival == Survival::Generational && self.elitism >= self.population {
             return Err(GaError::InvalidConfig {
                 field: "elitism",

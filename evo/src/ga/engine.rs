@@ -2,7 +2,6 @@
 
 use std::collections::HashMap;
 
-use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
@@ -10,7 +9,10 @@ use super::{
     ConstraintHandling, GaConfig, GaError, Individual, Objective, Survival, Variation,
     binary_tournament, bit_key, breed, clamp_to_bounds, deb_compare, penalized_fitness,
 };
-use crate::checks::{check_bounds, checked_initial, checked_violation, evaluate_members};
+use crate::checks::{
+    check_bounds, checked_initial, checked_violation, evaluate_members, same_settings,
+    uniform_in_box,
+};
 use crate::{EvalFailure, Evaluator, Problem, generation_rng};
 
 /// Statistics of one generation's population (after survival).
@@ -247,14 +249,7 @@ impl<'a, P: Problem + ?Sized, E: Evaluator + ?Sized> Ga<'a, P, E> {
             generations: state.config.generations,
             ..config.clone()
         };
-        if comparable != state.config {
-            return Err(GaError::StateMismatch {
-                reason: format!(
-                    "the checkpoint was written with {:?} but the run was given {:?}",
-                    state.config, config
-                ),
-            });
-        }
+        same_settings(&comparable, &state.config, &config)?;
         if state.n_variables != bounds.len() {
             return Err(GaError::StateMismatch {
                 reason: format!(
@@ -384,12 +379,7 @@ impl<'a, P: Problem + ?Sized, E: Evaluator + ?Sized> Ga<'a, P, E> {
         let bounds = self.problem.bounds();
         let mut out = self.state.initial.clone();
         while out.len() < self.config.population {
-            let mut x: Vec<f64> = bounds
-                .iter()
-                .map(|&(lower, upper)| lower + rng.random::<f64>() * (upper - lower))
-                .collect();
-            clamp_to_bounds(&mut x, bounds);
-            out.push(x);
+            out.push(uniform_in_box(bounds, rng));
         }
         out
     }

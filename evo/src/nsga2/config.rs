@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::checks::{distribution_index, probability};
+use crate::checks::{population_and_generations, variation_settings};
 use crate::{ConstraintHandling, OptimizerError};
 
 /// All NSGA-II settings. [`Nsga2Config::default`] gives pymoo's defaults (which are Deb's, with SBX eta 15);
@@ -63,30 +63,14 @@ impl Default for Nsga2Config {
 impl Nsga2Config {
     /// Checks every setting; the error names the first bad one and what is accepted.
     pub fn validate(&self) -> Result<(), OptimizerError> {
-        if self.population < 2 {
-            return Err(OptimizerError::InvalidConfig {
-                field: "population",
-                reason: format!(
-                    "{} is too small; a tournament needs at least 2 individuals",
-                    self.population
-                ),
-            });
-        }
-        if self.generations < 1 {
-            return Err(OptimizerError::InvalidConfig {
-                field: "generations",
-                reason:
-                    "0 generations would not even evaluate the initial population; give at least 1"
-                        .into(),
-            });
-        }
-        probability("crossover_prob", self.crossover_prob)?;
-        probability("crossover_var_prob", self.crossover_var_prob)?;
-        if let Some(p) = self.mutation_prob {
-            probability("mutation_prob", p)?;
-        }
-        distribution_index("eta_c", self.eta_c)?;
-        distribution_index("eta_m", self.eta_m)?;
+        population_and_generations(self.population, self.generations)?;
+        variation_settings(
+            self.crossover_prob,
+            self.crossover_var_prob,
+            self.mutation_prob,
+            self.eta_c,
+            self.eta_m,
+        )?;
         if let Some(r) = &self.reference_point
             && r.iter().any(|v| !v.is_finite())
         {

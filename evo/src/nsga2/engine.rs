@@ -7,7 +7,10 @@ use serde::{Deserialize, Serialize};
 use std::cmp::Ordering;
 
 use super::{Nsga2Config, crowding_distances, hypervolume, non_dominated_fronts, pareto_compare};
-use crate::checks::{check_bounds, checked_initial, checked_violation, evaluator_length};
+use crate::checks::{
+    check_bounds, checked_initial, checked_violation, evaluator_length, same_settings,
+    uniform_in_box,
+};
 use crate::ga::{Variation, breed, clamp_to_bounds};
 use crate::{
     ConstraintHandling, EvalFailure, MultiEvaluator, OptimizerError, Problem, generation_rng,
@@ -224,14 +227,7 @@ impl<'a, P: Problem + ?Sized, E: MultiEvaluator + ?Sized> Nsga2<'a, P, E> {
             generations: state.config.generations,
             ..config.clone()
         };
-        if comparable != state.config {
-            return Err(OptimizerError::StateMismatch {
-                reason: format!(
-                    "the checkpoint was written with {:?} but the run was given {:?}",
-                    state.config, config
-                ),
-            });
-        }
+        same_settings(&comparable, &state.config, &config)?;
         let n = problem.bounds().len();
         let expected = if state.completed_generations == 0 {
             0
@@ -349,14 +345,7 @@ impl<'a, P: Problem + ?Sized, E: MultiEvaluator + ?Sized> Nsga2<'a, P, E> {
         let bounds = self.problem.bounds();
         let random = self.config.population - self.state.initial.len();
         let mut out = self.state.initial.clone();
-        out.extend((0..random).map(|_| {
-            let mut x: Vec<f64> = bounds
-                .iter()
-                .map(|&(lower, upper)| lower + rng.random::<f64>() * (upper - lower))
-                .collect();
-            clamp_to_bounds(&mut x, bounds);
-            x
-        }));
+        out.extend((0..random).map(|_| uniform_in_box(bounds, rng)));
         out
     }
 
