@@ -141,6 +141,17 @@ pub enum FmiError {
         /// What the parser reported.
         message: String,
     },
+    /// The model description goes past a bound of the XML reader (nesting depth, attributes per element;
+    /// see the `xml_bounds` crate): refused before it is parsed.
+    #[error("modelDescription.xml refused at line {line}, column {column}: {problem}")]
+    XmlBound {
+        /// 1-based line of the element concerned.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// Which bound, and why it is there.
+        problem: String,
+    },
     /// The XML is well-formed but violates the FMI 2.0 schema (missing or invalid attribute...).
     #[error("invalid modelDescription.xml: {0}")]
     InvalidModelDescription(String),

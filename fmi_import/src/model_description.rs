@@ -3,7 +3,7 @@
 use quick_xml::events::{BytesStart, Event};
 
 use super::FmiError;
-use crate::xml_edit::line_column;
+use xml_bounds::line_column;
 
 /// The parsed content of an FMI 2.0 `modelDescription.xml`.
 #[derive(Debug, Clone, PartialEq)]
@@ -98,6 +98,26 @@ pub struct BaseUnit {
     pub offset: f64,
 }
 
+impl BaseUnit {
+    /// Whether `value_SI = factor * value + offset` converts both ways: `Err` says what is wrong when the
+    /// factor is zero or not finite, or the offset is not finite.
+    pub fn check_conversion(&self) -> Result<(), String> {
+        if !(self.factor.is_finite() && self.factor != 0.0) {
+            return Err(format!(
+                "factor = {} is not a finite, non-zero number, so values in this unit cannot be converted to SI and back (value_SI = factor * value + offset); fix the factor",
+                self.factor
+            ));
+        }
+        if !self.offset.is_finite() {
+            return Err(format!(
+                "offset = {} is not a finite number (value_SI = factor * value + offset); fix the offset",
+                self.offset
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// One `<Unit>` of `<UnitDefinitions>`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Unit {
@@ -144,6 +164,42 @@ pub struct DefaultExperiment {
     pub tolerance: Option<f64>,
     /// `stepSize`.
     pub step_size: Option<f64>,
+}
+
+impl DefaultExperiment {
+    /// Whether the experiment is possible: finite times with the stop after the start (0 when absent), a
+    /// positive finite tolerance and step size; `Err` says what is wrong.
+    pub fn check(&self) -> Result<(), String> {
+        for (key, value) in [
+            ("startTime", self.start_time),
+            ("stopTime", self.stop_time),
+            ("tolerance", self.tolerance),
+            ("stepSize", self.step_size),
+        ] {
+            if let Some(v) = value.filter(|v| !v.is_finite()) {
+                return Err(format!("{key} = {v} is not a finite number"));
+            }
+        }
+        if let Some(stop) = self.stop_time {
+            let start = self.start_time.unwrap_or(0.0);
+            if stop <= start {
+                return Err(format!(
+                    "stopTime = {stop} s is not after startTime = {start} s{}: an experiment must stop after it starts",
+                    if self.start_time.is_none() {
+                        " (its value when absent)"
+                    } else {
+                        ""
+                    }
+                ));
+            }
+        }
+        for (key, value) in [("tolerance", self.tolerance), ("stepSize", self.step_size)] {
+            if let Some(v) = value.filter(|v| *v <= 0.0) {
+                return Err(format!("{key} = {v} is not positive"));
+            }
+        }
+        Ok(())
+    }
 }
 
 /// The type element of a ScalarVariable.
@@ -302,8 +358,24 @@ pub struct ModelStructure {
 }
 
 impl ModelDescription {
-    /// Parses and checks an FMI 2.0 `modelDescription.xml`.
+    /// Parses and checks an FMI 2.0 `modelDescription.xml`, after the bounds of [`xml_bounds::check`]
+    /// (nesting depth, attributes per element), in time linear in its length.
     pub fn parse(xml: &str) -> Result<ModelDescription, FmiError> {
+        xml_bounds::check(xml).map_err(|e| {
+            let (line, column) = e.position();
+            match e {
+                xml_bounds::BoundError::Malformed { message, .. } => FmiError::MalformedXml {
+                    line,
+                    column,
+                    message,
+                },
+                bound => FmiError::XmlBound {
+                    line,
+                    column,
+                    problem: bound.to_string(),
+                },
+            }
+        })?;
         Parser::default().run(xml)
     }
 
@@ -321,8 +393,12 @@ impl ModelDescription {
             })
     }
 
-    /// Up to five variable names close to `name` (edit distance or case-insensitive substring).
+    /// Up to five variable names close to `name` (edit distance or case-insensitive substring); none for a
+    /// name longer than 256 characters.
     pub fn close_names(&self, name: &str) -> Vec<String> {
+        if name.chars().count() > SUGGEST_MAX_CHARS {
+            return vec![];
+        }
         let lower = name.to_lowercase();
         let limit = (name.chars().count() / 3).max(2);
         let mut scored: Vec<(usize, &str)> = self
@@ -340,6 +416,32 @@ impl ModelDescription {
         scored
             .into_iter()
             .take(5)
+            .map(|(_, n)| n.to_string())
+            .collect()
+    }
+
+    /// The `n` variable names nearest to `name` by edit distance (ignoring case), however far: for
+    /// messages when [`ModelDescription::close_names`] finds none. None for a name longer than
+    /// 256 characters.
+    pub fn nearest_names(&self, name: &str, n: usize) -> Vec<String> {
+        if name.chars().count() > SUGGEST_MAX_CHARS {
+            return vec![];
+        }
+        let lower = name.to_lowercase();
+        let mut scored: Vec<(usize, &str)> = self
+            .model_variables
+            .iter()
+            .map(|v| {
+                (
+                    edit_distance(&lower, &v.name.to_lowercase()),
+                    v.name.as_str(),
+                )
+            })
+            .collect();
+        scored.sort();
+        scored
+            .into_iter()
+            .take(n)
             .map(|(_, n)| n.to_string())
             .collect()
     }
@@ -389,6 +491,10 @@ impl ModelDescription {
         Ok((base.factor, base.offset))
     }
 }
+
+/// Names longer than this get no suggestions: the edit distance costs the product of the two lengths, and a
+/// name in a hostile file can be megabytes long.
+const SUGGEST_MAX_CHARS: usize = 256;
 
 /// Levenshtein distance on chars.
 fn edit_distance(a: &str, b: &str) -> usize {
@@ -515,10 +621,17 @@ fn malformed(xml: &str, pos: usize, message: String) -> FmiError {
     }
 }
 
+/// The longest parent path [`Parser::open`] matches (`fmiModelDescription/ModelVariables/ScalarVariable`):
+/// the elements it reads are at most this many levels below the root.
+const READ_DEPTH: usize = 3;
+
 #[derive(Default)]
 struct Parser {
     md: Option<ModelDescription>,
+    /// The open elements, down to one level below [`READ_DEPTH`].
     stack: Vec<String>,
+    /// Open elements below those, which nothing reads.
+    skipped: usize,
     /// The variable being read (between <ScalarVariable> and its end).
     var: Option<(Attrs, Option<ScalarVariable>)>,
     /// The SimpleType being read.
@@ -536,7 +649,13 @@ impl Parser {
             let event = reader
                 .read_event()
                 .map_err(|err| malformed(xml, reader.error_position() as usize, err.to_string()))?;
+            // Elements deeper than any the parser reads (inside VendorAnnotations, say) are only counted, so
+            // an element costs the same at any depth.
+            let deep = self.stack.len() > READ_DEPTH;
             match event {
+                Event::Start(_) if deep => self.skipped += 1,
+                Event::Empty(_) if deep => {}
+                Event::End(_) if self.skipped > 0 => self.skipped -= 1,
                 Event::Start(e) => {
                     let attrs = Attrs::read(&e, xml, pos)?;
                     self.open(attrs)?;
@@ -664,6 +783,12 @@ impl Parser {
                     offset: a.f64("offset")?.unwrap_or(0.0),
                 };
                 if let Some(u) = self.md().unit_definitions.last_mut() {
+                    base.check_conversion().map_err(|problem| {
+                        FmiError::InvalidModelDescription(format!(
+                            "<BaseUnit> of unit '{}': {problem}",
+                            u.name
+                        ))
+                    })?;
                     u.base_unit = Some(base);
                 }
             }
@@ -698,6 +823,9 @@ impl Parser {
                     tolerance: a.f64("tolerance")?,
                     step_size: a.f64("stepSize")?,
                 };
+                de.check().map_err(|problem| {
+                    FmiError::InvalidModelDescription(format!("<DefaultExperiment>: {problem}"))
+                })?;
                 self.md().default_experiment = Some(de);
             }
             (["fmiModelDescription", "ModelVariables"], "ScalarVariable") => {
@@ -968,6 +1096,64 @@ mod tests {
             md.si_factor(md.variable("n").unwrap()),
             Err(FmiError::WrongType { .. })
         ));
+    }
+
+    #[test]
+    fn units_that_cannot_convert_are_refused_naming_the_unit() {
+        let deg = r#"<BaseUnit rad="1" factor="0.017453292519943295"/>"#;
+        for bad in [
+            r#"<BaseUnit rad="1" factor="0"/>"#,
+            r#"<BaseUnit rad="1" factor="-INF"/>"#,
+            r#"<BaseUnit rad="1" factor="NaN"/>"#,
+            r#"<BaseUnit rad="1" offset="INF"/>"#,
+        ] {
+            match ModelDescription::parse(&XML.replace(deg, bad)) {
+                Err(FmiError::InvalidModelDescription(m)) => {
+                    assert!(
+                        m.contains("unit 'deg'") && m.contains("not a finite"),
+                        "{m}"
+                    )
+                }
+                other => panic!("{bad}: {other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn impossible_default_experiments_are_refused() {
+        let ok = r#"<DefaultExperiment startTime="0" stopTime="12" stepSize="0.001"/>"#;
+        for (bad, says) in [
+            (
+                r#"startTime="3" stopTime="1""#,
+                "stopTime = 1 s is not after startTime = 3 s",
+            ),
+            (r#"stopTime="-2""#, "(its value when absent)"),
+            (r#"stopTime="NaN""#, "stopTime = NaN is not a finite number"),
+            (r#"stepSize="0""#, "stepSize = 0 is not positive"),
+            (
+                r#"tolerance="-1e-6""#,
+                "tolerance = -0.000001 is not positive",
+            ),
+        ] {
+            let xml = XML.replace(ok, &format!("<DefaultExperiment {bad}/>"));
+            match ModelDescription::parse(&xml) {
+                Err(FmiError::InvalidModelDescription(m)) => {
+                    assert!(m.contains("<DefaultExperiment>") && m.contains(says), "{m}")
+                }
+                other => panic!("{bad}: {other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn nearest_names_are_given_however_far() {
+        let md = ModelDescription::parse(XML).unwrap();
+        assert!(md.close_names("zzzzzzzz").is_empty());
+        assert_eq!(md.nearest_names("zzzzzzzz", 2).len(), 2);
+        assert_eq!(md.nearest_names("tempp", 1), vec!["temp".to_string()]);
+        // A hostile, megabyte-long name gets no suggestions (the distance would cost its length squared).
+        assert!(md.nearest_names(&"x".repeat(1_000_000), 3).is_empty());
+        assert!(md.close_names(&"x".repeat(1_000_000)).is_empty());
     }
 
     #[test]

@@ -4,17 +4,7 @@
 
 use quick_xml::events::{BytesStart, Event};
 
-/// 1-based (line, column) of a byte offset.
-pub(crate) fn line_column(text: &str, offset: usize) -> (usize, usize) {
-    let offset = offset.min(text.len());
-    let before = &text.as_bytes()[..offset];
-    let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
-    let line_start = before
-        .iter()
-        .rposition(|&b| b == b'\n')
-        .map_or(0, |p| p + 1);
-    (line, offset - line_start + 1)
-}
+use xml_bounds::line_column;
 
 /// Where a rewrite failed: the byte offset in the text and quick-xml's message.
 pub(crate) struct XmlEditError {
@@ -121,12 +111,6 @@ fn replace<'e>(e: BytesStart<'e>, value: Option<&str>, edit: &AttributeEdit) -> 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn line_column_counts_from_one() {
-        assert_eq!(line_column("ab\ncd", 4), (2, 2));
-        assert_eq!(line_column("ab", 0), (1, 1));
-    }
 
     #[test]
     fn only_the_named_owners_children_change_and_prefixes_are_kept() {

@@ -118,7 +118,7 @@ fn chain_ssp(f: &Fmus, extra: &[(String, Vec<u8>)]) -> PathBuf {
         ("resources/lin.fmu".to_string(), f.linear.clone()),
         (
             "resources/p.ssv".to_string(),
-            ssv(&[("dst.k", 3.0), ("src.omega", 3.0), ("nobody.k", 1.0)]).into_bytes(),
+            ssv(&[("dst.k", 3.0), ("src.omega", 3.0)]).into_bytes(),
         ),
     ];
     entries.extend_from_slice(extra);
@@ -146,7 +146,7 @@ fn linear_chain_gives_the_analytic_result_for_both_exchange_orders() {
     let ssp = Ssp::open(chain_ssp(&f, &[])).unwrap();
     assert_eq!(ssp.components().len(), 2);
     assert_eq!(ssp.default_stop_time(), Some(1.0));
-    // The .ssv's dst.k and src.omega apply; "nobody.k" names no component and is ignored (SSP rule).
+    // The .ssv's dst.k and src.omega apply.
     assert_eq!(ssp.bound_parameters().len(), 2);
     let k_src = 2.5;
     let set = [ssp.resolve_assignment("src.k", "2.5").unwrap()];
@@ -445,6 +445,175 @@ fn bad_parameter_values_are_refused() {
         e.to_string().contains("dst.k") && e.to_string().contains("outside"),
         "{e}"
     );
+}
+
+/// The entries of a one-component system (`dst`, the linear FMU) whose SSD is `ssd_text` and whose
+/// `resources/p.ssv` is `ssv_text`.
+fn one_component(f: &Fmus, ssd_text: String, ssv_text: String) -> Vec<(String, Vec<u8>)> {
+    vec![
+        ("SystemStructure.ssd".into(), ssd_text.into_bytes()),
+        ("resources/lin.fmu".into(), f.linear.clone()),
+        ("resources/p.ssv".into(), ssv_text.into_bytes()),
+    ]
+}
+
+/// Issue 25: an `.ssv` entry naming no variable (`cpg.noSuchParameter`, a typo of `cpg.muFL`) was ignored,
+/// so the user believed a value set that never was. It is refused at open, naming the entry, where it is
+/// and the closest real names.
+#[test]
+fn parameter_set_entries_that_name_no_variable_are_refused_with_the_closest_names() {
+    let f = fmus();
+    let dst = || component("dst", "resources/lin.fmu", &[]);
+    let with_ssv = |name: &str, params: &[(&str, f64)]| {
+        let text = ssd(BINDING, &[dst()], &[]);
+        open_err(&f, name, one_component(&f, text, ssv(params))).to_string()
+    };
+    // A typo of dst.k, after a valid entry.
+    let msg = with_ssv("typo.ssp", &[("dst.k", 3.0), ("dst.kk", 1.0)]);
+    assert!(
+        msg.contains("parameter dst.kk")
+            && msg.contains("the parameter set 'p' in resources/p.ssv")
+            && msg.contains("did you mean k"),
+        "{msg}"
+    );
+    // A name close to nothing still gets the nearest ones.
+    let msg = with_ssv("far.ssp", &[("dst.noSuchParameter", 1.0)]);
+    assert!(
+        msg.contains("dst.noSuchParameter") && msg.contains("the nearest names are"),
+        "{msg}"
+    );
+    // A component that is not in the system: the components are listed.
+    let msg = with_ssv("nobody.ssp", &[("nobody.k", 1.0)]);
+    assert!(
+        msg.contains("nobody.k") && msg.contains("a component of this system (dst)"),
+        "{msg}"
+    );
+    // An inline set of a component (names are the component's variables).
+    let inline = r#"<ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues><ssv:ParameterSet version="1.0" name="own"><ssv:Parameters><ssv:Parameter name="omegaa"><ssv:Real value="2"/></ssv:Parameter></ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings></ssd:Component>"#;
+    let text = ssd("", &[dst().replace("</ssd:Component>", inline)], &[]);
+    let msg = open_err(&f, "inline.ssp", one_component(&f, text, ssv(&[]))).to_string();
+    assert!(
+        msg.contains("parameter dst.omegaa")
+            && msg.contains("the inline parameter set 'own' of component 'dst'")
+            && msg.contains("did you mean omega"),
+        "{msg}"
+    );
+}
+
+/// Issue 25: the SSD's DefaultExperiment is read, and an impossible one (start after stop, a negative stop,
+/// a time that is not a number) is refused when the SSD is read.
+#[test]
+fn impossible_default_experiments_are_refused() {
+    let f = fmus();
+    let dst = || component("dst", "resources/lin.fmu", &[]);
+    let with = |name: &str, experiment: &str| {
+        let text = ssd("", &[dst()], &[]).replace(
+            r#"<ssd:DefaultExperiment startTime="0" stopTime="1"/>"#,
+            experiment,
+        );
+        Ssp::open(write_ssp(
+            f.dir.path(),
+            name,
+            one_component(&f, text, ssv(&[])),
+        ))
+    };
+    let ssp = with(
+        "ok.ssp",
+        r#"<ssd:DefaultExperiment startTime="0.5" stopTime="3"/>"#,
+    )
+    .unwrap();
+    assert_eq!(
+        (ssp.default_start_time(), ssp.default_stop_time()),
+        (0.5, Some(3.0))
+    );
+    let ssp = with("none.ssp", "").unwrap();
+    assert_eq!(
+        (ssp.default_start_time(), ssp.default_stop_time()),
+        (0.0, None)
+    );
+    for (name, experiment, says) in [
+        (
+            "after.ssp",
+            r#"startTime="5" stopTime="1""#,
+            "stopTime = 1 s is not after startTime = 5 s",
+        ),
+        (
+            "negative.ssp",
+            r#"stopTime="-1""#,
+            "stopTime = -1 s is not after startTime = 0 s (its value when absent)",
+        ),
+        ("equal.ssp", r#"startTime="2" stopTime="2""#, "not after"),
+        (
+            "nan.ssp",
+            r#"stopTime="NaN""#,
+            "stopTime = NaN is not a finite",
+        ),
+        (
+            "inf.ssp",
+            r#"startTime="-INF""#,
+            "startTime = -inf is not a finite",
+        ),
+    ] {
+        let e = with(name, &format!("<ssd:DefaultExperiment {experiment}/>")).unwrap_err();
+        let msg = e.to_string();
+        assert!(
+            matches!(e, SspError::Invalid { .. })
+                && msg.contains("SystemStructure.ssd")
+                && msg.contains("<DefaultExperiment>")
+                && msg.contains(says),
+            "{name}: {msg}"
+        );
+    }
+}
+
+/// Issue 25: a unit with a zero or non-finite factor (`<ssc:BaseUnit rad="1" factor="0"/>`) was accepted
+/// and turned every conversion into a division by zero. It is refused when the SSD (or the .ssv) is read,
+/// naming the unit; so is a LinearTransformation that is not finite.
+#[test]
+fn units_with_a_zero_or_non_finite_factor_are_refused_naming_the_unit() {
+    let f = fmus();
+    let dst = || component("dst", "resources/lin.fmu", &[]);
+    let deg = r#"<ssc:BaseUnit rad="1" factor="0.017453292519943295"/>"#;
+    for bad in [
+        r#"<ssc:BaseUnit rad="1" factor="0"/>"#,
+        r#"<ssc:BaseUnit rad="1" factor="INF"/>"#,
+        r#"<ssc:BaseUnit rad="1" factor="NaN"/>"#,
+        r#"<ssc:BaseUnit rad="1" offset="NaN"/>"#,
+    ] {
+        let text = ssd("", &[dst()], &[]).replace(deg, bad);
+        let e = open_err(&f, "unit.ssp", one_component(&f, text, ssv(&[])));
+        let msg = e.to_string();
+        assert!(
+            matches!(e, SspError::Invalid { .. })
+                && msg.contains("SystemStructure.ssd")
+                && msg.contains("unit 'deg'")
+                && msg.contains("not a finite"),
+            "{bad}: {msg}"
+        );
+    }
+    // The same in a parameter set's own units.
+    let set = r#"<?xml version="1.0" encoding="UTF-8"?><ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" version="1.0" name="p"><ssv:Parameters><ssv:Parameter name="dst.k"><ssv:Real value="3" unit="half"/></ssv:Parameter></ssv:Parameters><ssv:Units><ssc:Unit name="half"><ssc:BaseUnit factor="0"/></ssc:Unit></ssv:Units></ssv:ParameterSet>"#;
+    let text = ssd(BINDING, &[dst()], &[]);
+    let e = open_err(&f, "ssvunit.ssp", one_component(&f, text, set.to_string()));
+    let msg = e.to_string();
+    assert!(
+        msg.contains("resources/p.ssv") && msg.contains("unit 'half'"),
+        "{msg}"
+    );
+    // A LinearTransformation with a non-finite factor.
+    let text = ssd(
+        "",
+        &[
+            component("src", "resources/lin.fmu", &["y:output"]),
+            component("dst", "resources/lin.fmu", &["u:input"]),
+        ],
+        &[connection("src.y", "dst.u", "").replace(
+            "/>",
+            r#"><ssc:LinearTransformation factor="INF"/></ssd:Connection>"#,
+        )],
+    );
+    let e = open_err(&f, "linear.ssp", one_component(&f, text, ssv(&[])));
+    assert!(e.to_string().contains("both must be finite numbers"), "{e}");
 }
 
 #[test]

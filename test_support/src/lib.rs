@@ -1,6 +1,7 @@
 //! Test fixtures shared by the workspace's integration tests (a dev-dependency only): small third-party FMI 2.0
 //! Co-Simulation FMUs written in C, compiled with gcc and zipped with their own `modelDescription.xml`, and a
-//! counting allocator ([`counting`]). [`bad_fmu`] is the misbehaving CPG of the `--isolate` tests.
+//! counting allocator ([`counting`]), the processor time of a thread for cost ratios ([`cpu_time`]). [`bad_fmu`]
+//! is the misbehaving CPG of the `--isolate` tests.
 //!
 //! Two models:
 //! - [`Model::Linear`]: `x' = k*u` (exact Euler: `x = x0 + k*u*t`), `y = k*sin(omega*t)`, an Integer step
@@ -12,6 +13,7 @@
 //! Options make broken variants (wrong GUID in the XML, a missing symbol, doStep failing, NaN outputs...).
 pub mod bad_fmu;
 pub mod counting;
+pub mod cpu_time;
 
 use std::fmt::Write as _;
 use std::io::Write as _;

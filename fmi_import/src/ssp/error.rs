@@ -44,6 +44,19 @@ pub enum SspError {
         /// What the parser reported.
         message: String,
     },
+    /// An SSD or SSV file goes past a bound of the XML reader (nesting depth, attributes per element; see
+    /// the `xml_bounds` crate): refused before it is parsed.
+    #[error("{file} refused at line {line}, column {column}: {problem}")]
+    XmlBound {
+        /// The file inside the SSP.
+        file: String,
+        /// 1-based line of the element concerned.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// Which bound, and why it is there.
+        problem: String,
+    },
     /// An SSD or SSV file is well-formed but not what SSP 1.0 (or this master) accepts.
     #[error("invalid {file} (line {line}): {message}")]
     Invalid {

@@ -872,6 +872,13 @@ impl Ssp {
         let mut cache: HashMap<String, ParameterSet> = HashMap::new();
         for (owner, bindings) in owners {
             for b in bindings {
+                let origin = |set: &ParameterSet| match (&b.source, owner) {
+                    (Some(src), _) => format!("the parameter set '{}' in {src}", set.name),
+                    (None, Some(c)) => {
+                        format!("the inline parameter set '{}' of component '{c}'", set.name)
+                    }
+                    (None, None) => format!("the system's inline parameter set '{}'", set.name),
+                };
                 let set = match (&b.inline, &b.source) {
                     (Some(set), _) => set.clone(),
                     (None, Some(src)) => match cache.get(src) {
@@ -897,10 +904,20 @@ impl Ssp {
                         Some(c) => format!("{c}.{local}"),
                         None => local,
                     };
-                    // SSP: names that match no variable are ignored.
-                    let Ok((component, var)) = self.variable(&name) else {
-                        log::warn!(target: "fmi_import::ssp", "parameter set '{}': no variable '{name}' in the system, ignored", set.name);
-                        continue;
+                    // A name that matches no variable is refused: ignored, the value the user
+                    // believes set (a typo of a real name, say) would be lost without a word.
+                    let (component, var) = match self.variable(&name) {
+                        Ok(found) => found,
+                        Err(SspError::UnknownName { problem, .. }) => {
+                            return Err(SspError::Parameter {
+                                problem: format!(
+                                    "{} sets it, but it names no variable of the system: {problem}; fix the name or remove the entry",
+                                    origin(&set)
+                                ),
+                                name,
+                            });
+                        }
+                        Err(other) => return Err(other),
                     };
                     let value = match &p.value {
                         ParameterValue::Real { value, unit } => {
@@ -968,12 +985,17 @@ fn parse_integer(text: &str) -> Option<i32> {
     })
 }
 
+/// " (did you mean a, b?)" with the names close to `name`, else " (the nearest names are x, y, z)".
 fn close(md: &ModelDescription, name: &str) -> String {
     let c = md.close_names(name);
-    if c.is_empty() {
-        String::new()
+    if !c.is_empty() {
+        return format!(" (did you mean {}?)", c.join(", "));
+    }
+    let nearest = md.nearest_names(name, 3);
+    if nearest.is_empty() {
+        " (the FMU has no variables)".to_string()
     } else {
-        format!(" (did you mean {}?)", c.join(", "))
+        format!(" (the nearest names are {})", nearest.join(", "))
     }
 }
 

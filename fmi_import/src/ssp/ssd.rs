@@ -214,6 +214,14 @@ pub enum ParameterValue {
 }
 
 fn xml_error(file: &str, e: xml::XmlError) -> SspError {
+    if e.bound {
+        return SspError::XmlBound {
+            file: file.to_string(),
+            line: e.line,
+            column: e.column,
+            problem: e.message,
+        };
+    }
     SspError::MalformedXml {
         file: file.to_string(),
         line: e.line,
@@ -286,23 +294,62 @@ impl Ctx<'_> {
                     self.invalid(u, format!("unit '{name}' has no <ssc:BaseUnit>"))
                 })?;
                 let e = |k: &str| -> Result<i32, SspError> { Ok(self.int(b, k)?.unwrap_or(0)) };
-                Ok(SspUnit {
-                    base_unit: BaseUnit {
-                        kg: e("kg")?,
-                        m: e("m")?,
-                        s: e("s")?,
-                        a: e("A")?,
-                        k: e("K")?,
-                        mol: e("mol")?,
-                        cd: e("cd")?,
-                        rad: e("rad")?,
-                        factor: self.f64(b, "factor")?.unwrap_or(1.0),
-                        offset: self.f64(b, "offset")?.unwrap_or(0.0),
-                    },
-                    name,
-                })
+                let base_unit = BaseUnit {
+                    kg: e("kg")?,
+                    m: e("m")?,
+                    s: e("s")?,
+                    a: e("A")?,
+                    k: e("K")?,
+                    mol: e("mol")?,
+                    cd: e("cd")?,
+                    rad: e("rad")?,
+                    factor: self.f64(b, "factor")?.unwrap_or(1.0),
+                    offset: self.f64(b, "offset")?.unwrap_or(0.0),
+                };
+                base_unit
+                    .check_conversion()
+                    .map_err(|problem| self.invalid(b, format!("unit '{name}': {problem}")))?;
+                Ok(SspUnit { base_unit, name })
             })
             .collect()
+    }
+
+    /// `<ssc:LinearTransformation factor offset>`, both finite.
+    fn linear_transformation(&self, t: &Node) -> Result<(f64, f64), SspError> {
+        let factor = self.f64(t, "factor")?.unwrap_or(1.0);
+        let offset = self.f64(t, "offset")?.unwrap_or(0.0);
+        if !(factor.is_finite() && offset.is_finite()) {
+            return Err(self.invalid(
+                t,
+                format!(
+                    "factor {factor} and offset {offset}: both must be finite numbers (the connection computes factor * value + offset)"
+                ),
+            ));
+        }
+        Ok((factor, offset))
+    }
+
+    /// `<ssd:DefaultExperiment startTime stopTime>`: finite times, the stop after the start (0 when
+    /// absent, as SSP 1.0 defines it), checked as an FMU's is ([`crate::DefaultExperiment::check`]).
+    fn default_experiment(&self, d: &Node) -> Result<SspDefaultExperiment, SspError> {
+        let de = SspDefaultExperiment {
+            start_time: self.f64(d, "startTime")?,
+            stop_time: self.f64(d, "stopTime")?,
+        };
+        crate::DefaultExperiment {
+            start_time: de.start_time,
+            stop_time: de.stop_time,
+            tolerance: None,
+            step_size: None,
+        }
+        .check()
+        .map_err(|problem| {
+            self.invalid(
+                d,
+                format!("{problem}; fix the experiment or remove the element"),
+            )
+        })?;
+        Ok(de)
     }
 
     fn connectors(&self, node: &Node) -> Result<Vec<Connector>, SspError> {
@@ -499,10 +546,7 @@ impl SystemStructure {
         if let Some(list) = sys.child("Connections") {
             for c in list.children_named("Connection") {
                 let linear = match c.child("LinearTransformation") {
-                    Some(t) => Some((
-                        cx.f64(t, "factor")?.unwrap_or(1.0),
-                        cx.f64(t, "offset")?.unwrap_or(0.0),
-                    )),
+                    Some(t) => Some(cx.linear_transformation(t)?),
                     None => None,
                 };
                 for other in [
@@ -530,10 +574,7 @@ impl SystemStructure {
             }
         }
         let default_experiment = match root.child("DefaultExperiment") {
-            Some(d) => Some(SspDefaultExperiment {
-                start_time: cx.f64(d, "startTime")?,
-                stop_time: cx.f64(d, "stopTime")?,
-            }),
+            Some(d) => Some(cx.default_experiment(d)?),
             None => None,
         };
         Ok(SystemStructure {

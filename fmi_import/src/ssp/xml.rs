@@ -1,11 +1,13 @@
-//! A minimal element tree over quick-xml, for the SSD and SSV files (small documents read once).
+//! A minimal element tree over quick-xml, for the SSD and SSV files (small documents read once), built in
+//! time linear in the text after the bounds of [`xml_bounds::check`] (nesting depth, attributes per
+//! element).
 //!
 //! Namespace prefixes are dropped (`ssd:Component` becomes `Component`): the SSP 1.0 element names do
 //! not collide across its namespaces, and files in the wild use varying prefixes.
 
 use quick_xml::events::{BytesStart, Event};
 
-use crate::xml_edit::line_column;
+use xml_bounds::{Lines, line_column};
 
 /// One XML element: local name, unescaped attributes (local names too) and child elements. Text is
 /// ignored (SSD and SSV carry everything in attributes).
@@ -30,6 +32,8 @@ pub(crate) struct XmlError {
     pub column: usize,
     /// What the parser reported.
     pub message: String,
+    /// Whether a bound of [`xml_bounds`] refused the text (else it is not well-formed).
+    pub bound: bool,
 }
 
 fn local(name: &[u8]) -> String {
@@ -40,20 +44,17 @@ fn local(name: &[u8]) -> String {
     String::from_utf8_lossy(name).into_owned()
 }
 
-fn element(e: &BytesStart<'_>, text: &str, pos: usize) -> Result<Node, XmlError> {
-    let (line, column) = line_column(text, pos);
+fn element(e: &BytesStart<'_>, text: &str, pos: usize, line: usize) -> Result<Node, XmlError> {
+    let fail = |message: String| XmlError {
+        line,
+        column: line_column(text, pos).1,
+        message,
+        bound: false,
+    };
     let mut attrs = Vec::new();
     for a in e.attributes() {
-        let a = a.map_err(|err| XmlError {
-            line,
-            column,
-            message: err.to_string(),
-        })?;
-        let value = a.unescape_value().map_err(|err| XmlError {
-            line,
-            column,
-            message: err.to_string(),
-        })?;
+        let a = a.map_err(|err| fail(err.to_string()))?;
+        let value = a.unescape_value().map_err(|err| fail(err.to_string()))?;
         let key = a.key.as_ref();
         // xmlns declarations are not data.
         if key == b"xmlns" || key.starts_with(b"xmlns:") {
@@ -69,18 +70,39 @@ fn element(e: &BytesStart<'_>, text: &str, pos: usize) -> Result<Node, XmlError>
     })
 }
 
-/// Parses a whole document and returns its root element.
+/// The deepest level kept in the tree (the root is level 1): the deepest element the SSD reader looks at,
+/// the `<ssv:Real>` of a parameter of an inline parameter set
+/// (`SystemStructureDescription/System/Elements/Component/ParameterBindings/ParameterBinding/
+/// ParameterValues/ParameterSet/Parameters/Parameter/Real`). Deeper elements (inside annotations, say) are
+/// only counted, so that a deep document costs no more than a shallow one of the same length.
+pub(crate) const TREE_DEPTH: usize = 11;
+
+/// Parses a whole document and returns its root element, with the elements down to [`TREE_DEPTH`].
 pub(crate) fn parse(text: &str) -> Result<Node, XmlError> {
+    xml_bounds::check(text).map_err(|e| {
+        let (line, column) = e.position();
+        let bound = !matches!(e, xml_bounds::BoundError::Malformed { .. });
+        XmlError {
+            line,
+            column,
+            message: e.to_string(),
+            bound,
+        }
+    })?;
     let mut reader = quick_xml::Reader::from_str(text);
     reader.config_mut().check_end_names = true;
     let mut stack: Vec<Node> = Vec::new();
     let mut root: Option<Node> = None;
+    let mut lines = Lines::new(text);
+    // Open elements below TREE_DEPTH.
+    let mut skipped = 0usize;
     let err_at = |pos: u64, message: String| {
         let (line, column) = line_column(text, pos as usize);
         XmlError {
             line,
             column,
             message,
+            bound: false,
         }
     };
     loop {
@@ -88,10 +110,18 @@ pub(crate) fn parse(text: &str) -> Result<Node, XmlError> {
         let event = reader
             .read_event()
             .map_err(|e| err_at(reader.error_position(), e.to_string()))?;
+        let deep = stack.len() >= TREE_DEPTH;
         match event {
-            Event::Start(e) => stack.push(element(&e, text, pos as usize)?),
+            Event::Start(_) if deep => skipped += 1,
+            Event::Empty(_) if deep => {}
+            Event::End(_) if skipped > 0 => skipped -= 1,
+            Event::Start(e) => {
+                let line = lines.line_at(pos as usize);
+                stack.push(element(&e, text, pos as usize, line)?);
+            }
             Event::Empty(e) => {
-                let node = element(&e, text, pos as usize)?;
+                let line = lines.line_at(pos as usize);
+                let node = element(&e, text, pos as usize, line)?;
                 match stack.last_mut() {
                     Some(parent) => parent.children.push(node),
                     None if root.is_none() => root = Some(node),
@@ -117,6 +147,7 @@ pub(crate) fn parse(text: &str) -> Result<Node, XmlError> {
             line: open.line,
             column: 1,
             message: format!("<{}> is never closed (the file is truncated?)", open.name),
+            bound: false,
         });
     }
     root.ok_or_else(|| err_at(0, "the document has no root element".into()))
