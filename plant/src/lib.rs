@@ -123,6 +123,20 @@ pub enum PlantError {
         /// The parser's message.
         message: String,
     },
+    /// The URDF goes past a bound of the XML reader (nesting depth, attributes per element; see the
+    /// `xml_bounds` crate): refused before urdf-rs sees it (its recursive reader overflowed the stack, and
+    /// aborted the process, at 10,000 levels).
+    #[error("the URDF file {path} is refused at line {line}, column {column}: {problem}")]
+    UrdfBound {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line of the element concerned.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// Which bound, and why it is there.
+        problem: String,
+    },
     /// A link the plant needs is not in the URDF.
     #[error("the URDF file {path} has no link named `{link}`; the plant needs a root link `trunk`")]
     MissingLink {

@@ -77,9 +77,25 @@ pub fn load(path: &Path) -> Result<RobotSpec, PlantError> {
     parse(&text, path)
 }
 
-/// Parses and checks URDF text; `path` is only used in error messages.
+/// Parses and checks URDF text, after the bounds of [`xml_bounds::check`]; `path` is only used in error
+/// messages.
 pub fn parse(text: &str, path: &Path) -> Result<RobotSpec, PlantError> {
     let path_buf = path.to_path_buf();
+    xml_bounds::check(text).map_err(|e| {
+        let (line, column) = e.position();
+        match e {
+            xml_bounds::BoundError::Malformed { message, .. } => PlantError::UrdfParse {
+                path: path_buf.clone(),
+                message: format!("line {line}, column {column}: {message}"),
+            },
+            bound => PlantError::UrdfBound {
+                path: path_buf.clone(),
+                line,
+                column,
+                problem: bound.to_string(),
+            },
+        }
+    })?;
     let robot = urdf_rs::read_from_string(text).map_err(|e| PlantError::UrdfParse {
         path: path_buf.clone(),
         message: e.to_string(),

@@ -89,6 +89,42 @@ fn malformed_urdf_is_a_parse_error() {
     assert!(matches!(e, PlantError::UrdfParse { .. }), "{e}");
 }
 
+/// `models/ers7.urdf` with `extra` before `</robot>`.
+fn urdf_with(extra: &str) -> String {
+    let text = urdf_text();
+    let at = text.find("</robot>").expect("a </robot>");
+    format!("{}{extra}{}", &text[..at], &text[at..])
+}
+
+fn nested(depth: usize) -> String {
+    "<x>".repeat(depth) + &"</x>".repeat(depth)
+}
+
+/// Issue 25: urdf-rs reads its element tree recursively, and 10,000 nested elements overflowed the stack,
+/// aborting the process (a `--urdf` file, or the `resources/ers7.urdf` of an ers7.fmu). Past 256 levels,
+/// and past 256 attributes on one element, the URDF is refused before urdf-rs sees it.
+#[test]
+fn deeply_nested_or_wide_urdf_is_refused_before_the_parser_sees_it() {
+    let e = Plant::from_urdf_str(PlantConfig::default(), &urdf_with(&nested(100_000)))
+        .err()
+        .expect("must fail");
+    let PlantError::UrdfBound { line, problem, .. } = &e else {
+        panic!("expected UrdfBound, got {e}");
+    };
+    assert_eq!(*line, urdf_text().lines().count(), "{e}");
+    assert!(problem.contains("more than 256 levels deep"), "{e}");
+    let wide: String = (0..100_000).map(|i| format!(" a{i}=\"{i}\"")).collect();
+    let e = Plant::from_urdf_str(PlantConfig::default(), &urdf_with(&format!("<x{wide}/>")))
+        .err()
+        .expect("must fail");
+    assert!(
+        matches!(&e, PlantError::UrdfBound { problem, .. } if problem.contains("<x> has more than 256 attributes")),
+        "{e}"
+    );
+    // Within the limit (the robot element is level 1) the model reads as before.
+    Plant::from_urdf_str(PlantConfig::default(), &urdf_with(&nested(255))).unwrap();
+}
+
 #[test]
 fn renamed_joint_is_reported_by_name() {
     let text = urdf_text().replace("\"HR_J3\"", "\"HR_knee\"");
@@ -248,4 +284,26 @@ fn targets_are_clamped_to_joint_range() {
 fn plant_is_send() {
     fn assert_send<T: Send>() {}
     assert_send::<Plant>();
+}
+
+/// Within the depth limit urdf-rs reads in time linear in the nesting: 300 chains of 24 and of 240 nested
+/// elements, 10x the nesting in about 10x the processor time (9.6 measured; a ratio, no timed assertion).
+#[test]
+fn urdf_reading_time_is_linear_in_the_nesting() {
+    let (small, large) = (
+        urdf_with(&nested(24).repeat(300)),
+        urdf_with(&nested(240).repeat(300)),
+    );
+    let read = |text: &str| {
+        plant::model::parse(text, std::path::Path::new("nested.urdf")).unwrap();
+    };
+    read(&small);
+    let t1 = test_support::cpu_time::fastest(5, || read(&small));
+    let t10 = test_support::cpu_time::fastest(5, || read(&large));
+    let ratio = t10.as_secs_f64() / t1.as_secs_f64();
+    println!("URDF: nesting 24 -> {t1:?}, nesting 240 -> {t10:?}: ratio {ratio:.1}");
+    assert!(
+        ratio < 13.0,
+        "10x the nesting took {ratio:.1}x the processor time"
+    );
 }
