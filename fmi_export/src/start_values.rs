@@ -52,8 +52,14 @@ fn percent_decode(s: &str) -> Option<String> {
     String::from_utf8(out).ok()
 }
 
-/// `(value reference, start)` of every Real parameter with a start value, in document order.
+/// `(value reference, start)` of every Real parameter with a start value, in document order, after the
+/// bounds of [`xml_bounds::check`] (nesting depth, attributes per element: this reader looks up attributes
+/// with quick-xml's duplicate check, quadratic in their number).
 pub fn real_parameter_starts(xml: &str) -> Result<Vec<(u32, f64)>, String> {
+    xml_bounds::check(xml).map_err(|e| {
+        let (line, column) = e.position();
+        format!("modelDescription.xml is refused at line {line}, column {column}: {e}")
+    })?;
     let mut reader = Reader::from_str(xml);
     let mut out = vec![];
     // The ScalarVariable being read: (name, value reference, is parameter).
@@ -166,6 +172,23 @@ mod tests {
                 .unwrap_err()
                 .contains("`x`")
         );
+    }
+
+    #[test]
+    fn deep_or_wide_xml_is_refused_with_its_position() {
+        let deep = format!(
+            "<fmiModelDescription>\n{}{}</fmiModelDescription>",
+            "<a>".repeat(300),
+            "</a>".repeat(300)
+        );
+        let e = real_parameter_starts(&deep).unwrap_err();
+        assert!(
+            e.contains("line 2") && e.contains("more than 256 levels"),
+            "{e}"
+        );
+        let wide: String = (0..1000).map(|i| format!(" a{i}=\"1\"")).collect();
+        let e = real_parameter_starts(&format!("<fmiModelDescription{wide}/>")).unwrap_err();
+        assert!(e.contains("more than 256 attributes"), "{e}");
     }
 
     #[test]
