@@ -13,6 +13,7 @@ instances, made-up and freed handles). A shadow model of the standard's state ma
   allowed and its arguments valid, never fmi2Fatal or fmi2Pending, fmi2Discard only from the status getters);
 - fmi2Error always comes with an error message through the logger, for that instance;
 - fmi2Reset restores the instance bit for bit (its serialized state equals the one right after instantiation);
+- every Real variable (every output) reads as a finite number wherever fmi2GetReal is allowed;
 - the C heap is flat over many cases (glibc mallinfo2, checked by `main`).
 
 Run it as `python tests/fuzz_fmi.py --fmu target/fmu/cpg.fmu --seconds 60` (what the pytest wrapper does), or
@@ -418,6 +419,19 @@ class FmiMachine(RuleBasedStateMachine):
             for i, v in enumerate(picked):
                 if v.causality == "parameter" and v.name in sh.values:
                     assert out[i] == sh.values[v.name] or (math.isnan(out[i]) and math.isnan(sh.values[v.name]))
+                assert math.isfinite(out[i]), f"{v.name} = {out[i]} in {sorted(sh.possible)}"
+
+    @rule(sh=instances)
+    def every_real_is_a_number(self, sh):
+        """Every Real variable, outputs first of all, is a finite number in every state where fmi2GetReal is
+        allowed (issue 25: ers7.fmu's wsm was NaN in initialization mode, before its first sample)."""
+        if not sh.alive:
+            return
+        reals = family_strategy("Real")[0]
+        out = (c_double * max(len(reals), 1))()
+        if self.call(sh, "GetReal", "Get", uints([v.vr for v in reals]), len(reals), out, valid=True) == OK:
+            bad = [(v.name, out[i]) for i, v in enumerate(reals) if not math.isfinite(out[i])]
+            assert not bad, f"fmi2GetReal in {sorted(sh.possible)} read non-finite values: {bad}"
 
     @rule(sh=instances, family=st.sampled_from(["Real", "Integer", "Boolean", "String"]), data=st.data())
     def set_values(self, sh, family, data):
@@ -529,9 +543,12 @@ class FmiMachine(RuleBasedStateMachine):
             assert not x.is_alive(), "fmi2DoStep on a thread did not return"
         assert len(results) == 2
 
-    @rule(sh=instances, n=st.integers(1, 30), h=st.sampled_from([0.001, 0.001, 0.002, 0.01, 0.0007]))
+    @rule(sh=instances, n=st.integers(1, 30), h=st.sampled_from([0.001, 0.001, 0.002, 0.01, 0.0007, "dt", "10dt"]))
     def steps(self, sh, n, h):
-        """A run of valid steps (what a master mostly does), stopping at the first error."""
+        """A run of valid steps (what a master mostly does), stopping at the first error; "dt" and "10dt" are
+        one and ten of the instance's internal steps (with a large step_size, a run long enough to diverge)."""
+        if isinstance(h, str):
+            h = sh.dt() * (10 if h == "10dt" else 1)
         for _ in range(n):
             if not (sh.alive and STEP in sh.possible) or self._step(sh, sh.time, h) != OK:
                 break
@@ -555,6 +572,28 @@ class FmiMachine(RuleBasedStateMachine):
                 sh.values[v.name] = x
         if self.call(sh, "ExitInitializationMode", "ExitInitializationMode", valid=None) == OK:
             sh.possible = {STEP}
+
+    @rule(sh=instances, data=st.data(), n=st.integers(0, 10), h=st.sampled_from(["dt", "10dt"]))
+    def start_at_the_bounds(self, sh, data, n, h):
+        """Like `start`, with every Real parameter at its declared minimum or maximum (the step limit kept small),
+        then up to `n` steps of one or ten internal steps: where models are stiffest and most likely to
+        diverge, so that the outputs after a failed step are read too (cpg.fmu's were infinite there)."""
+        if not (sh.alive and INST in sh.possible):
+            return
+        if self.call(sh, "SetupExperiment", "SetupExperiment", 0, 0.0, 0.0, 0, 0.0, valid=True) != OK:
+            return
+        sh.time, sh.stop = 0.0, None
+        if self.call(sh, "EnterInitializationMode", "EnterInitializationMode", valid=True) != OK:
+            return
+        sh.possible = {INIT}
+        for v in BOUNDED_PARAMETERS:
+            x = data.draw(IN_RANGE[v.name] if v.name == "max_internal_steps" else st.sampled_from([v.min, v.max]),
+                          label=v.name)
+            if self.call(sh, "SetReal", "Set", uints([v.vr]), 1, doubles([x]), valid=True) == OK:
+                sh.values[v.name] = x
+        if self.call(sh, "ExitInitializationMode", "ExitInitializationMode", valid=None) == OK:
+            sh.possible = {STEP}
+            self.steps(sh, n, h)
 
     @rule(s=states)
     def set_own_fmu_state(self, s):
@@ -726,14 +765,16 @@ def parameter_strategies():
     """Strategies for `start`: a few Real parameters with values in range (the step limit kept small)."""
     params = [v for v in FMU.variables if v.type == "Real" and v.causality == "parameter"
               and v.min is not None and v.max is not None]
-    global SOME_PARAMETERS
+    global SOME_PARAMETERS, BOUNDED_PARAMETERS
     SOME_PARAMETERS = st.lists(st.sampled_from(params), max_size=4) if params else st.just([])
+    BOUNDED_PARAMETERS = params
     for v in params:
         IN_RANGE[v.name] = st.sampled_from([1.0, 10.0, 1000.0, float(CFG["fast_steps"])]) \
             if v.name == "max_internal_steps" else st.floats(v.min, v.max)
 
 
 SOME_PARAMETERS = None
+BOUNDED_PARAMETERS = []
 IN_RANGE = {}
 VR_KIND = st.sampled_from(["valid", "valid", "mixed", "empty", "null"])
 BAD_VR = st.sampled_from([2**32 - 1, 2**31, 987_654])

@@ -1,6 +1,7 @@
 """ers7.fmu, the ERS-7 plant as an FMU: compliance (fmpy's validation), standing and walking behaviour
 against the project's own numbers, independence of instances, and bad input refused with a message."""
 
+import math
 import shutil
 import tempfile
 import zipfile
@@ -78,6 +79,46 @@ def test_stands_at_the_plants_height(engine):
     # The plant's own test: pitched 2.85 deg nose down (Webots 2.9), all four paws down, not fallen.
     assert 2.5 < last["pitch"] < 3.2, last
     assert last["contact_FL"] and last["contact_HR"] and not last["fallen"]
+
+
+def real_outputs(md, s):
+    outs = [v for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
+    return dict(zip((v.name for v in outs), s.getReal([v.valueReference for v in outs])))
+
+
+def test_every_output_is_a_number_before_the_first_sample_and_after(ers7):
+    """Issue 25: wsm (and the other margins) was NaN in initialization mode, before the metrics' first sample
+    (found by random FMI call sequences). Every output is a number wherever it can be read: the margins are 0
+    until they are measured, as their descriptions say, and `samples` / `static_margin_valid` tell a defined
+    value from a measured one."""
+    md, d = ers7
+    v = {x.name: x for x in md.modelVariables}
+    assert "0 before the first sample" in v["wsm"].description
+    assert "0 while static_margin_valid is false" in v["static_margin"].description
+    assert v["samples"].type == "Integer" and v["static_margin_valid"].type == "Boolean"
+    s = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier="ers7", instanceName="early")
+    s.instantiate()
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    early = real_outputs(md, s)
+    assert all(math.isfinite(x) for x in early.values()), early
+    assert early["wsm"] == early["wsm_min"] == early["static_margin"] == early["static_margin_min"] == 0.0
+    assert early["velocity"] == early["vibration"] == 0.0 and early["fall_time"] == -1.0
+    assert s.getInteger([v["samples"].valueReference]) == [0]
+    assert s.getBoolean([v["static_margin_valid"].valueReference]) == [False]
+    s.exitInitializationMode()
+    # The first sample is taken at t = 0: the margins are measured from here on (all four paws are down).
+    first = real_outputs(md, s)
+    assert all(math.isfinite(x) for x in first.values()), first
+    assert s.getInteger([v["samples"].valueReference]) == [1]
+    assert s.getBoolean([v["static_margin_valid"].valueReference]) == [True]
+    assert first["wsm"] == first["wsm_min"] > 10.0, first
+    for k in range(90):
+        s.doStep(k * 0.001, 0.001)
+    assert s.getInteger([v["samples"].valueReference]) == [4]  # t = 0, 30, 60, 90 ms
+    assert all(math.isfinite(x) for x in real_outputs(md, s).values())
+    s.terminate()
+    s.freeInstance()
 
 
 def test_two_instances_are_independent(ers7):

@@ -6,11 +6,13 @@ Budget: GAITFMU_FUZZ_SECONDS per FMU (default 60, what CI runs); e.g. `GAITFMU_F
 -q tests/test_fmu_fuzz.py` fuzzes for half an hour per FMU. GAITFMU_FUZZ_SECONDS=0 runs the minimum (4 rounds of
 50 cases)."""
 
+import math
 import os
 import signal
 import subprocess
 import sys
 import tempfile
+from ctypes import c_double
 from pathlib import Path
 
 import pytest
@@ -78,4 +80,60 @@ def test_found_a_refused_set_real_stored_its_first_values(fmu):
         before = state_bytes(inst)
         assert fmu.SetReal(inst.c, uints(vrs), 2, doubles(vals)) == ERROR
         assert state_bytes(inst) == before, f"fmi2SetReal({vrs}, {vals}) was refused but changed the instance"
+    inst.free()
+
+
+def real_values(fmu, inst):
+    reals = [v for v in fmu.variables if v.type == "Real"]
+    out = (c_double * len(reals))()
+    status = fmu.GetReal(inst.c, uints([v.vr for v in reals]), len(reals), out)
+    return status, {v.name: out[i] for i, v in enumerate(reals)}
+
+
+@in_child(60)
+def test_found_every_real_is_a_number_in_initialization_mode(fmu):
+    """Found by the fuzzer (issue 25, 2026-12-22), minimised:
+
+        instances_0 = state.first_instance()
+        state.enter_initialization_mode(sh=instances_0)
+        state.every_real_is_a_number(sh=instances_0)
+        -> fmi2GetReal in ['init'] read non-finite values: [('wsm', nan), ('wsm_min', nan), ('static_margin', nan),
+           ('static_margin_min', nan)]
+
+    ers7.fmu's margins were NaN before the metrics' first sample (at fmi2ExitInitializationMode); they are 0
+    until measured (see their descriptions, and the `samples` and `static_margin_valid` outputs)."""
+    log = Log()
+    inst = Instance(fmu, log)
+    assert fmu.SetupExperiment(inst.c, 0, 0.0, 0.0, 0, 0.0) == OK
+    assert fmu.EnterInitializationMode(inst.c) == OK
+    status, values = real_values(fmu, inst)
+    assert status == OK and all(math.isfinite(x) for x in values.values()), values
+    inst.free()
+
+
+@in_child(60)
+def test_found_a_step_that_diverged_leaves_finite_outputs(fmu):
+    """Found by the fuzzer (issue 25, 2026-12-22), minimised: cpg.fmu with its parameters at the bounds below
+    and step_size = 0.1 s diverges within nine steps of 0.1 s (fmi2Error, 'the oscillator state became
+    non-finite'); the outputs read in that state were -inf, inf and NaN. They stay those of the last good
+    communication point."""
+    if "muFL" not in fmu.by_name:
+        pytest.skip("the case is cpg.fmu's (its parameters)")
+    log = Log()
+    bounds = {"muFL": 1e-4, "muHL": 1e-4, "OFL": -40.0, "OHL": -20.0, "KFL": -30.0, "KHL": 5.0, "omega_sw": 1.0,
+              "duty_factor": 0.05, "alpha0": 0.01, "b0": 1.0, "coupling": 50.0, "knee_swing_lift": 0.0,
+              "step_size": 0.1}
+    inst = Instance(fmu, log).start(params=bounds)
+    t, last_good = 0.0, None
+    for _ in range(9):
+        if fmu.DoStep(inst.c, t, 0.1, 1) != OK:
+            break
+        t += 0.1
+        last_good = real_values(fmu, inst)[1]
+    else:
+        pytest.fail("the case no longer diverges: update it")
+    assert "non-finite" in log.records[-1][3], log.records[-1]
+    status, after = real_values(fmu, inst)
+    assert status == OK and all(math.isfinite(x) for x in after.values()), after
+    assert last_good is None or after == last_good
     inst.free()

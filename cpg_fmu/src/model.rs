@@ -140,8 +140,12 @@ impl Model for CpgModel {
         if rest > 0.0 {
             self.cpg.step(rest);
         }
-        self.outputs = self.cpg.outputs();
-        check_finite(&self.outputs)
+        let outputs = self.cpg.outputs();
+        check_finite(&outputs)?;
+        // Only finite outputs are published: after a step that diverged (the instance is then in the error
+        // state, where the outputs can still be read) they stay those of the last good communication point.
+        self.outputs = outputs;
+        Ok(())
     }
 
     fn get_state(&self) -> Result<CpgModel, String> {

@@ -21,6 +21,13 @@ use crate::variables::{INFO, Metric, Param, Quantity, VARIABLES, Var};
 /// The URDF compiled in, used when the host extracted no `resources/ers7.urdf`.
 pub const EMBEDDED_URDF: &str = include_str!("../../models/ers7.urdf");
 
+/// A margin as an output: the recorder's value, or 0 while it is undefined (NaN: no sample yet, or none with
+/// a paw on the ground), as the variables' descriptions say; `samples` and `static_margin_valid` tell the
+/// two apart.
+fn defined(margin: f64) -> f64 {
+    if margin.is_nan() { 0.0 } else { margin }
+}
+
 /// Number of parameters (value references 100..).
 const N_PARAMS: usize = 12;
 
@@ -186,13 +193,17 @@ impl Model for Ers7Model {
             Quantity::Metric(metric) => match metric {
                 Metric::Velocity => m.velocity,
                 Metric::Vibration => m.vibration,
-                Metric::WsmMean => m.wsm_mean,
-                Metric::WsmMin => m.wsm_min,
-                Metric::StaticMarginMean => m.static_margin_mean,
-                Metric::StaticMarginMin => m.static_margin_min,
+                Metric::WsmMean => defined(m.wsm_mean),
+                Metric::WsmMin => defined(m.wsm_min),
+                Metric::StaticMarginMean => defined(m.static_margin_mean),
+                Metric::StaticMarginMin => defined(m.static_margin_min),
                 Metric::FallTime => m.fall.map(|f| f.time).unwrap_or(-1.0),
             },
-            Quantity::Contact(_) | Quantity::Fallen => f64::NAN,
+            // Not Reals (the layer never asks), but numbers all the same.
+            Quantity::Samples => f64::from(self.get_integer(var)),
+            Quantity::StaticMarginValid | Quantity::Contact(_) | Quantity::Fallen => {
+                f64::from(u8::from(self.get_boolean(var)))
+            }
         }
     }
 
@@ -209,6 +220,7 @@ impl Model for Ers7Model {
     fn get_integer(&self, var: &Var) -> i32 {
         match var.quantity {
             Quantity::Param(Param::Engine) => self.param(Param::Engine) as i32,
+            Quantity::Samples => i32::try_from(self.metrics.samples).unwrap_or(i32::MAX),
             _ => 0,
         }
     }
@@ -227,6 +239,7 @@ impl Model for Ers7Model {
         match var.quantity {
             Quantity::Contact(leg) => self.sensors.paw_contact[leg],
             Quantity::Fallen => self.metrics.fall.is_some(),
+            Quantity::StaticMarginValid => self.metrics.static_margin_mean.is_finite(),
             _ => false,
         }
     }

@@ -27,6 +27,10 @@ pub enum Quantity {
     KneeAngle(usize),
     /// A gait metric.
     Metric(Metric),
+    /// The number of metric samples so far: the metrics are defined from 1 on.
+    Samples,
+    /// Whether a sample so far had a paw on the ground: the static margins are defined from then on.
+    StaticMarginValid,
     /// Paw `n` touches the ground.
     Contact(usize),
     /// The robot has fallen (trunk too low or tilted too far); the metrics stopped at the fall.
@@ -169,6 +173,21 @@ const fn out(
     }
 }
 
+const fn count(name: &'static str, vr: u32, q: Quantity, d: &'static str) -> Var {
+    Variable {
+        name,
+        vr,
+        ty: VarType::Integer,
+        kind: Kind::Output,
+        quantity: q,
+        unit: None,
+        start: None,
+        min: None,
+        max: None,
+        description: d,
+    }
+}
+
 const fn flag(name: &'static str, vr: u32, q: Quantity, d: &'static str) -> Var {
     Variable {
         name,
@@ -236,23 +255,30 @@ pub const VARIABLES: &[Var] = &[
     out("angle_knee_FR", 215, KneeAngle(1), Some("deg"), "Fore right knee (J3) angle"),
     out("angle_knee_HL", 216, KneeAngle(2), Some("deg"), "Hind left knee (J3) angle"),
     out("angle_knee_HR", 217, KneeAngle(3), Some("deg"), "Hind right knee (J3) angle"),
-    // Outputs: the running gait metrics (sampled every 30 ms from t = 0; frozen at a fall).
+    // Outputs: the running gait metrics (sampled every 30 ms from t = 0; frozen at a fall). Every one is a
+    // number in every state: before its first sample a metric has the value its description gives.
     out("velocity", 220, Metric(Metric::Velocity), Some("m/s"),
-        "Trunk displacement along its initial heading over the time sampled"),
+        "Trunk displacement along its initial heading over the time sampled; 0 before the second sample"),
     out("vibration", 221, Metric(Metric::Vibration), Some("g"),
-        "Sum over x, y, z of the standard deviation of the (30 ms box-filtered) trunk acceleration"),
+        "Sum over x, y, z of the standard deviation of the (30 ms box-filtered) trunk acceleration; 0 before the first sample"),
     out("wsm", 222, Metric(Metric::WsmMean), Some("mm"),
-        "Mean wide stability margin: signed distance from the CoM projection to the polygon of all four paws"),
-    out("wsm_min", 223, Metric(Metric::WsmMin), Some("mm"), "Smallest wide stability margin sampled"),
+        "Mean wide stability margin: signed distance from the CoM projection to the polygon of all four paws; 0 before the first sample (samples = 0)"),
+    out("wsm_min", 223, Metric(Metric::WsmMin), Some("mm"),
+        "Smallest wide stability margin sampled; 0 before the first sample (samples = 0)"),
     out("static_margin", 224, Metric(Metric::StaticMarginMean), Some("mm"),
-        "Mean static stability margin (support polygon of the paws in contact only)"),
-    out("static_margin_min", 225, Metric(Metric::StaticMarginMin), Some("mm"), "Smallest static stability margin sampled"),
+        "Mean static stability margin (support polygon of the paws in contact only, over the samples with one); 0 while static_margin_valid is false"),
+    out("static_margin_min", 225, Metric(Metric::StaticMarginMin), Some("mm"),
+        "Smallest static stability margin sampled; 0 while static_margin_valid is false"),
     out("fall_time", 226, Metric(Metric::FallTime), Some("s"), "Time of the fall, or -1 while the robot has not fallen"),
+    count("samples", 0, Samples,
+        "Number of metric samples so far (every 30 ms from t = 0, the first at fmi2ExitInitializationMode; they stop at a fall): 0 until then, when wsm and wsm_min are 0 by definition"),
     flag("contact_FL", 0, Contact(0), "Fore left paw touches the ground"),
     flag("contact_FR", 1, Contact(1), "Fore right paw touches the ground"),
     flag("contact_HL", 2, Contact(2), "Hind left paw touches the ground"),
     flag("contact_HR", 3, Contact(3), "Hind right paw touches the ground"),
     flag("fallen", 4, Fallen, "The robot has fallen (trunk below 0.07 m or roll/pitch beyond 40 deg); the metrics stop there"),
+    flag("static_margin_valid", 5, StaticMarginValid,
+        "Some sample so far had a paw on the ground, so static_margin and static_margin_min are measured (they are 0 until then)"),
 ];
 
 /// `ers7.fmu`'s static description.
