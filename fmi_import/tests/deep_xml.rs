@@ -69,6 +69,14 @@ fn assert_depth_refusal(message: &str) {
     );
 }
 
+fn assert_depth_refusal_in(e: &SspError, in_file: &str) {
+    assert!(
+        matches!(e, SspError::XmlBound { file, .. } if file == in_file),
+        "{e:?}"
+    );
+    assert_depth_refusal(&e.to_string());
+}
+
 #[test]
 fn a_model_description_nested_past_the_limit_is_refused_naming_the_limit_and_the_place() {
     let dir = tempfile::tempdir().unwrap();
@@ -119,11 +127,7 @@ fn an_ssd_or_ssv_nested_past_the_limit_is_refused_naming_the_file() {
         ssv_with(""),
     ))
     .unwrap_err();
-    assert!(
-        matches!(&e, SspError::XmlBound { file, .. } if file == "SystemStructure.ssd"),
-        "{e:?}"
-    );
-    assert_depth_refusal(&e.to_string());
+    assert_depth_refusal_in(&e, "SystemStructure.ssd");
     // In a parameter set (its Annotations are where a tool would put its own XML).
     let e = Ssp::open(write(
         "deep-ssv.ssp",
@@ -134,11 +138,7 @@ fn an_ssd_or_ssv_nested_past_the_limit_is_refused_naming_the_file() {
         )),
     ))
     .unwrap_err();
-    assert!(
-        matches!(&e, SspError::XmlBound { file, .. } if file == "resources/p.ssv"),
-        "{e:?}"
-    );
-    assert_depth_refusal(&e.to_string());
+    assert_depth_refusal_in(&e, "resources/p.ssv");
     // The same system, shallow, opens and applies the parameter.
     let ssp = Ssp::open(write(
         "ok.ssp",

@@ -152,9 +152,11 @@ const fn param(
     }
 }
 
-const fn out(
+/// An output of type `ty`.
+const fn output(
     name: &'static str,
     vr: u32,
+    ty: VarType,
     q: Quantity,
     unit: Option<&'static str>,
     d: &'static str,
@@ -162,7 +164,7 @@ const fn out(
     Variable {
         name,
         vr,
-        ty: VarType::Real,
+        ty,
         kind: Kind::Output,
         quantity: q,
         unit,
@@ -173,34 +175,22 @@ const fn out(
     }
 }
 
+const fn out(
+    name: &'static str,
+    vr: u32,
+    q: Quantity,
+    unit: Option<&'static str>,
+    d: &'static str,
+) -> Var {
+    output(name, vr, VarType::Real, q, unit, d)
+}
+
 const fn count(name: &'static str, vr: u32, q: Quantity, d: &'static str) -> Var {
-    Variable {
-        name,
-        vr,
-        ty: VarType::Integer,
-        kind: Kind::Output,
-        quantity: q,
-        unit: None,
-        start: None,
-        min: None,
-        max: None,
-        description: d,
-    }
+    output(name, vr, VarType::Integer, q, None, d)
 }
 
 const fn flag(name: &'static str, vr: u32, q: Quantity, d: &'static str) -> Var {
-    Variable {
-        name,
-        vr,
-        ty: VarType::Boolean,
-        kind: Kind::Output,
-        quantity: q,
-        unit: None,
-        start: None,
-        min: None,
-        max: None,
-        description: d,
-    }
+    output(name, vr, VarType::Boolean, q, None, d)
 }
 
 use Quantity::*;
