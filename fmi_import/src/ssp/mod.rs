@@ -132,9 +132,34 @@ pub struct LoadedComponent {
     pub fmu: Arc<Fmu>,
     /// Items of the FMU's Enumeration types: type name -> (item name, value).
     pub enumerations: HashMap<String, Vec<(String, i32)>>,
+    /// Position in the FMU's ModelVariables of each variable, by name: resolving the names of a system
+    /// costs one lookup each, not a scan of the variables.
+    positions: HashMap<String, usize>,
 }
 
 impl LoadedComponent {
+    fn new(ssd: Component, fmu: Arc<Fmu>) -> Self {
+        let positions = fmu
+            .model_description()
+            .model_variables
+            .iter()
+            .enumerate()
+            .map(|(i, v)| (v.name.clone(), i))
+            .collect();
+        LoadedComponent {
+            ssd,
+            enumerations: enumerations(&fmu),
+            fmu,
+            positions,
+        }
+    }
+
+    /// The variable with this name and its position in the FMU's ModelVariables.
+    pub fn variable(&self, name: &str) -> Option<(usize, &ScalarVariable)> {
+        let &i = self.positions.get(name)?;
+        Some((i, &self.fmu.model_description().model_variables[i]))
+    }
+
     /// The value of an Enumeration item of `var`'s declared type, by item name.
     pub fn enumeration_value(&self, var: &ScalarVariable, item: &str) -> Option<i32> {
         let items = self.enumerations.get(var.declared_type.as_deref()?)?;
@@ -337,11 +362,7 @@ impl Ssp {
                 component: c.name.clone(),
                 error,
             })?;
-            components.push(LoadedComponent {
-                ssd: c.clone(),
-                enumerations: enumerations(&fmu),
-                fmu,
-            });
+            components.push(LoadedComponent::new(c.clone(), fmu));
         }
         let mut ssp = Ssp {
             components,
@@ -457,15 +478,17 @@ impl Ssp {
     pub fn variable(&self, name: &str) -> Result<(usize, &ScalarVariable), SspError> {
         let (i, var) = self.split_name(name)?;
         let md = self.components[i].fmu.model_description();
-        let v = md.variable(var).ok_or_else(|| SspError::UnknownName {
-            name: name.to_string(),
-            problem: format!(
-                "component '{}' ({}) has no variable '{var}'{}",
-                self.components[i].ssd.name,
-                self.components[i].ssd.source,
-                close(md, var)
-            ),
-        })?;
+        let (_, v) = self.components[i]
+            .variable(var)
+            .ok_or_else(|| SspError::UnknownName {
+                name: name.to_string(),
+                problem: format!(
+                    "component '{}' ({}) has no variable '{var}'{}",
+                    self.components[i].ssd.name,
+                    self.components[i].ssd.source,
+                    close(md, var)
+                ),
+            })?;
         Ok((i, v))
     }
 
@@ -630,7 +653,7 @@ impl Ssp {
             let md = c.fmu.model_description();
             for k in &c.ssd.connectors {
                 let full = format!("{}.{}", c.ssd.name, k.name);
-                let var = md.variable(&k.name).ok_or_else(|| SspError::UnknownName {
+                let (_, var) = c.variable(&k.name).ok_or_else(|| SspError::UnknownName {
                     name: full.clone(),
                     problem: format!(
                         "the SSD declares this connector but {} has no variable '{}'{}",
@@ -722,7 +745,7 @@ impl Ssp {
                 ))
             })?;
         let md = comp.fmu.model_description();
-        let var = md
+        let (index, var) = comp
             .variable(connector)
             .expect("check_connectors verified every connector");
         let wanted = if output {
@@ -746,11 +769,6 @@ impl Ssp {
                 "{element}.{connector} is a String: String connections are not supported"
             ))
         })?;
-        let index = md
-            .model_variables
-            .iter()
-            .position(|v| std::ptr::eq(v, var))
-            .expect("the variable is in the list");
         // The unit: the connector's, else the FMU variable's.
         let declared = match &k.connector_type {
             Some(ConnectorType::Real { unit: Some(u) }) => Some(u.clone()),
@@ -795,6 +813,8 @@ impl Ssp {
 
     fn resolve_connections(&self) -> Result<Vec<ResolvedConnection>, SspError> {
         let mut out: Vec<ResolvedConnection> = vec![];
+        // The connection feeding each input so far, by (component, variable position).
+        let mut fed: HashMap<(usize, usize), usize> = HashMap::new();
         for conn in &self.structure.system.connections {
             let fail = |problem: String| SspError::Connection {
                 connection: conn.label(),
@@ -819,12 +839,13 @@ impl Ssp {
                     ty(&to)
                 )));
             }
-            if let Some(other) = out.iter().find(|c| c.to == to) {
+            if let Some(&other) = fed.get(&(to.component, to.index)) {
                 return Err(fail(format!(
                     "the input already receives {}: an input can have only one incoming connection",
-                    other.label
+                    out[other].label
                 )));
             }
+            fed.insert((to.component, to.index), out.len());
             let (mut factor, mut offset) = (1.0, 0.0);
             if from.kind == ValueKind::Real
                 && !conn.suppress_unit_conversion
