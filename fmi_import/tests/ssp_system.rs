@@ -616,6 +616,37 @@ fn units_with_a_zero_or_non_finite_factor_are_refused_naming_the_unit() {
     assert!(e.to_string().contains("both must be finite numbers"), "{e}");
 }
 
+/// Parameter bindings this master cannot apply are refused, not skipped: a parameter mapping (`.ssm`), a
+/// parameter file inside the FMU (`sourceBase="component"`), another binding type.
+#[test]
+fn parameter_bindings_that_cannot_be_applied_are_refused() {
+    let f = fmus();
+    for (binding, says) in [
+        (
+            r#"<ssd:ParameterBinding source="resources/p.ssv"><ssd:ParameterMapping source="resources/m.ssm"/></ssd:ParameterBinding>"#,
+            "parameter mappings (.ssm) are not supported",
+        ),
+        (
+            r#"<ssd:ParameterBinding source="resources/p.ssv" sourceBase="component"/>"#,
+            "sourceBase=\"component\"",
+        ),
+        (
+            r#"<ssd:ParameterBinding type="text/csv" source="resources/p.csv"/>"#,
+            "only application/x-ssp-parameter-set",
+        ),
+    ] {
+        let bindings = format!("<ssd:ParameterBindings>{binding}</ssd:ParameterBindings>");
+        let dst = component("dst", "resources/lin.fmu", &[])
+            .replace("</ssd:Component>", &format!("{bindings}</ssd:Component>"));
+        let text = ssd("", &[dst], &[]);
+        let e = open_err(&f, "binding.ssp", one_component(&f, text, ssv(&[])));
+        assert!(
+            matches!(e, SspError::Invalid { .. }) && e.to_string().contains(says),
+            "{binding}: {e}"
+        );
+    }
+}
+
 #[test]
 fn stop_condition_ends_the_run_at_the_first_true_communication_point() {
     let f = fmus();
