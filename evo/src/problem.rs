@@ -88,8 +88,9 @@ pub struct EvalFailure {
     pub message: String,
 }
 
-/// How infeasible chromosomes are handled (by the GA, CMA-ES and NSGA-II alike).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+/// How infeasible chromosomes are handled (by the GA, CMA-ES and NSGA-II alike). Ordered as declared (repair
+/// before tournament), which is also the order of their names.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 pub enum ConstraintHandling {
     /// Every infeasible new chromosome is moved into the feasible region by [`Problem::repair`] and then
     /// evaluated like any other.
@@ -99,4 +100,43 @@ pub enum ConstraintHandling {
     /// `F(x) = f_max + sum_j max(0, g_j(x))` (see [`penalized_fitness`](crate::ga::penalized_fitness)), which
     /// picks the same winners.
     Tournament,
+}
+
+impl ConstraintHandling {
+    /// Both methods in the paper's order (tournament first, as in its tables and figure).
+    pub const ALL: [ConstraintHandling; 2] =
+        [ConstraintHandling::Tournament, ConstraintHandling::Repair];
+
+    /// Lower-case name, as on a command line and in result files: `tournament`, `repair`.
+    pub fn name(self) -> &'static str {
+        match self {
+            ConstraintHandling::Tournament => "tournament",
+            ConstraintHandling::Repair => "repair",
+        }
+    }
+
+    /// The method of a lower-case name ([`ConstraintHandling::name`]).
+    pub fn from_name(name: &str) -> Option<ConstraintHandling> {
+        ConstraintHandling::ALL
+            .into_iter()
+            .find(|m| m.name() == name)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn methods_have_their_file_names_and_the_papers_order() {
+        assert_eq!(
+            ConstraintHandling::ALL.map(ConstraintHandling::name),
+            ["tournament", "repair"]
+        );
+        for m in ConstraintHandling::ALL {
+            assert_eq!(ConstraintHandling::from_name(m.name()), Some(m));
+        }
+        assert_eq!(ConstraintHandling::from_name("Tournament"), None);
+        assert!(ConstraintHandling::Repair < ConstraintHandling::Tournament);
+    }
 }
