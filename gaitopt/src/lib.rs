@@ -13,6 +13,7 @@
 
 pub mod evaluate;
 pub mod gait;
+pub mod method;
 pub mod report;
 pub mod robot;
 pub mod session;

@@ -7,8 +7,8 @@ use anyhow::{Context, Result, bail};
 use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
-use evo::ga::ConstraintHandling;
 use gaitopt::gait::Fitness;
+use gaitopt::method::Method;
 use plant::Engine;
 
 /// The engine when `--engine` is not given: the tree engine (about 10x faster than Rapier; checked against
@@ -80,24 +80,66 @@ pub struct WorkerArgs {
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
 pub enum MethodArg {
-    /// Deb's tournament rules: infeasible chromosomes are never simulated.
+    /// The GA with Deb's tournament rules: infeasible chromosomes are never simulated.
     Tournament,
-    /// Infeasible chromosomes are repaired (O and K moved) and simulated.
+    /// The GA with repair: infeasible chromosomes are repaired (O and K moved) and simulated.
     Repair,
-    /// Both, one after the other (the paper's comparison).
+    /// Tournament and repair, one after the other (the paper's comparison).
     Both,
+    /// CMA-ES (Hansen's defaults, active, --restarts), Deb's rules in the ranking; stops at the budget of
+    /// --population x --generations simulations per run, as a GA run of the same options would at most run.
+    Cmaes,
 }
 
 impl MethodArg {
-    /// The methods chosen, in the order they run.
-    pub fn methods(self) -> Vec<ConstraintHandling> {
+    /// The methods of a `--method` list, in the order they run; an error names a method given twice.
+    pub fn methods(list: &[MethodArg]) -> Result<Vec<Method>> {
+        let mut methods: Vec<Method> = vec![];
+        for arg in list {
+            let these = match arg {
+                MethodArg::Tournament => vec![Method::Tournament],
+                MethodArg::Repair => vec![Method::Repair],
+                MethodArg::Both => vec![Method::Tournament, Method::Repair],
+                MethodArg::Cmaes => vec![Method::Cmaes],
+            };
+            for m in these {
+                if methods.contains(&m) {
+                    bail!(
+                        "--method names {} twice (both = tournament,repair): give each method once",
+                        m.name()
+                    );
+                }
+                methods.push(m);
+            }
+        }
+        Ok(methods)
+    }
+}
+
+/// `--restarts`: CMA-ES's restart scheme.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
+pub enum RestartsArg {
+    /// One run, no restart.
+    None,
+    /// IPOP: every restart doubles the population, from a new random mean.
+    Ipop,
+    /// BIPOP: IPOP's growing populations interleaved with small-population, small-step runs (pycma's bipop).
+    Bipop,
+}
+
+impl RestartsArg {
+    /// The scheme.
+    pub fn restarts(self) -> evo::cmaes::Restarts {
         match self {
-            MethodArg::Tournament => vec![ConstraintHandling::Tournament],
-            MethodArg::Repair => vec![ConstraintHandling::Repair],
-            MethodArg::Both => ConstraintHandling::ALL.to_vec(),
+            RestartsArg::None => evo::cmaes::Restarts::None,
+            RestartsArg::Ipop => evo::cmaes::Restarts::Ipop,
+            RestartsArg::Bipop => evo::cmaes::Restarts::Bipop,
         }
     }
 }
+
+/// The GA's population when `--population` is not given.
+pub const DEFAULT_POPULATION: usize = 50;
 
 #[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
 pub enum SurvivalArg {
@@ -116,12 +158,14 @@ pub struct OptimizeArgs {
     /// component that has them, the metrics from the plant component's outputs; writes best.ssp too.
     #[arg(long, value_name = "FILE", conflicts_with = "fmu")]
     pub ssp: Option<PathBuf>,
-    /// Constraint handling.
-    #[arg(long, value_enum, default_value = "tournament")]
-    pub method: MethodArg,
-    /// Chromosomes per generation.
-    #[arg(long, default_value_t = 50)]
-    pub population: usize,
+    /// The methods, comma-separated, run one after the other with the same runs, seeds and budget (e.g.
+    /// tournament,cmaes).
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "tournament")]
+    pub method: Vec<MethodArg>,
+    /// Chromosomes per generation [default: 50]; for cmaes its population lambda [default: 4 + floor(3 ln 7)
+    /// = 9]. A run's budget is 50 (or this) x --generations simulations, for every method.
+    #[arg(long)]
+    pub population: Option<usize>,
     /// Generations per run (including the initial population).
     #[arg(long, default_value_t = 50)]
     pub generations: usize,
@@ -171,6 +215,9 @@ pub struct OptimizeArgs {
     /// Survival scheme.
     #[arg(long, value_enum, default_value = "generational")]
     pub survival: SurvivalArg,
+    /// CMA-ES's restart scheme (with --method cmaes).
+    #[arg(long, value_enum, default_value = "bipop")]
+    pub restarts: RestartsArg,
     #[command(flatten)]
     pub plant: PlantFlags,
     #[command(flatten)]
@@ -287,9 +334,9 @@ pub struct BenchArgs {
     /// Time runs through an SSP system instead (e.g. target/fmu/crawl.ssp).
     #[arg(long, value_name = "FILE", conflicts_with = "fmu")]
     pub ssp: Option<PathBuf>,
-    /// Methods to time.
-    #[arg(long, value_enum, default_value = "both")]
-    pub method: MethodArg,
+    /// Methods to time, comma-separated.
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "both")]
+    pub method: Vec<MethodArg>,
     /// Chromosomes per generation.
     #[arg(long, default_value_t = 50)]
     pub population: usize,

@@ -513,7 +513,7 @@ fn ctrl_c_saves_and_prints_the_resume_command() {
         "{err}"
     );
     let ck = Checkpoint::load(&out_dir).unwrap();
-    let done = ck.current.first().unwrap().state.completed_generations;
+    let done = ck.current.first().unwrap().state.completed_generations();
     assert!((1..200).contains(&done), "{done}");
     // What was saved, exactly, and the command that continues.
     assert!(
@@ -531,7 +531,7 @@ fn ctrl_c_saves_and_prints_the_resume_command() {
     assert!(again.status.success(), "{}", text(&again.stderr));
     let ck2 = Checkpoint::load(&out_dir).unwrap();
     assert_eq!(
-        ck2.current.first().unwrap().state.completed_generations,
+        ck2.current.first().unwrap().state.completed_generations(),
         done + 1
     );
     assert!(ck2.progress.as_ref().unwrap().elapsed_s > clock);
@@ -599,7 +599,7 @@ fn a_second_ctrl_c_stops_at_once_and_keeps_the_saved_checkpoint() {
         std::thread::sleep(Duration::from_millis(50));
     }
     let saved = Checkpoint::load(&out_dir).unwrap();
-    let done = saved.current.first().unwrap().state.completed_generations;
+    let done = saved.current.first().unwrap().state.completed_generations();
     let int = || {
         let ok = Command::new("kill")
             .args(["-INT", &child.id().to_string()])
@@ -622,7 +622,7 @@ fn a_second_ctrl_c_stops_at_once_and_keeps_the_saved_checkpoint() {
     );
     // The checkpoint on disk is whole and is the one the message describes.
     let ck = Checkpoint::load(&out_dir).unwrap();
-    let now = ck.current.first().unwrap().state.completed_generations;
+    let now = ck.current.first().unwrap().state.completed_generations();
     assert!(now == done || now == done + 1, "{done} -> {now}");
     // The second press stopped it at once (mid-generation), with the same account.
     assert!(

@@ -9,9 +9,10 @@ use std::process::{Command, Stdio};
 use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
-use evo::ga::{ConstraintHandling, Objective};
+use evo::ga::Objective;
 use fmi_import::{Fmu, StartValue};
 use gaitopt::gait::PARAMETERS;
+use gaitopt::method::Method;
 use gaitopt::session::Checkpoint;
 use plant::Engine;
 
@@ -432,7 +433,7 @@ fn assert_same_result(dir: &Path, what: &str) {
 /// the hand-tuned gait if it was not simulated yet. A resume that restarted from scratch would make more.
 fn expected_resume_simulations(ck: &Checkpoint, final_rows: &[Vec<String>]) -> u64 {
     let mut n = u64::from(ck.hand_tuned.is_none());
-    for method in ConstraintHandling::ALL {
+    for &method in &ck.settings.methods {
         if ck.finished.iter().any(|r| r.method == method) {
             continue;
         }
@@ -499,8 +500,8 @@ fn halt_and_resume_twice_gives_the_uninterrupted_result() {
     let ck = Checkpoint::load(&dir).unwrap();
     assert!(ck.finished.is_empty());
     let cur = ck.current.first().expect("a run in progress");
-    assert_eq!(cur.method, ConstraintHandling::Tournament);
-    assert_eq!(cur.state.completed_generations, 2);
+    assert_eq!(cur.method, Method::Tournament);
+    assert_eq!(cur.state.completed_generations(), 2);
     assert!(ck.hand_tuned.is_some());
     assert!(
         !dir.join("best.json").exists(),
@@ -511,10 +512,10 @@ fn halt_and_resume_twice_gives_the_uninterrupted_result() {
     optimizer_ok(&["--resume", d, "--halt-after", "2"]);
     let ck = Checkpoint::load(&dir).unwrap();
     assert_eq!(ck.finished.len(), 1);
-    assert_eq!(ck.finished[0].method, ConstraintHandling::Tournament);
+    assert_eq!(ck.finished[0].method, Method::Tournament);
     let cur = ck.current.first().expect("a run in progress");
-    assert_eq!(cur.method, ConstraintHandling::Repair);
-    assert_eq!(cur.state.completed_generations, 1);
+    assert_eq!(cur.method, Method::Repair);
+    assert_eq!(cur.state.completed_generations(), 1);
 
     let out = optimizer_ok(&["--resume", d]);
     assert!(text(&out.stdout).contains("## Table 3"));
@@ -549,7 +550,7 @@ fn killed_run_resumes_to_the_uninterrupted_result() {
             && (ck
                 .current
                 .first()
-                .is_some_and(|c| c.state.completed_generations >= 1)
+                .is_some_and(|c| c.state.completed_generations() >= 1)
                 || !ck.finished.is_empty())
         {
             break;
@@ -616,7 +617,7 @@ fn tournament_simulates_only_feasible_chromosomes() {
     optimizer_ok(&args);
     let ck = Checkpoint::load(&dir).unwrap();
     let cur = ck.current.first().expect("a run in progress");
-    let st = &cur.state;
+    let st = cur.state.ga().expect("a GA run");
     assert_eq!(st.completed_generations, 2);
     assert_eq!(st.history.len(), 2);
     let mut skipped = 0;
@@ -734,10 +735,7 @@ fn resume_with_more_runs_extends_a_finished_session() {
     let m = mid.to_str().unwrap();
     optimizer_ok(&repro_args(fmu, m, &["--halt-after", "4"]));
     let ck = Checkpoint::load(&mid).unwrap();
-    assert_eq!(
-        ck.current.first().unwrap().method,
-        ConstraintHandling::Repair
-    );
+    assert_eq!(ck.current.first().unwrap().method, Method::Repair);
     optimizer_ok(&["--resume", m, "--runs", "2"]);
     assert_eq!(Checkpoint::load(&mid).unwrap().settings.runs, 2);
     assert_eq!(
@@ -819,7 +817,7 @@ fn version_1_checkpoint_resumes_to_the_uninterrupted_result() {
     std::fs::remove_dir_all(dir.join("runs")).unwrap();
     let loaded = Checkpoint::load(&dir).unwrap();
     assert_eq!(loaded.current.len(), 1);
-    assert_eq!(loaded.current[0].state.completed_generations, 2);
+    assert_eq!(loaded.current[0].state.completed_generations(), 2);
 
     optimizer_ok(&["--resume", d]);
     assert_same_result(&dir, "resumed from a version-1 checkpoint");

@@ -5,8 +5,8 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
+use crate::method::Method;
 use anyhow::{Context, Result};
-use evo::ga::ConstraintHandling;
 
 use super::{GenerationRow, RunSummary};
 
@@ -19,7 +19,7 @@ struct GenerationStats {
 
 /// One method's runs, per generation.
 struct MethodStats {
-    method: ConstraintHandling,
+    method: Method,
     runs: usize,
     per_gen: Vec<GenerationStats>,
 }
@@ -63,7 +63,7 @@ pub fn fitness_svg(path: &Path, runs: &[RunSummary]) -> Result<()> {
         .with_context(|| format!("writing {}", path.display()))
 }
 
-/// The text of [`fitness_svg`]: the panels in [`ConstraintHandling::ALL`]'s order (tournament, repair).
+/// The text of [`fitness_svg`]: the panels in [`Method::ALL`]'s order (tournament, repair).
 pub fn fitness_svg_text(runs: &[RunSummary]) -> String {
     let stats = method_stats(runs);
     let layout = Layout::new(&stats, runs);
@@ -84,10 +84,10 @@ pub fn fitness_svg_text(runs: &[RunSummary]) -> String {
     s
 }
 
-/// Each method's runs, per generation, in [`ConstraintHandling::ALL`]'s order.
+/// Each method's runs, per generation, in [`Method::ALL`]'s order.
 fn method_stats(runs: &[RunSummary]) -> Vec<MethodStats> {
     let generations = runs.iter().map(|r| r.rows.len()).max().unwrap_or(0);
-    ConstraintHandling::ALL
+    Method::ALL
         .into_iter()
         .filter(|&m| runs.iter().any(|r| r.method == m))
         .map(|method| {

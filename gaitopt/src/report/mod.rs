@@ -13,8 +13,8 @@ pub mod summary;
 
 use std::path::Path;
 
+use crate::method::Method;
 use anyhow::{Context, Result};
-use evo::ga::ConstraintHandling;
 use plant::metrics::GaitMetrics;
 use serde::{Deserialize, Deserializer, Serialize};
 
@@ -85,22 +85,22 @@ fn nan_if_null<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
     Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
-/// Serde of a [`ConstraintHandling`] by its lower-case name ([`ConstraintHandling::name`]), as the result
+/// Serde of a [`Method`] by its lower-case name ([`Method::name`]), as the result
 /// files (`generations.csv`, `best.json`, the finished runs of `checkpoint.json`) write it.
 pub mod method_by_name {
-    use evo::ga::ConstraintHandling;
+    use crate::method::Method;
     use serde::de::Error;
     use serde::{Deserialize, Deserializer, Serializer};
 
     /// Writes the name.
-    pub fn serialize<S: Serializer>(m: &ConstraintHandling, s: S) -> Result<S::Ok, S::Error> {
+    pub fn serialize<S: Serializer>(m: &Method, s: S) -> Result<S::Ok, S::Error> {
         s.serialize_str(m.name())
     }
 
     /// Reads a name.
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<ConstraintHandling, D::Error> {
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Method, D::Error> {
         let name = String::deserialize(d)?;
-        ConstraintHandling::from_name(&name).ok_or_else(|| {
+        Method::from_name(&name).ok_or_else(|| {
             D::Error::custom(format!(
                 "unknown method '{name}': expected tournament or repair"
             ))
@@ -115,7 +115,7 @@ pub struct GenerationRow {
     pub run: usize,
     /// The constraint-handling method (`tournament` or `repair` in the file).
     #[serde(with = "method_by_name")]
-    pub method: ConstraintHandling,
+    pub method: Method,
     /// Generation (0 = initial population).
     pub generation: usize,
     /// Best fitness in the population (empty if nothing feasible).
@@ -139,7 +139,7 @@ pub struct RunSummary {
     pub run: usize,
     /// The constraint-handling method (`tournament` or `repair` in the file).
     #[serde(with = "method_by_name")]
-    pub method: ConstraintHandling,
+    pub method: Method,
     /// Per-generation rows.
     pub rows: Vec<GenerationRow>,
     /// Best chromosome (parameter name, value).
@@ -188,11 +188,11 @@ pub(crate) mod tests {
     pub(super) fn run(method: &str, run: usize, fit: f64) -> RunSummary {
         RunSummary {
             run,
-            method: ConstraintHandling::from_name(method).unwrap(),
+            method: Method::from_name(method).unwrap(),
             rows: (0..3)
                 .map(|g| GenerationRow {
                     run,
-                    method: ConstraintHandling::from_name(method).unwrap(),
+                    method: Method::from_name(method).unwrap(),
                     generation: g,
                     best: Some(fit + (2 - g) as f64 * 0.1),
                     mean: Some(fit + 0.5),

@@ -1,7 +1,7 @@
 //! `summary.md`: the paper's Tables 2 and 3, the comparison with the hand-tuned gait, the cross-check on
 //! both engines, and the best parameters.
 
-use evo::ga::ConstraintHandling;
+use crate::method::Method;
 
 use super::{GaitSummary, RunSummary};
 
@@ -59,7 +59,7 @@ pub struct EngineCheck<'a> {
 
 /// `summary.md`: the paper's Table 2 (fitness and time per method) and Table 3 (metrics of the best gait per
 /// method), and, when the GA was seeded with the hand-tuned gait, the improvement over it; with `check`, every best
-/// gait (and the hand-tuned one) on both engines. Methods are listed in [`ConstraintHandling`]'s order (repair,
+/// gait (and the hand-tuned one) on both engines. Methods are listed in [`Method`]'s order (repair,
 /// tournament).
 pub fn summary_markdown(
     runs: &[RunSummary],
@@ -67,7 +67,7 @@ pub fn summary_markdown(
     header: &str,
     check: Option<&EngineCheck>,
 ) -> String {
-    let mut methods: Vec<ConstraintHandling> = runs.iter().map(|r| r.method).collect();
+    let mut methods: Vec<Method> = runs.iter().map(|r| r.method).collect();
     methods.sort();
     methods.dedup();
     let bests = best_of_each(runs, &methods);
@@ -87,10 +87,10 @@ pub fn summary_markdown(
 }
 
 /// The best run of a method and its metrics.
-type Best<'a> = (ConstraintHandling, GaitSummary, &'a RunSummary);
+type Best<'a> = (Method, GaitSummary, &'a RunSummary);
 
 /// The best run of each of `methods` (that has one), in that order.
-fn best_of_each<'a>(runs: &'a [RunSummary], methods: &[ConstraintHandling]) -> Vec<Best<'a>> {
+fn best_of_each<'a>(runs: &'a [RunSummary], methods: &[Method]) -> Vec<Best<'a>> {
     methods
         .iter()
         .filter_map(|&m| {
@@ -103,7 +103,7 @@ fn best_of_each<'a>(runs: &'a [RunSummary], methods: &[ConstraintHandling]) -> V
 }
 
 /// Table 2: per method the runs' best fitness and their wall times.
-fn table2(s: &mut String, runs: &[RunSummary], methods: &[ConstraintHandling]) {
+fn table2(s: &mut String, runs: &[RunSummary], methods: &[Method]) {
     s.push_str("\n\n## Table 2: fitness of the best gait and time per run\n\n");
     s.push_str("| method | runs | fitness best | mean | SD | time best (s) | mean (s) | SD (s) | mean (h) |\n");
     s.push_str("|---|---|---|---|---|---|---|---|---|\n");

@@ -3,8 +3,8 @@
 
 use std::path::{Path, PathBuf};
 
+use crate::method::Method;
 use anyhow::{Context, Result};
-use evo::ga::ConstraintHandling;
 use plant::Engine;
 use serde::{Deserialize, Deserializer, Serialize};
 
@@ -15,7 +15,7 @@ use crate::report::{GaitSummary, method_by_name};
 pub struct BestGait {
     /// Constraint-handling method that found it (`tournament` or `repair` in the file).
     #[serde(with = "method_by_name")]
-    pub method: ConstraintHandling,
+    pub method: Method,
     /// Run number, counted from 1 as in every output (progress, `summary.md`, `generations.csv`).
     pub run: usize,
     /// The session's seed.

@@ -5,26 +5,94 @@ use std::fs;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use evo::ga::{ConstraintHandling, GaState};
+use evo::cmaes::CmaesState;
+use evo::ga::GaState;
 use serde::{Deserialize, Serialize};
 
 use super::progress::{EtaEstimator, duration_text};
 use super::settings::Settings;
+use crate::method::Method;
 use crate::report::{GaitSummary, GenerationRow, RunSummary};
 
 /// A run in progress.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "StoredRun")]
 pub struct CurrentRun {
     /// Method.
-    pub method: ConstraintHandling,
+    pub method: Method,
     /// Run index.
     pub run: usize,
-    /// The GA state after the last completed generation.
-    pub state: GaState,
+    /// The optimizer's state after the last completed generation.
+    pub state: RunState,
     /// Rows so far.
     pub rows: Vec<GenerationRow>,
     /// Wall time spent on this run so far (s).
     pub elapsed_s: f64,
+}
+
+/// The state of a run's optimizer, written as the optimizer's own state (a GA run's file is what it was
+/// before the other methods existed); which one a file holds follows from the run's method.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum RunState {
+    /// The GA's ([`Method::Tournament`], [`Method::Repair`]).
+    Ga(GaState),
+    /// CMA-ES's.
+    Cmaes(Box<CmaesState>),
+}
+
+impl RunState {
+    /// Generations completed in the run (over all restarts, for CMA-ES).
+    pub fn completed_generations(&self) -> usize {
+        match self {
+            RunState::Ga(s) => s.completed_generations,
+            RunState::Cmaes(s) => s.completed_generations,
+        }
+    }
+
+    /// Simulations (objective evaluations) of the run so far.
+    pub fn evaluations(&self) -> u64 {
+        match self {
+            RunState::Ga(s) => s.evaluations,
+            RunState::Cmaes(s) => s.evaluations,
+        }
+    }
+
+    /// The GA's state, if this is a GA run.
+    pub fn ga(&self) -> Option<&GaState> {
+        match self {
+            RunState::Ga(s) => Some(s),
+            _ => None,
+        }
+    }
+}
+
+/// A [`CurrentRun`] as a file holds it, its state not yet read (its type follows from the method).
+#[derive(Deserialize)]
+struct StoredRun {
+    method: Method,
+    run: usize,
+    state: serde_json::Value,
+    rows: Vec<GenerationRow>,
+    elapsed_s: f64,
+}
+
+impl TryFrom<StoredRun> for CurrentRun {
+    type Error = serde_json::Error;
+
+    fn try_from(s: StoredRun) -> Result<CurrentRun, serde_json::Error> {
+        let state = match s.method {
+            Method::Tournament | Method::Repair => RunState::Ga(serde_json::from_value(s.state)?),
+            Method::Cmaes => RunState::Cmaes(Box::new(serde_json::from_value(s.state)?)),
+        };
+        Ok(CurrentRun {
+            method: s.method,
+            run: s.run,
+            state,
+            rows: s.rows,
+            elapsed_s: s.elapsed_s,
+        })
+    }
 }
 
 /// The checkpoint: `DIR/checkpoint.json` (settings, finished runs, the hand-tuned gait) and one file per
@@ -84,7 +152,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 }
 
 /// The file of a run in progress.
-pub fn run_file(dir: &Path, method: ConstraintHandling, run: usize) -> PathBuf {
+pub fn run_file(dir: &Path, method: Method, run: usize) -> PathBuf {
     dir.join(RUNS_DIR)
         .join(format!("{}-{run}.json", method.name()))
 }
@@ -105,7 +173,7 @@ impl Checkpoint {
     }
 
     /// Whether run `run` of `method` is among the finished runs.
-    pub fn has_finished(&self, method: ConstraintHandling, run: usize) -> bool {
+    pub fn has_finished(&self, method: Method, run: usize) -> bool {
         self.finished
             .iter()
             .any(|r| r.method == method && r.run == run)
@@ -134,12 +202,18 @@ impl Checkpoint {
             s.methods.len() * s.runs
         );
         for c in &self.current {
+            let done = match c.method {
+                Method::Cmaes => format!("{} of {} simulations", c.state.evaluations(), s.budget()),
+                _ => format!(
+                    "{} of {} generations",
+                    c.state.completed_generations(),
+                    s.ga.generations
+                ),
+            };
             text.push_str(&format!(
-                "; {} run {} saved with {} of {} generations done",
+                "; {} run {} saved with {done} done",
                 c.method.name(),
                 c.run + 1,
-                c.state.completed_generations,
-                s.ga.generations
             ));
         }
         if let Some(p) = &self.progress {
@@ -153,7 +227,7 @@ impl Checkpoint {
 
     /// Position of a run in the session's order (method by method, then run by run); the order of a
     /// session run one run at a time, and of every result file.
-    fn order_of(&self, method: ConstraintHandling, run: usize) -> (usize, usize) {
+    fn order_of(&self, method: Method, run: usize) -> (usize, usize) {
         let m = self
             .settings
             .methods

@@ -29,9 +29,10 @@ pub mod progress;
 pub mod results;
 pub mod runner;
 pub mod settings;
+mod stepper;
 
 pub use best::{BestGait, EngineMetrics};
-pub use checkpoint::{CHECKPOINT, Checkpoint, CurrentRun};
+pub use checkpoint::{CHECKPOINT, Checkpoint, CurrentRun, RunState};
 pub use results::{Check, write_pages, write_results};
 pub use runner::{RunControl, parallel_runs, run};
 pub use settings::Settings;

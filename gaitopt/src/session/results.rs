@@ -12,6 +12,7 @@ use super::checkpoint::{Checkpoint, write_atomic};
 use super::settings::Settings;
 use crate::evaluate::{GaitEvaluator, Scored};
 use crate::gait::{Fitness, PARAMETERS};
+use crate::method::Method;
 use crate::report::{self, GaitSummary, RunSummary};
 
 /// The second engine a session re-simulates its best gaits on, so that a gait that only works on one engine is
@@ -284,8 +285,17 @@ fn summary_header(s: &Settings, workers: &str) -> String {
     } else {
         format!("; metric definitions {:?}", s.metrics)
     };
+    let cmaes = match &s.cmaes {
+        Some(c) => format!(
+            " (cmaes: population {} at first, {:?} restarts, at most {} simulations per run)",
+            s.population_of(Method::Cmaes),
+            c.restarts,
+            s.budget()
+        ),
+        None => String::new(),
+    };
     format!(
-        "{} `{}`; robot {robot}; methods {}; {} run(s) of population {} x {} generations; {} s evaluations; seed {}; \
+        "{} `{}`; robot {robot}; methods {}; {} run(s) of population {} x {} generations{cmaes}; {} s evaluations; seed {}; \
          seed gait {}{plant}{engine}{metrics}; {workers}.\n\n{fitness}",
         if s.ssp.is_some() { "SSP system" } else { "FMU" },
         s.fmu.display(),

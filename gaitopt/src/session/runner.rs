@@ -12,7 +12,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use cosim::ParameterSpec;
-use evo::ga::{ConstraintHandling, Ga, GaConfig, GenerationStats};
+use evo::ga::GenerationStats;
 use evo::{EvalError, Evaluator};
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -22,8 +22,10 @@ use super::checkpoint::{
 use super::progress::{EtaEstimator, ProgressLine, median, progress_line};
 use super::results::{Check, best_vector, gait_summary, write_results};
 use super::settings::Settings;
+use super::stepper::{Start, Stepper};
 use crate::evaluate::{GaitEvaluator, Scored};
 use crate::gait::{GaitProblem, PARAMETERS};
+use crate::method::Method;
 use crate::report::{self, GenerationRow, RunSummary};
 use crate::robot::gait_problem;
 
@@ -86,7 +88,10 @@ pub fn run(
         .collect();
     let threads = ctl
         .parallel_runs
-        .unwrap_or_else(|| parallel_runs(ev.workers(), s.ga.population))
+        .unwrap_or_else(|| {
+            let smallest = s.methods.iter().map(|&m| s.population_of(m)).min();
+            parallel_runs(ev.workers(), smallest.unwrap_or(1))
+        })
         .clamp(1, todo.len().max(1));
     let nothing_to_do = todo.is_empty();
     let shared = Shared {
@@ -195,13 +200,21 @@ fn add_check_results(ck: &mut Checkpoint, check: Option<&Check>, hand: &[f64]) -
 /// its runs' wall times and starts the estimate afresh), and the generations done before.
 fn session_clock(ck: &mut Checkpoint) -> (EtaEstimator, u64) {
     let s = &ck.settings;
-    let total = (s.methods.len() * s.runs * s.ga.generations) as u64;
-    let done_before = (ck.finished.len() * s.ga.generations) as u64
+    let total: u64 = s
+        .methods
+        .iter()
+        .map(|&m| (s.runs * s.generations_of(m)) as u64)
+        .sum();
+    let done_before = ck
+        .finished
+        .iter()
+        .map(|r| s.generations_of(r.method) as u64)
+        .sum::<u64>()
         + ck.current
             .iter()
-            .map(|c| c.state.completed_generations as u64)
+            .map(|c| c.state.completed_generations() as u64)
             .sum::<u64>();
-    let generations = s.ga.generations as u64;
+    let generations = s.generations_of(s.methods[0]) as u64;
     let mut eta = ck.progress.take().unwrap_or_else(|| {
         let mut e = EtaEstimator::new(total, generations);
         e.done_generations = done_before;
@@ -242,7 +255,7 @@ struct Shared<'a> {
     check: Option<&'a Check<'a>>,
     ck: Mutex<Checkpoint>,
     /// The runs still to start, in the session's order.
-    todo: Mutex<VecDeque<(ConstraintHandling, usize)>>,
+    todo: Mutex<VecDeque<(Method, usize)>>,
     /// Generations started in this invocation (for `halt_after`).
     started: AtomicUsize,
     /// Set when a run halts or fails: the others stop at their next generation.
@@ -352,14 +365,14 @@ fn run_thread(sh: &Shared) -> Result<RunEnd> {
 
 /// Runs (or continues) one run of the session, generation by generation (step, record, save), and
 /// finishes it.
-fn run_one(sh: &Shared, method: ConstraintHandling, run: usize) -> Result<RunEnd> {
+fn run_one(sh: &Shared, method: Method, run: usize) -> Result<RunEnd> {
     let scored = Scored::new(sh.ev, sh.settings.fitness);
     let timed = Timed {
         inner: &scored,
         nanos: AtomicU64::new(0),
     };
     let mut r = sh.start(method, run, &timed)?;
-    while !r.ga.is_done() {
+    while !r.optimizer.is_done() {
         if sh.should_halt() {
             return Ok(RunEnd::Halted);
         }
@@ -373,9 +386,9 @@ fn run_one(sh: &Shared, method: ConstraintHandling, run: usize) -> Result<RunEnd
 
 /// A run in progress in its thread.
 struct Run<'a> {
-    method: ConstraintHandling,
+    method: Method,
     run: usize,
-    ga: Ga<'a, GaitProblem, Timed<'a>>,
+    optimizer: Stepper<'a, Timed<'a>>,
     rows: Vec<GenerationRow>,
     /// Wall time of this run so far (s), across resumes.
     elapsed: f64,
@@ -398,7 +411,7 @@ impl<'a> Run<'a> {
     fn step(&mut self, sh: &Shared, timed: &Timed) -> Result<Step> {
         let t0 = Instant::now();
         let before = sh.ev.tally();
-        let stats = self.ga.next_generation()?.clone();
+        let stats = self.optimizer.next_generation()?;
         let wall_s = t0.elapsed().as_secs_f64();
         let eval_s = timed.nanos.swap(0, Ordering::Relaxed) as f64 * 1e-9;
         self.elapsed += wall_s;
@@ -417,7 +430,7 @@ impl<'a> Run<'a> {
         CurrentRun {
             method: self.method,
             run: self.run,
-            state: self.ga.state().clone(),
+            state: self.optimizer.state(),
             rows: self.rows.clone(),
             elapsed_s: self.elapsed,
         }
@@ -438,17 +451,7 @@ impl<'a> Shared<'a> {
 
     /// The run `method`, `run`: resumed from the checkpoint, or new (seeded with the hand-tuned gait if
     /// the session says so).
-    fn start<'r>(
-        &'r self,
-        method: ConstraintHandling,
-        run: usize,
-        timed: &'r Timed<'r>,
-    ) -> Result<Run<'r>> {
-        let config = GaConfig {
-            method,
-            run: run as u64,
-            ..self.settings.ga.clone()
-        };
+    fn start<'r>(&'r self, method: Method, run: usize, timed: &'r Timed<'r>) -> Result<Run<'r>> {
         let resumed = {
             let ck = self.ck.lock().expect("not poisoned");
             ck.current
@@ -456,26 +459,19 @@ impl<'a> Shared<'a> {
                 .find(|c| c.method == method && c.run == run)
                 .cloned()
         };
-        let (ga, rows, elapsed) = match resumed {
-            Some(c) => (
-                Ga::from_state(config, c.state, &self.problem, timed)?,
-                c.rows,
-                c.elapsed_s,
+        let (start, rows, elapsed) = match resumed {
+            Some(c) => (Start::Resumed(c.state), c.rows, c.elapsed_s),
+            None => (
+                Start::New(self.settings.seed_gait.then_some(self.hand.as_slice())),
+                vec![],
+                0.0,
             ),
-            None => {
-                let ga = Ga::new(config, &self.problem, timed)?;
-                let ga = if self.settings.seed_gait {
-                    ga.with_initial(vec![self.hand.clone()])?
-                } else {
-                    ga
-                };
-                (ga, vec![], 0.0)
-            }
         };
+        let optimizer = Stepper::start(&self.settings, method, run, &self.problem, timed, start)?;
         Ok(Run {
             method,
             run,
-            ga,
+            optimizer,
             rows,
             elapsed,
         })
@@ -485,12 +481,7 @@ impl<'a> Shared<'a> {
     fn record(&self, r: &mut Run, step: &Step) {
         let s = &self.settings;
         let st = &step.stats;
-        let values: Vec<f64> =
-            r.ga.state()
-                .population
-                .iter()
-                .filter_map(|i| i.value())
-                .collect();
+        let values = r.optimizer.population_values();
         let msg = {
             let mut clock = self.clock.lock().expect("not poisoned");
             clock.record_generation(self.ev);
@@ -499,7 +490,7 @@ impl<'a> Shared<'a> {
                 run: r.run + 1,
                 runs: s.runs,
                 generation: st.generation,
-                generations: s.ga.generations,
+                generations: s.generations_of(r.method),
                 best_of_run: st.best_so_far,
                 median: median(&values),
                 fallen: (step.simulations > 0).then(|| step.falls as f64 / step.simulations as f64),
@@ -573,8 +564,7 @@ impl<'a> Shared<'a> {
     /// ones, and the checkpoint and every result file written while the save lock is held.
     fn finish(&self, r: Run) -> Result<()> {
         let fitness = self.settings.fitness;
-        let result = r.ga.result();
-        let (best_params, best, best_check) = match &result.best {
+        let (best_params, best, best_check) = match &r.optimizer.best() {
             Some(ind) => (
                 Some(
                     PARAMETERS

@@ -4,12 +4,14 @@
 
 use std::path::PathBuf;
 
-use evo::ga::{ConstraintHandling, GaConfig};
+use crate::method::Method;
+use evo::cmaes::{CmaesConfig, default_population};
+use evo::ga::GaConfig;
 use plant::Engine;
 use serde::{Deserialize, Serialize};
 
 use crate::evaluate::EvalSetup;
-use crate::gait::{Fitness, MetricChoice};
+use crate::gait::{Fitness, MetricChoice, PARAMETERS};
 use crate::robot::UrdfFile;
 
 /// What defines an experiment (stored in the checkpoint; a resumed session uses these).
@@ -17,8 +19,8 @@ use crate::robot::UrdfFile;
 pub struct Settings {
     /// The FMU optimized.
     pub fmu: PathBuf,
-    /// Constraint-handling methods, in order.
-    pub methods: Vec<ConstraintHandling>,
+    /// The methods, in order.
+    pub methods: Vec<Method>,
     /// Independent runs per method.
     pub runs: usize,
     /// GA settings (method, run and seed are set per run).
@@ -56,9 +58,44 @@ pub struct Settings {
     /// defaults).
     #[serde(default)]
     pub fitness: Fitness,
+    /// CMA-ES settings, with [`Method::Cmaes`] among the methods (seed, run, budget and first mean are set
+    /// per run): its population lambda (`--population`; `None` is the tutorial's 4 + floor(3 ln 7) = 9 for
+    /// the 7 parameters) and restart scheme (`--restarts`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cmaes: Option<CmaesConfig>,
 }
 
 impl Settings {
+    /// A run's budget in simulations, the same for every method so that they compare at equal cost: the
+    /// GA's population x generations (at most what a GA run simulates; its tournament method simulates fewer,
+    /// as it never simulates an infeasible chromosome). CMA-ES stops at it; NSGA-II runs the GA's population
+    /// and generations.
+    pub fn budget(&self) -> u64 {
+        (self.ga.population * self.ga.generations) as u64
+    }
+
+    /// The generations a run of `method` takes (for the progress line's estimate): the GA's and NSGA-II's
+    /// `generations`; for CMA-ES the budget over its first population (restarts have larger populations, so
+    /// fewer generations).
+    pub fn generations_of(&self, method: Method) -> usize {
+        match method {
+            Method::Cmaes => (self.budget() as usize).div_ceil(self.population_of(method).max(1)),
+            _ => self.ga.generations,
+        }
+    }
+
+    /// The population of a generation of `method` (CMA-ES: its first run's lambda).
+    pub fn population_of(&self, method: Method) -> usize {
+        match method {
+            Method::Cmaes => self
+                .cmaes
+                .as_ref()
+                .and_then(|c| c.population)
+                .unwrap_or_else(|| default_population(PARAMETERS.len())),
+            _ => self.ga.population,
+        }
+    }
+
     /// The methods as people read them: "tournament and repair".
     pub fn methods_label(&self) -> String {
         self.methods

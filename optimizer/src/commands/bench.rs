@@ -9,7 +9,7 @@ use gaitopt::evaluate::EvalSetup;
 use gaitopt::session::{self, Checkpoint, RunControl, Settings};
 
 use super::read_urdf;
-use crate::cli::{BenchArgs, DEFAULT_ENGINE, check_duration};
+use crate::cli::{BenchArgs, DEFAULT_ENGINE, MethodArg, check_duration};
 
 /// Times one run per method and prints the wall times.
 pub fn run(a: BenchArgs) -> Result<()> {
@@ -40,7 +40,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
         a.duration,
         ev.workers()
     );
-    for method in a.method.methods() {
+    for method in MethodArg::methods(&a.method)? {
         let dir = tempfile::tempdir()?;
         let ck = Checkpoint::new(Settings {
             fmu: a.ssp.clone().or(a.fmu.clone()).unwrap_or_default(),
@@ -67,6 +67,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
                 .map(|p| (p.min, p.max))
                 .collect(),
             fixed: vec![],
+            cmaes: None,
         });
         let sims0 = ev.tally().simulations;
         let t0 = Instant::now();

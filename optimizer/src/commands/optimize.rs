@@ -9,13 +9,18 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 
+use evo::cmaes::CmaesConfig;
 use evo::ga::{GaConfig, Survival};
 use gaitopt::evaluate::{CoSimEvaluator, GaitEvaluator};
 use gaitopt::gait::PARAMETERS;
+use gaitopt::method::Method;
 use gaitopt::session::{self, Check, Checkpoint, RunControl, Settings};
 
 use super::read_urdf;
-use crate::cli::{DEFAULT_ENGINE, OptimizeArgs, SurvivalArg, check_duration, parse_assignments};
+use crate::cli::{
+    DEFAULT_ENGINE, DEFAULT_POPULATION, MethodArg, OptimizeArgs, SurvivalArg, check_duration,
+    parse_assignments,
+};
 
 /// Exit status of a session stopped by Ctrl-C (128 + SIGINT, as shells report it).
 pub const INTERRUPTED: u8 = 130;
@@ -217,6 +222,11 @@ fn new_session(a: &OptimizeArgs) -> Result<(PathBuf, Checkpoint)> {
     let urdf = read_urdf(a.plant.urdf.as_deref())?;
     let ga = ga_config(a);
     ga.validate()?;
+    let methods = MethodArg::methods(&a.method)?;
+    let cmaes = methods.contains(&Method::Cmaes).then(|| cmaes_config(a));
+    if let Some(c) = &cmaes {
+        c.validate()?;
+    }
     let dir = a.out.clone().unwrap_or_else(|| {
         PathBuf::from("results").join(chrono::Local::now().format("%Y-%m-%dT%H-%M-%S").to_string())
     });
@@ -229,7 +239,7 @@ fn new_session(a: &OptimizeArgs) -> Result<(PathBuf, Checkpoint)> {
     }
     let settings = Settings {
         fmu,
-        methods: a.method.methods(),
+        methods,
         runs,
         ga,
         duration: a.duration,
@@ -243,6 +253,7 @@ fn new_session(a: &OptimizeArgs) -> Result<(PathBuf, Checkpoint)> {
         urdf,
         fitness,
         ssp: a.ssp.clone(),
+        cmaes,
     };
     Ok((dir, Checkpoint::new(settings)))
 }
@@ -250,7 +261,7 @@ fn new_session(a: &OptimizeArgs) -> Result<(PathBuf, Checkpoint)> {
 /// The GA settings of the arguments (method, run and seed's stream are set per run).
 fn ga_config(a: &OptimizeArgs) -> GaConfig {
     GaConfig {
-        population: a.population,
+        population: a.population.unwrap_or(DEFAULT_POPULATION),
         generations: a.generations,
         crossover_prob: a.crossover_prob,
         eta_c: a.eta_c,
@@ -263,6 +274,16 @@ fn ga_config(a: &OptimizeArgs) -> GaConfig {
         },
         seed: a.seed,
         ..GaConfig::default()
+    }
+}
+
+/// CMA-ES's settings of the arguments (seed, run, budget and first mean are set per run): `--population` as
+/// lambda when given, `--restarts`, Hansen's defaults otherwise.
+fn cmaes_config(a: &OptimizeArgs) -> CmaesConfig {
+    CmaesConfig {
+        population: a.population,
+        restarts: a.restarts.restarts(),
+        ..CmaesConfig::default()
     }
 }
 
@@ -315,13 +336,18 @@ fn execute(
     });
     let s = &ck.settings;
     eprintln!(
-        "optimizing {} with {} on {}: {} run(s) x {} x {} generations, {} s evaluations -> {}",
+        "optimizing {} with {} on {}: {} run(s) x {} x {} generations{}, {} s evaluations -> {}",
         s.fmu.display(),
         s.methods_label(),
         ev.describe(),
         s.runs,
         s.ga.population,
         s.ga.generations,
+        if s.methods.contains(&Method::Cmaes) {
+            format!(" (cmaes: {} simulations per run)", s.budget())
+        } else {
+            String::new()
+        },
         s.duration,
         dir.display()
     );

@@ -11,7 +11,8 @@ use std::path::Path;
 
 use anyhow::{Context, Result, bail};
 
-use evo::ga::{ConstraintHandling, GaConfig};
+use evo::ga::GaConfig;
+use gaitopt::method::Method;
 use gaitopt::report::{GaitSummary, GenerationRow, RunSummary};
 use gaitopt::session::{self, BestGait, Checkpoint, Settings};
 use plant::Engine;
@@ -78,7 +79,7 @@ fn from_report_files(dir: &Path) -> Result<Checkpoint> {
         .with_context(|| format!("{} is not a best.json", dir.join("best.json").display()))?;
     let summary = read("summary.md")?;
     let mut runs = runs_of_csv(&dir.join("generations.csv"))?;
-    let mut methods: Vec<ConstraintHandling> = vec![];
+    let mut methods: Vec<Method> = vec![];
     for r in &runs {
         if !methods.contains(&r.method) {
             methods.push(r.method);
@@ -175,7 +176,7 @@ fn add_best_gaits(runs: &mut [RunSummary], summary: &str, best: &BestGait) {
 
 /// A line of summary.md's "Best parameters".
 struct BestLine {
-    method: ConstraintHandling,
+    method: Method,
     /// The run, as the line numbers it.
     run: usize,
     params: Vec<(String, f64)>,
@@ -186,7 +187,7 @@ fn best_parameters_line(line: &str) -> Option<BestLine> {
     let rest = line.strip_prefix("- ")?;
     let (head, values) = rest.split_once("): ")?;
     let (method, run) = head.split_once(" (run ")?;
-    let method = ConstraintHandling::from_name(method)?;
+    let method = Method::from_name(method)?;
     let run = run.trim().parse::<usize>().ok()?;
     let params: Option<Vec<(String, f64)>> = values
         .split(", ")
@@ -207,7 +208,7 @@ fn best_parameters_line(line: &str) -> Option<BestLine> {
 fn settings_of_summary(
     summary: &str,
     best: &BestGait,
-    methods: Vec<ConstraintHandling>,
+    methods: Vec<Method>,
     runs: usize,
 ) -> Settings {
     let header = summary
@@ -245,11 +246,12 @@ fn settings_of_summary(
         fitness: Default::default(),
         metrics: Default::default(),
         ssp: None,
+        cmaes: None,
     }
 }
 
 /// The fitness column of `method`'s row in summary.md's Table 3.
-fn table3_fitness(summary: &str, method: ConstraintHandling) -> Option<f64> {
+fn table3_fitness(summary: &str, method: Method) -> Option<f64> {
     let table = summary.split("## Table 3").nth(1)?;
     let row = table
         .lines()
