@@ -3,6 +3,7 @@
 //!
 //! The modules, each depending only on those listed before it:
 //! - [`gait`]: the gait problem (7 CPG parameters, 8 posture constraints, repair) and the fitness;
+//! - [`method`]: the methods a session runs (the GA's tournament and repair, CMA-ES);
 //! - [`robot`]: the robot optimized for (the built-in ERS-7 or a `--urdf` file) and its gait problem;
 //! - [`evaluate`]: the evaluation back ends (one trait, [`evaluate::GaitEvaluator`]: in-process threads,
 //!   child processes, an SSP system, MPI ranks) and the fitness of their metrics;

@@ -36,7 +36,7 @@ pub struct CurrentRun {
 #[serde(untagged)]
 pub enum RunState {
     /// The GA's ([`Method::Tournament`], [`Method::Repair`]).
-    Ga(GaState),
+    Ga(Box<GaState>),
     /// CMA-ES's.
     Cmaes(Box<CmaesState>),
 }
@@ -82,7 +82,9 @@ impl TryFrom<StoredRun> for CurrentRun {
 
     fn try_from(s: StoredRun) -> Result<CurrentRun, serde_json::Error> {
         let state = match s.method {
-            Method::Tournament | Method::Repair => RunState::Ga(serde_json::from_value(s.state)?),
+            Method::Tournament | Method::Repair => {
+                RunState::Ga(Box::new(serde_json::from_value(s.state)?))
+            }
             Method::Cmaes => RunState::Cmaes(Box::new(serde_json::from_value(s.state)?)),
         };
         Ok(CurrentRun {

@@ -1,4 +1,4 @@
-//! An optimization session: methods x runs of the GA on the gait problem, with a checkpoint after every
+//! An optimization session: methods x runs (the GA's or CMA-ES's) on the gait problem, with a checkpoint after every
 //! generation, a progress line, and the result files of [`crate::report`].
 //!
 //! The rooms:
@@ -6,6 +6,8 @@
 //!   survive `--resume` goes here);
 //! - [`checkpoint`]: the checkpoint ([`Checkpoint`]: `checkpoint.json` and `runs/METHOD-RUN.json`);
 //! - [`best`]: `best.json`'s schema ([`BestGait`]);
+//! - `stepper`: a run's optimizer, whichever the method (started new or from its [`RunState`], stepped a
+//!   generation at a time);
 //! - [`runner`]: the run loop ([`run`]: each generation stepped, recorded, saved; each run finished);
 //! - [`progress`]: the progress line and the ETA estimator;
 //! - [`results`]: the result files of a session folder.

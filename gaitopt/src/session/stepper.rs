@@ -14,7 +14,7 @@ use crate::method::Method;
 /// The optimizer of one run.
 pub(super) enum Stepper<'a, E: Evaluator> {
     /// The GA ([`Method::Tournament`], [`Method::Repair`]).
-    Ga(Ga<'a, GaitProblem, E>),
+    Ga(Box<Ga<'a, GaitProblem, E>>),
     /// CMA-ES ([`Method::Cmaes`]).
     Cmaes(Box<Cmaes<'a, GaitProblem, E>>),
 }
@@ -46,9 +46,9 @@ impl<'a, E: Evaluator> Stepper<'a, E> {
                     run: run as u64,
                     ..s.ga.clone()
                 };
-                Ok(Stepper::Ga(match start {
+                Ok(Stepper::Ga(Box::new(match start {
                     Start::Resumed(RunState::Ga(state)) => {
-                        Ga::from_state(config, state, problem, evaluator)?
+                        Ga::from_state(config, *state, problem, evaluator)?
                     }
                     Start::Resumed(_) => bail!(wrong_state(method, run)),
                     Start::New(hand) => {
@@ -58,7 +58,7 @@ impl<'a, E: Evaluator> Stepper<'a, E> {
                             None => ga,
                         }
                     }
-                }))
+                })))
             }
             Method::Cmaes => {
                 let mut config = cmaes_config(s, run);
@@ -96,7 +96,7 @@ impl<'a, E: Evaluator> Stepper<'a, E> {
     /// The state to save after a generation.
     pub(super) fn state(&self) -> RunState {
         match self {
-            Stepper::Ga(ga) => RunState::Ga(ga.state().clone()),
+            Stepper::Ga(ga) => RunState::Ga(Box::new(ga.state().clone())),
             Stepper::Cmaes(es) => RunState::Cmaes(Box::new(es.state().clone())),
         }
     }
