@@ -239,7 +239,7 @@ def main():
     write_report(
         args.out,
         f"Our CMA-ES against pycma {cma.__version__}: evaluations to the target, median over {args.seeds} seeds",
-        f"evo/benchmarks/compare_pycma.py --seeds {args.seeds}",
+        f"evo/benchmarks/compare_pycma.py --seeds {args.seeds}" + (f" --cases {args.cases}" if args.cases else ""),
         table(rows),
         rows,
     )
