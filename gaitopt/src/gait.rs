@@ -391,6 +391,71 @@ impl Default for Fitness {
     }
 }
 
+/// A fitness weight that cannot be used: not finite, negative, or zero where it divides.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{field} {value}: {}", self.requirement())]
+pub struct BadWeight {
+    /// The field of [`Fitness`] (`wsm_max`).
+    pub field: &'static str,
+    /// Its value.
+    pub value: f64,
+    /// Whether it must be above 0 (it divides), rather than at least 0.
+    pub positive: bool,
+}
+
+impl BadWeight {
+    /// What the value must be.
+    pub fn requirement(&self) -> String {
+        format!(
+            "must be a finite number {} (a negative weight would reward what the term penalises)",
+            if self.positive {
+                "above 0"
+            } else {
+                "of at least 0"
+            }
+        )
+    }
+
+    /// The command-line option of the field (`--wsm-max`).
+    pub fn flag(&self) -> String {
+        format!("--{}", self.field.replace('_', "-"))
+    }
+}
+
+impl Fitness {
+    /// Checks every weight: finite, at least 0 (`wsm_max` and `velocity_floor` above 0: they divide); the
+    /// minimum static margin may be any finite number (a negative one tolerates an overhang).
+    pub fn check(&self) -> Result<(), BadWeight> {
+        let weights = [
+            ("vibration_weight", self.vibration_weight, false),
+            ("velocity_weight", self.velocity_weight, false),
+            ("wsm_weight", self.wsm_weight, false),
+            ("wsm_max", self.wsm_max, true),
+            ("velocity_floor", self.velocity_floor, true),
+            ("backward_slope", self.backward_slope, false),
+            ("fall_penalty", self.fall_penalty, false),
+            ("static_margin_penalty", self.static_margin_penalty, false),
+        ];
+        for (field, value, positive) in weights {
+            if !value.is_finite() || value < 0.0 || (positive && value == 0.0) {
+                return Err(BadWeight {
+                    field,
+                    value,
+                    positive,
+                });
+            }
+        }
+        match self.min_static_margin {
+            Some(m) if !m.is_finite() => Err(BadWeight {
+                field: "min_static_margin",
+                value: m,
+                positive: false,
+            }),
+            _ => Ok(()),
+        }
+    }
+}
+
 /// The metrics the fitness reads.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FitnessInputs {
@@ -463,6 +528,28 @@ pub struct MetricChoice {
 }
 
 impl MetricChoice {
+    /// The largest CoM shift accepted (m).
+    pub const MAX_COM_SHIFT: f64 = 0.5;
+
+    /// Checks a choice read from a file as the command line's is checked: a filter window of at least one
+    /// step, a finite CoM shift within [`Self::MAX_COM_SHIFT`], a finite accelerometer point.
+    pub fn check(&self) -> anyhow::Result<()> {
+        if self.accel_window_steps == Some(0) {
+            anyhow::bail!("accel_window_steps is 0: the filter window must be at least 1 step");
+        }
+        let shift = self.definition.com_shift;
+        if !shift.is_finite() || shift.abs() > Self::MAX_COM_SHIFT {
+            anyhow::bail!(
+                "definition.com_shift {shift} m: give a shift within {} m",
+                Self::MAX_COM_SHIFT
+            );
+        }
+        if let Some(p) = self.imu_point.filter(|p| !p.iter().all(|x| x.is_finite())) {
+            anyhow::bail!("imu_point {p:?}: expected three finite numbers (m)");
+        }
+        Ok(())
+    }
+
     /// Whether this is the default definition.
     pub fn is_default(&self) -> bool {
         *self == MetricChoice::default()

@@ -2,6 +2,7 @@
 //! `gaitopt`: the gait optimization of the ERS-7 CPG FMU on the generic optimizers of `evo`.
 //!
 //! The modules, each depending only on those listed before it:
+//! - [`files`]: reading the files a session is given or left, bounded in size, errors naming file and field;
 //! - [`gait`]: the gait problem (7 CPG parameters, 8 posture constraints, repair) and the fitness;
 //! - [`robot`]: the robot optimized for (the built-in ERS-7 or a `--urdf` file) and its gait problem;
 //! - [`evaluate`]: the evaluation back ends (one trait, [`evaluate::GaitEvaluator`]: in-process threads,
@@ -12,6 +13,7 @@
 //!   progress line, the result files of a session folder).
 
 pub mod evaluate;
+pub mod files;
 pub mod gait;
 pub mod report;
 pub mod robot;

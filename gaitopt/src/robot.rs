@@ -2,7 +2,6 @@
 //! resumes without the file), the plant's [`UrdfSource`] for it, and the gait problem whose constraint
 //! geometry comes from it.
 
-use std::fs;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
@@ -23,8 +22,8 @@ pub struct UrdfFile {
 impl UrdfFile {
     /// Reads a URDF file (checked later, when the plant is built).
     pub fn read(path: &Path) -> Result<UrdfFile> {
-        let text = fs::read_to_string(path)
-            .with_context(|| format!("reading the URDF {} (--urdf)", path.display()))?;
+        let text =
+            crate::files::read_text(path, crate::files::URDF_LIMIT, "URDF").context("--urdf")?;
         Ok(UrdfFile {
             path: path.to_path_buf(),
             text,

@@ -5,10 +5,12 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
-use clap::{Args, Parser, Subcommand, ValueEnum};
+use clap::parser::ValueSource;
+use clap::{Args, CommandFactory, FromArgMatches, Parser, Subcommand, ValueEnum};
 
 use evo::ga::ConstraintHandling;
-use gaitopt::gait::Fitness;
+pub use gaitopt::evaluate::check_duration;
+use gaitopt::gait::{Fitness, MetricChoice};
 use plant::Engine;
 
 /// The engine when `--engine` is not given: the tree engine (about 10x faster than Rapier; checked against
@@ -48,6 +50,40 @@ pub struct Cli {
     pub command: Option<Command>,
     #[command(flatten)]
     pub optimize: OptimizeArgs,
+}
+
+/// The command line parsed, and the ids of the options of the top-level command (the optimization) given
+/// on it rather than defaulted: a `--resume` refuses those it would not apply.
+pub struct Parsed {
+    /// The arguments.
+    pub cli: Cli,
+    /// Ids (`no_engine_check`, `population`) of the optimization's options given on the command line.
+    pub given: Vec<String>,
+}
+
+/// Parses `args` (the program's name first); on a usage error clap's message (or `--help`) is returned.
+pub fn parse_from<I, T>(args: I) -> Result<Parsed, clap::Error>
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    let matches = Cli::command().try_get_matches_from(args)?;
+    let cli = Cli::from_arg_matches(&matches)?;
+    let given = Cli::command()
+        .get_arguments()
+        .map(|a| a.get_id().to_string())
+        .filter(|id| matches.value_source(id) == Some(ValueSource::CommandLine))
+        .collect();
+    Ok(Parsed { cli, given })
+}
+
+/// The command-line form of the optimization's option `id` (`--no-engine-check` for `no_engine_check`).
+pub fn option_name(id: &str) -> String {
+    Cli::command()
+        .get_arguments()
+        .find(|a| a.get_id() == id)
+        .and_then(|a| a.get_long().map(|l| format!("--{l}")))
+        .unwrap_or_else(|| id.to_string())
 }
 
 #[derive(Subcommand, Debug)]
@@ -132,9 +168,10 @@ pub struct OptimizeArgs {
     /// Random seed: the same seed gives the same result for any thread count.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Simulated seconds per evaluation.
-    #[arg(long, default_value_t = 12.0)]
-    pub duration: f64,
+    /// Simulated seconds per evaluation [default: 12; with --ssp the DefaultExperiment of the system's
+    /// SSD (stopTime - startTime) when it gives a stopTime]. summary.md says which was used.
+    #[arg(long, value_name = "SECONDS")]
+    pub duration: Option<f64>,
     /// Put the FMU's start values (the hand-tuned gait) into the first population, as the paper does.
     #[arg(long)]
     pub seed_gait: bool,
@@ -225,9 +262,10 @@ pub struct SimulateArgs {
     /// Take parameters from a best.json written by the optimizer (--set wins).
     #[arg(long, value_name = "FILE")]
     pub params: Option<PathBuf>,
-    /// Simulated seconds.
-    #[arg(long, default_value_t = 12.0)]
-    pub duration: f64,
+    /// Simulated seconds [default: 12; with --ssp the DefaultExperiment of the system's SSD (stopTime -
+    /// startTime) when it gives a stopTime]. The output says which was used.
+    #[arg(long, value_name = "SECONDS")]
+    pub duration: Option<f64>,
     /// Write the trajectory (every 1 ms step) to this CSV file: time, joint targets and angles (deg), trunk
     /// pose, centre of mass and paw positions (m), paw contacts; the columns are explained in the file's
     /// first lines (starting with #) and in the README.
@@ -398,18 +436,19 @@ fn three(s: &str, what: &str) -> Result<[f64; 3]> {
 
 impl MetricFlags {
     /// The metric definitions these flags select.
-    pub fn choice(&self) -> Result<gaitopt::gait::MetricChoice> {
+    pub fn choice(&self) -> Result<MetricChoice> {
         use plant::metrics::{MetricDefinition, VibrationAxes, VibrationStatistic, WsmSupport};
         if self.accel_filter_steps == 0 {
             bail!("--accel-filter-steps must be at least 1 (1 = unfiltered)");
         }
-        if !self.com_shift.is_finite() || self.com_shift.abs() > 0.5 {
+        if !self.com_shift.is_finite() || self.com_shift.abs() > MetricChoice::MAX_COM_SHIFT {
             bail!(
-                "--com-shift {} m: give a shift within 0.5 m",
-                self.com_shift
+                "--com-shift {} m: give a shift within {} m",
+                self.com_shift,
+                MetricChoice::MAX_COM_SHIFT
             );
         }
-        Ok(gaitopt::gait::MetricChoice {
+        Ok(MetricChoice {
             definition: MetricDefinition {
                 vibration_statistic: match self.vibration {
                     VibrationStatArg::Sd => VibrationStatistic::StandardDeviation,
@@ -475,42 +514,10 @@ pub struct FitnessFlags {
 }
 
 impl FitnessFlags {
-    /// Whether any weight was given.
-    pub fn any(&self) -> bool {
-        self.list().iter().any(|(_, v)| v.is_some())
-    }
-
-    fn list(&self) -> [(&'static str, Option<f64>); 9] {
-        [
-            ("--vibration-weight", self.vibration_weight),
-            ("--velocity-weight", self.velocity_weight),
-            ("--wsm-weight", self.wsm_weight),
-            ("--wsm-max", self.wsm_max),
-            ("--velocity-floor", self.velocity_floor),
-            ("--backward-slope", self.backward_slope),
-            ("--fall-penalty", self.fall_penalty),
-            ("--min-static-margin", self.min_static_margin),
-            ("--static-margin-penalty", self.static_margin_penalty),
-        ]
-    }
-
-    /// The default fitness with the given weights, checked.
+    /// The default fitness with the given weights, checked (an error names the option).
     pub fn fitness(&self) -> Result<Fitness> {
-        for (flag, v) in self.list() {
-            if let Some(v) = v {
-                let positive = matches!(flag, "--wsm-max" | "--velocity-floor");
-                // A minimum margin may be negative (a tolerated overhang).
-                let signed = flag == "--min-static-margin";
-                if !v.is_finite() || (!signed && v < 0.0) || (positive && v == 0.0) {
-                    bail!(
-                        "{flag} {v}: must be a finite number {} (a negative weight would reward what the term penalises)",
-                        if positive { "above 0" } else { "of at least 0" }
-                    );
-                }
-            }
-        }
         let d = Fitness::default();
-        Ok(Fitness {
+        let f = Fitness {
             vibration_weight: self.vibration_weight.unwrap_or(d.vibration_weight),
             velocity_weight: self.velocity_weight.unwrap_or(d.velocity_weight),
             wsm_weight: self.wsm_weight.unwrap_or(d.wsm_weight),
@@ -522,23 +529,11 @@ impl FitnessFlags {
             static_margin_penalty: self
                 .static_margin_penalty
                 .unwrap_or(d.static_margin_penalty),
-        })
+        };
+        f.check()
+            .map_err(|e| anyhow::anyhow!("{} {}: {}", e.flag(), e.value, e.requirement()))?;
+        Ok(f)
     }
-}
-
-/// Checks a `--duration`: a positive number of seconds, at least one sensor period (the metrics need two
-/// samples).
-pub fn check_duration(duration: f64) -> Result<()> {
-    let period = plant::metrics::MetricsConfig::default().sample_interval;
-    if !(duration.is_finite() && duration > 0.0) {
-        bail!("--duration must be a positive number of seconds, got {duration}");
-    }
-    if duration < period {
-        bail!(
-            "--duration {duration} s is shorter than one sensor period ({period} s): the metrics compare samples taken every {period} s, so give at least --duration {period}"
-        );
-    }
-    Ok(())
 }
 
 /// Parses `NAME=VALUE` items (`--set`).

@@ -18,12 +18,11 @@ mod commands;
 
 use std::process::ExitCode;
 
-use clap::Parser;
-
-use cli::{Cli, Command};
+use cli::Command;
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let parsed = cli::parse_from(std::env::args_os()).unwrap_or_else(|e| e.exit());
+    let cli = parsed.cli;
     let result = match cli.command {
         Some(Command::Simulate(a)) => commands::simulate::run(a).map(|()| ExitCode::SUCCESS),
         Some(Command::Bench(a)) => commands::bench::run(a).map(|()| ExitCode::SUCCESS),
@@ -31,7 +30,7 @@ fn main() -> ExitCode {
         Some(Command::IsolatedWorker(a)) => {
             commands::isolated_worker(a).map(|()| ExitCode::SUCCESS)
         }
-        None => commands::optimize::run(cli.optimize),
+        None => commands::optimize::run(cli.optimize, &parsed.given),
     };
     match result {
         Ok(code) => code,

@@ -341,7 +341,7 @@ fn a_session_keeps_its_robot_and_fitness_weights_and_numbers_runs_from_one() {
     // The resume cannot change them.
     let err = refused(&["--resume", o, "--vibration-weight", "2"]);
     assert!(
-        err.contains("keeps the robot and the fitness weights"),
+        err.contains("keeps the robot, the fitness weights and every other option"),
         "{err}"
     );
     let resumed = ok(&["--resume", o]);

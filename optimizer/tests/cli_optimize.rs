@@ -971,7 +971,8 @@ fn metric_definitions_are_selectable_and_kept_in_the_session() {
         plant::metrics::VibrationStatistic::Variance
     );
     assert_eq!(ck.settings.fitness.min_static_margin, Some(5.0));
-    optimizer_ok(&["--resume", d, "--no-engine-check"]);
+    // The session keeps --no-engine-check (and refuses it again: a resume takes no session option).
+    optimizer_ok(&["--resume", d]);
     let summary = std::fs::read_to_string(dir.join("summary.md")).unwrap();
     assert!(
         summary.contains("Variance")
@@ -990,6 +991,55 @@ fn metric_definitions_are_selectable_and_kept_in_the_session() {
             text(&out.stderr).contains(message),
             "{flag} {value}: {}",
             text(&out.stderr)
+        );
+    }
+}
+
+/// Issue 25: `--no-engine-check` lives in the session: halted and resumed, the session still does not
+/// re-simulate its best gaits on the other engine, and its best.json and summary.md are the uninterrupted
+/// session's (no `check`).
+#[test]
+fn no_engine_check_survives_a_resume() {
+    let fmu = cpg_fmu();
+    let f = fmu.to_str().unwrap();
+    let small = [
+        "--fmu",
+        f,
+        "--population",
+        "4",
+        "--generations",
+        "2",
+        "--duration",
+        "0.3",
+        "--threads",
+        "1",
+        "--seed-gait",
+        "--method",
+        "repair",
+        "--no-engine-check",
+    ];
+    let whole = scratch("no-check-whole");
+    let mut args = small.to_vec();
+    args.extend(["--out", whole.to_str().unwrap()]);
+    optimizer_ok(&args);
+    let halted = scratch("no-check-halted");
+    let h = halted.to_str().unwrap();
+    let mut args = small.to_vec();
+    args.extend(["--out", h, "--halt-after", "1"]);
+    optimizer_ok(&args);
+    optimizer_ok(&["--resume", h]);
+    let best = |d: &Path| std::fs::read_to_string(d.join("best.json")).unwrap();
+    for d in [&whole, &halted] {
+        let json: serde_json::Value = serde_json::from_str(&best(d)).unwrap();
+        assert!(json["check"].is_null(), "{}: {json}", d.display());
+    }
+    assert_eq!(best(&halted), best(&whole), "best.json after a resume");
+    for d in [&whole, &halted] {
+        let summary = std::fs::read_to_string(d.join("summary.md")).unwrap();
+        assert!(
+            !summary.contains("## On both engines"),
+            "{}: {summary}",
+            d.display()
         );
     }
 }

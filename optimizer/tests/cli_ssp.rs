@@ -280,3 +280,117 @@ fn optimizer_through_ssp_matches_fmu_and_best_ssp_runs_in_fmpy() {
         );
     }
 }
+
+/// crawl.ssp with its SSD's DefaultExperiment replaced by `experiment` (the element, or "" for none),
+/// written to the scratch folder as `name`.
+fn crawl_with_experiment(name: &str, experiment: &str) -> PathBuf {
+    let mut entries = test_support::read_zip(&crawl_ssp());
+    let ssd = entries
+        .iter_mut()
+        .find(|(n, _)| n == "SystemStructure.ssd")
+        .expect("crawl.ssp has a SystemStructure.ssd");
+    let text = String::from_utf8(ssd.1.clone()).unwrap();
+    let old = r#"<ssd:DefaultExperiment startTime="0.0" stopTime="12.0"/>"#;
+    assert!(text.contains(old), "crawl.ssp's DefaultExperiment changed");
+    ssd.1 = text.replace(old, experiment).into_bytes();
+    let path = scratch(name);
+    test_support::write_zip(&path, &entries);
+    path
+}
+
+/// The lines of `out`'s stdout and stderr.
+fn said(out: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    )
+}
+
+/// Issue 25: `simulate --ssp` simulates the SSD's DefaultExperiment (stopTime - startTime) unless
+/// `--duration` is given, and says which it used; an SSD whose experiment cannot be a duration is refused
+/// with the file and the way out named.
+#[test]
+fn simulate_ssp_takes_its_duration_from_the_ssd_unless_told() {
+    let ssp = crawl_with_experiment(
+        "experiment-0.6.ssp",
+        r#"<ssd:DefaultExperiment startTime="1" stopTime="1.6"/>"#,
+    );
+    let s = ssp.to_str().unwrap();
+    let out = said(&optimizer_ok(&["simulate", "--ssp", s]));
+    assert!(
+        out.contains("duration 0.6 s (from the SSD's DefaultExperiment)"),
+        "{out}"
+    );
+    assert!(out.contains("metrics over 0.60 s"), "{out}");
+    let out = said(&optimizer_ok(&[
+        "simulate",
+        "--ssp",
+        s,
+        "--duration",
+        "0.3",
+    ]));
+    assert!(out.contains("duration 0.3 s (from --duration)"), "{out}");
+    assert!(out.contains("metrics over 0.30 s"), "{out}");
+
+    // stopTime - startTime shorter than one sensor period: not a duration the metrics can use.
+    let short = crawl_with_experiment(
+        "experiment-0.01.ssp",
+        r#"<ssd:DefaultExperiment startTime="2" stopTime="2.01"/>"#,
+    );
+    let out = common::run(&["simulate", "--ssp", short.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "accepted: {err}");
+    assert!(
+        err.contains("experiment-0.01.ssp")
+            && err.contains("DefaultExperiment")
+            && err.contains("give one with --duration"),
+        "{err}"
+    );
+    // Told a duration, the command does not need the SSD's.
+    optimizer_ok(&[
+        "simulate",
+        "--ssp",
+        short.to_str().unwrap(),
+        "--duration",
+        "0.06",
+    ]);
+}
+
+/// Issue 25: the optimizer's `--ssp` takes the SSD's DefaultExperiment as the evaluations' duration
+/// (summary.md says so), `--duration` wins, and a resume keeps the session's.
+#[test]
+fn optimizer_ssp_takes_its_duration_from_the_ssd_unless_told() {
+    let ssp = crawl_with_experiment(
+        "experiment-0.3.ssp",
+        r#"<ssd:DefaultExperiment stopTime="0.3"/>"#,
+    );
+    let s = ssp.to_str().unwrap();
+    let small = ["--population", "2", "--generations", "2", "--threads", "1"];
+    let dir = scratch("ssd-duration");
+    let d = dir.to_str().unwrap();
+    let mut args = vec!["--ssp", s, "--out", d, "--halt-after", "1"];
+    args.extend(small);
+    let out = said(&optimizer_ok(&args));
+    assert!(
+        out.contains("0.3 s evaluations (duration from the SSD's DefaultExperiment)"),
+        "{out}"
+    );
+    optimizer_ok(&["--resume", d]);
+    let summary = std::fs::read_to_string(dir.join("summary.md")).unwrap();
+    assert!(
+        summary.contains("0.3 s evaluations; duration from the SSD's DefaultExperiment;"),
+        "{summary}"
+    );
+
+    let told = scratch("ssd-duration-told");
+    let t = told.to_str().unwrap();
+    let mut args = vec!["--ssp", s, "--out", t, "--duration", "0.09"];
+    args.extend(small);
+    optimizer_ok(&args);
+    let summary = std::fs::read_to_string(told.join("summary.md")).unwrap();
+    assert!(
+        summary.contains("0.09 s evaluations; duration from --duration;"),
+        "{summary}"
+    );
+}

@@ -78,6 +78,20 @@ pub fn compile_shared_library(dir: &Path, name: &str, source: &str) -> PathBuf {
     so
 }
 
+/// The (name, content) entries of the zip at `path`, in the archive's order (to rewrite one with
+/// [`write_zip`]).
+pub fn read_zip(path: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut zip = zip::ZipArchive::new(std::fs::File::open(path).unwrap()).unwrap();
+    (0..zip.len())
+        .map(|i| {
+            let mut entry = zip.by_index(i).unwrap();
+            let mut data = vec![];
+            std::io::Read::read_to_end(&mut entry, &mut data).unwrap();
+            (entry.name().to_string(), data)
+        })
+        .collect()
+}
+
 /// Writes a zip with the given (name, content) entries, deflated.
 pub fn write_zip(path: &Path, entries: &[(String, Vec<u8>)]) {
     let file = std::fs::File::create(path).unwrap();

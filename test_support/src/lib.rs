@@ -19,7 +19,7 @@ pub mod cpu_time;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-pub use c_fmu::{CFmuParts, write_zip};
+pub use c_fmu::{CFmuParts, read_zip, write_zip};
 
 /// Names of the eight joint outputs of the CPG-like model, in value-reference order 0..8.
 pub const JOINTS: [&str; 8] = [

@@ -23,6 +23,7 @@
 //! per scenario, or scenario-aware tasks in [`GaitEvaluator::simulate_batch`]; a new back end implements
 //! [`GaitEvaluator`] and gets a case in [`EvalSetup::build`].
 
+mod duration;
 pub mod isolate;
 mod local;
 mod metrics_codec;
@@ -42,6 +43,9 @@ use plant::model::RobotSpec;
 
 use crate::gait::Fitness;
 
+pub use duration::{
+    DEFAULT_DURATION, DurationSource, check_duration, choose_duration, system_duration,
+};
 pub use isolate::IsolatedEvaluator;
 pub use local::CoSimEvaluator;
 pub use pool::{SimulationCounts, Tally, simulate_caught, simulated_time};

@@ -215,10 +215,11 @@ impl EvalSetup {
 
     /// Reads a setup written by [`EvalSetup::worker_command`].
     pub fn read(path: &Path) -> Result<EvalSetup> {
-        let text = std::fs::read(path)
-            .with_context(|| format!("reading the evaluation settings {}", path.display()))?;
-        serde_json::from_slice(&text)
-            .with_context(|| format!("reading the evaluation settings {}", path.display()))
+        crate::files::read_json(
+            path,
+            crate::files::EVAL_SETUP_LIMIT,
+            "evaluation settings file",
+        )
     }
 }
 

@@ -132,6 +132,35 @@ pub struct GenerationRow {
     pub wall_time_s: f64,
 }
 
+impl GenerationRow {
+    /// Checks a row read from a file: the fitness statistics finite where present, the feasible share in
+    /// [0, 1], the wall time a finite number of seconds (an error names the field).
+    pub fn check(&self) -> anyhow::Result<()> {
+        for (field, v) in [
+            ("best", self.best),
+            ("mean", self.mean),
+            ("worst", self.worst),
+        ] {
+            if let Some(v) = v.filter(|v| !v.is_finite()) {
+                anyhow::bail!("{field} is {v}: a fitness is a finite number (or empty)");
+            }
+        }
+        if !(0.0..=1.0).contains(&self.feasible_share) {
+            anyhow::bail!(
+                "feasible_share is {}: a share is between 0 and 1",
+                self.feasible_share
+            );
+        }
+        if !(self.wall_time_s.is_finite() && self.wall_time_s >= 0.0) {
+            anyhow::bail!(
+                "wall_time_s is {}: a wall time is a finite number of seconds",
+                self.wall_time_s
+            );
+        }
+        Ok(())
+    }
+}
+
 /// Everything known about one finished (or partial) run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunSummary {

@@ -8,6 +8,7 @@ use evo::ga::ConstraintHandling;
 use plant::Engine;
 use serde::{Deserialize, Deserializer, Serialize};
 
+use crate::files::{BEST_JSON_LIMIT, read_json};
 use crate::report::{GaitSummary, method_by_name};
 
 /// The best gait of a session, as written to `best.json`.
@@ -66,27 +67,27 @@ fn engine_by_name<'de, D: Deserializer<'de>>(d: D) -> Result<Engine, D::Error> {
 }
 
 impl BestGait {
-    /// Reads a best.json written by the optimizer.
+    /// Reads a best.json written by the optimizer (at most [`BEST_JSON_LIMIT`] bytes); an error names the
+    /// file and the field.
     pub fn read(path: &Path) -> Result<BestGait> {
-        let text =
-            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-        serde_json::from_str(&text).with_context(|| {
-            format!(
-                "{} is not a best.json of this optimizer (it needs \"method\", \"run\", \"seed\", \"fitness\", \"parameters\", \"metrics\" and \"fmu\")",
-                path.display()
-            )
-        })
+        let best: BestGait = read_json(path, BEST_JSON_LIMIT, "best.json").context(
+            "a best.json of this optimizer has \"method\", \"run\", \"seed\", \"fitness\", \"parameters\", \"metrics\" and \"fmu\"",
+        )?;
+        best.parameter_values()
+            .with_context(|| format!("{} is not a best.json of this optimizer", path.display()))?;
+        Ok(best)
     }
 
-    /// The parameter values, by FMU variable name (an error names a value that is not a number).
+    /// The parameter values, by FMU variable name (an error names a value that is not a finite number).
     pub fn parameter_values(&self) -> Result<Vec<(String, f64)>> {
         self.parameters
             .iter()
             .map(|(k, v)| {
-                let v = v
+                let x = v
                     .as_f64()
-                    .with_context(|| format!("parameter {k} is not a number"))?;
-                Ok((k.clone(), v))
+                    .filter(|x| x.is_finite())
+                    .with_context(|| format!("field parameters.{k}: {v} is not a finite number"))?;
+                Ok((k.clone(), x))
             })
             .collect()
     }

@@ -10,6 +10,8 @@ use serde::{Deserialize, Serialize};
 
 use super::progress::{EtaEstimator, duration_text};
 use super::settings::Settings;
+use crate::files::{SESSION_FILE_LIMIT, read_json};
+use crate::gait::PARAMETERS;
 use crate::report::{GaitSummary, GenerationRow, RunSummary};
 
 /// A run in progress.
@@ -53,6 +55,40 @@ pub struct Checkpoint {
     /// The session's clock and ETA estimator (absent in checkpoints from before it existed).
     #[serde(default)]
     pub progress: Option<EtaEstimator>,
+}
+
+impl CurrentRun {
+    /// Checks that the GA state is one of the gait problem: every chromosome has one finite value per gait
+    /// parameter (an error names the field).
+    pub fn check(&self) -> Result<()> {
+        let n = PARAMETERS.len();
+        let s = &self.state;
+        if s.n_variables != n {
+            bail!(
+                "field state.n_variables: {} variables, the gait problem has {n}",
+                s.n_variables
+            );
+        }
+        let chromosome = |field: String, x: &[f64]| -> Result<()> {
+            if x.len() != n || !x.iter().all(|v| v.is_finite()) {
+                bail!("field {field}: {x:?} is not {n} finite numbers");
+            }
+            Ok(())
+        };
+        for (i, x) in s.initial.iter().enumerate() {
+            chromosome(format!("state.initial[{i}]"), x)?;
+        }
+        for (i, ind) in s.population.iter().enumerate() {
+            chromosome(format!("state.population[{i}].x"), &ind.x)?;
+        }
+        if let Some(b) = &s.best {
+            chromosome("state.best.x".into(), &b.x)?;
+        }
+        for (i, (x, _)) in s.evaluated.iter().enumerate() {
+            chromosome(format!("state.evaluated[{i}]"), x)?;
+        }
+        Ok(())
+    }
 }
 
 /// `current` of a version-1 checkpoint (`null` or one run) or a list.
@@ -173,17 +209,19 @@ impl Checkpoint {
         self.current = current;
     }
 
-    /// Reads `DIR/checkpoint.json` and the runs in progress in `DIR/runs/`.
+    /// Reads `DIR/checkpoint.json` and the runs in progress in `DIR/runs/`, each bounded in size
+    /// ([`SESSION_FILE_LIMIT`]); the settings are checked as a new session's are ([`Settings::check`]) and
+    /// every run in progress must be the run its file name says, of the session's gait problem. An error
+    /// names the file and the field.
     pub fn load(dir: &Path) -> Result<Checkpoint> {
         let path = dir.join(CHECKPOINT);
-        let text = fs::read_to_string(&path).with_context(|| {
-            format!(
-                "reading {}: --resume needs the output folder of an earlier run",
+        if !path.is_file() {
+            bail!(
+                "reading {}: there is no such file; --resume needs the output folder of an earlier run",
                 path.display()
-            )
-        })?;
-        let mut c: Checkpoint = serde_json::from_str(&text)
-            .with_context(|| format!("{} is not a checkpoint of this optimizer", path.display()))?;
+            );
+        }
+        let mut c: Checkpoint = read_json(&path, SESSION_FILE_LIMIT, "checkpoint")?;
         if !(1..=CHECKPOINT_VERSION).contains(&c.version) {
             bail!(
                 "{} has checkpoint version {}, this optimizer reads versions 1 to {CHECKPOINT_VERSION}",
@@ -191,6 +229,9 @@ impl Checkpoint {
                 c.version
             );
         }
+        c.settings
+            .check()
+            .with_context(|| format!("{} holds settings no session can have", path.display()))?;
         if c.version >= 2 {
             c.current.clear();
             for &method in &c.settings.methods {
@@ -199,14 +240,11 @@ impl Checkpoint {
                     if c.has_finished(method, run) || !file.exists() {
                         continue;
                     }
-                    let text = fs::read_to_string(&file)
-                        .with_context(|| format!("reading {}", file.display()))?;
-                    let cur: CurrentRun = serde_json::from_str(&text).with_context(|| {
-                        format!(
-                            "{} is not a run of this optimizer's checkpoint",
-                            file.display()
-                        )
-                    })?;
+                    let cur: CurrentRun = read_json(
+                        &file,
+                        SESSION_FILE_LIMIT,
+                        "run of this optimizer's checkpoint",
+                    )?;
                     if (cur.method, cur.run) != (method, run) {
                         bail!(
                             "{} holds {} run {}, not the run its name says: the checkpoint was edited",
@@ -218,6 +256,14 @@ impl Checkpoint {
                     c.current.push(cur);
                 }
             }
+        }
+        for cur in &c.current {
+            cur.check().with_context(|| {
+                format!(
+                    "{} is not a run of this session",
+                    run_file(dir, cur.method, cur.run).display()
+                )
+            })?;
         }
         c.version = CHECKPOINT_VERSION;
         c.sort();

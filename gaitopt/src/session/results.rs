@@ -284,8 +284,13 @@ fn summary_header(s: &Settings, workers: &str) -> String {
     } else {
         format!("; metric definitions {:?}", s.metrics)
     };
+    // A segment of its own: `optimizer replay` reads "N s evaluations" back.
+    let duration_source = s
+        .duration_source
+        .map(|d| format!("; duration from {}", d.text()))
+        .unwrap_or_default();
     format!(
-        "{} `{}`; robot {robot}; methods {}; {} run(s) of population {} x {} generations; {} s evaluations; seed {}; \
+        "{} `{}`; robot {robot}; methods {}; {} run(s) of population {} x {} generations; {} s evaluations{duration_source}; seed {}; \
          seed gait {}{plant}{engine}{metrics}; {workers}.\n\n{fitness}",
         if s.ssp.is_some() { "SSP system" } else { "FMU" },
         s.fmu.display(),

@@ -4,11 +4,12 @@
 
 use std::path::PathBuf;
 
+use anyhow::{Context, Result, bail};
 use evo::ga::{ConstraintHandling, GaConfig};
 use plant::Engine;
 use serde::{Deserialize, Serialize};
 
-use crate::evaluate::EvalSetup;
+use crate::evaluate::{DurationSource, EvalSetup, check_duration};
 use crate::gait::{Fitness, MetricChoice};
 use crate::robot::UrdfFile;
 
@@ -25,6 +26,9 @@ pub struct Settings {
     pub ga: GaConfig,
     /// Simulated seconds per evaluation.
     pub duration: f64,
+    /// Where [`Settings::duration`] came from (absent in sessions from before it was recorded).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub duration_source: Option<DurationSource>,
     /// Put the FMU's start values (the hand-tuned gait) into the first population.
     pub seed_gait: bool,
     /// Parameter bounds in [`PARAMETERS`](crate::gait::PARAMETERS) order.
@@ -56,9 +60,60 @@ pub struct Settings {
     /// defaults).
     #[serde(default)]
     pub fitness: Fitness,
+    /// Re-simulate each run's best gait (and the hand-tuned gait) on the other engine for summary.md and
+    /// best.json's `check` (off with `--no-engine-check`; sessions from before it was recorded checked).
+    #[serde(default = "checked_before_it_was_recorded")]
+    pub engine_check: bool,
+}
+
+/// `engine_check` of a session from before it was recorded: a resume then checked (whatever the session
+/// had started with).
+fn checked_before_it_was_recorded() -> bool {
+    true
 }
 
 impl Settings {
+    /// Checks settings read from a checkpoint as a new session's are checked: an error names the field
+    /// (`settings.duration`, `settings.bounds[2]`, ...) and what is wrong with it.
+    pub fn check(&self) -> Result<()> {
+        if self.methods.is_empty() {
+            bail!("field settings.methods: no method (give tournament, repair or both)");
+        }
+        for (i, m) in self.methods.iter().enumerate() {
+            if self.methods[..i].contains(m) {
+                bail!("field settings.methods: {} is listed twice", m.name());
+            }
+        }
+        if self.runs == 0 {
+            bail!("field settings.runs: 0 runs per method (give at least 1)");
+        }
+        check_duration(self.duration).context("field settings.duration")?;
+        self.ga.validate().context("field settings.ga")?;
+        let n = crate::gait::PARAMETERS.len();
+        if !(self.bounds.is_empty() || self.bounds.len() == n) {
+            bail!(
+                "field settings.bounds: {} bounds, expected one per gait parameter ({n})",
+                self.bounds.len()
+            );
+        }
+        for (i, (lo, hi)) in self.bounds.iter().enumerate() {
+            if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
+                bail!(
+                    "field settings.bounds[{i}] ({}): [{lo}, {hi}] is not a finite range with LO <= HI",
+                    crate::gait::PARAMETERS[i]
+                );
+            }
+        }
+        for (i, (name, v)) in self.fixed.iter().enumerate() {
+            if name.is_empty() || !v.is_finite() {
+                bail!("field settings.fixed[{i}]: '{name}' = {v} needs a name and a finite value");
+            }
+        }
+        self.metrics.check().context("field settings.metrics")?;
+        self.fitness.check().context("field settings.fitness")?;
+        Ok(())
+    }
+
     /// The methods as people read them: "tournament and repair".
     pub fn methods_label(&self) -> String {
         self.methods

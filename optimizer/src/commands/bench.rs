@@ -54,6 +54,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
                 ..GaConfig::default()
             },
             duration: a.duration,
+            duration_source: None,
             seed_gait: false,
             rigid_abductors: a.plant.rigid_abductors,
             per_leg_multibodies: a.plant.per_leg_multibodies,
@@ -67,6 +68,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
                 .map(|p| (p.min, p.max))
                 .collect(),
             fixed: vec![],
+            engine_check: false,
         });
         let sims0 = ev.tally().simulations;
         let t0 = Instant::now();

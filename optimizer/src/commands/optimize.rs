@@ -10,12 +10,12 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 
 use evo::ga::{GaConfig, Survival};
-use gaitopt::evaluate::{CoSimEvaluator, GaitEvaluator};
+use gaitopt::evaluate::{CoSimEvaluator, GaitEvaluator, choose_duration};
 use gaitopt::gait::PARAMETERS;
-use gaitopt::session::{self, Check, Checkpoint, RunControl, Settings};
+use gaitopt::session::{self, CHECKPOINT, Check, Checkpoint, RunControl, Settings};
 
 use super::read_urdf;
-use crate::cli::{DEFAULT_ENGINE, OptimizeArgs, SurvivalArg, check_duration, parse_assignments};
+use crate::cli::{DEFAULT_ENGINE, OptimizeArgs, SurvivalArg, option_name, parse_assignments};
 
 /// Exit status of a session stopped by Ctrl-C (128 + SIGINT, as shells report it).
 pub const INTERRUPTED: u8 = 130;
@@ -71,20 +71,23 @@ fn install_ctrl_c(dir: &Path, stop: Arc<AtomicBool>, saved: Arc<Mutex<String>>) 
 }
 
 /// Runs the optimization described by the arguments (or continues `--resume DIR`).
-pub fn run(a: OptimizeArgs) -> Result<ExitCode> {
+///
+/// `given` holds the ids of the options given on the command line: a resume refuses those of the session
+/// ([`refuse_session_options`]).
+pub fn run(a: OptimizeArgs, given: &[String]) -> Result<ExitCode> {
     if a.parallel_runs == Some(0) {
         bail!("--parallel-runs must be at least 1");
     }
     if a.mpi {
-        return run_mpi(a);
+        return run_mpi(a, given);
     }
-    let (dir, ck, ev, check) = prepare(&a)?;
+    let (dir, ck, ev, check) = prepare(&a, given)?;
     execute(&a, &dir, ck, ev.as_ref(), check.as_ref())
 }
 
 /// `--mpi` on a build without MPI.
 #[cfg(not(feature = "mpi"))]
-fn run_mpi(_: OptimizeArgs) -> Result<ExitCode> {
+fn run_mpi(_: OptimizeArgs, _: &[String]) -> Result<ExitCode> {
     bail!(
         "this optimizer was built without MPI, so --mpi is not available: rebuild it with \
          `cargo build --release -p optimizer --features mpi` (needs Open MPI: `scripts/setup --yes` or \
@@ -95,7 +98,7 @@ fn run_mpi(_: OptimizeArgs) -> Result<ExitCode> {
 
 /// `--mpi`: rank 0 leads the session, the other ranks evaluate.
 #[cfg(feature = "mpi")]
-fn run_mpi(a: OptimizeArgs) -> Result<ExitCode> {
+fn run_mpi(a: OptimizeArgs, given: &[String]) -> Result<ExitCode> {
     use gaitopt::evaluate::mpi::{FaultLimits, Mpi};
 
     if !(a.mpi_silence_limit.is_finite() && a.mpi_silence_limit > 0.0) {
@@ -115,14 +118,14 @@ fn run_mpi(a: OptimizeArgs) -> Result<ExitCode> {
                 .next()
                 .unwrap_or_else(|| "optimizer".into())
         );
-        let (dir, ck, ev, check) = prepare(&a)?;
+        let (dir, ck, ev, check) = prepare(&a, given)?;
         return execute(&a, &dir, ck, ev.as_ref(), check.as_ref());
     }
     if mpi.rank() != 0 {
         mpi.serve(a.threads)?;
         return Ok(ExitCode::SUCCESS);
     }
-    let prepared = prepare(&a);
+    let prepared = prepare(&a, given);
     let (dir, ck, ev, check) = match prepared {
         Ok(p) => p,
         Err(e) => {
@@ -149,7 +152,7 @@ fn run_mpi(a: OptimizeArgs) -> Result<ExitCode> {
 }
 
 /// What [`prepare`] makes: the session's folder and checkpoint, rank 0's evaluator, and the evaluator of the
-/// check engine (`None` with `--no-engine-check` or `--ssp`).
+/// check engine (`None` for a session started with `--no-engine-check` or `--ssp`).
 type Prepared = (
     PathBuf,
     Checkpoint,
@@ -159,16 +162,16 @@ type Prepared = (
 
 /// The session's folder and checkpoint (new, or read for `--resume`), rank 0's evaluator and the check
 /// engine's.
-fn prepare(a: &OptimizeArgs) -> Result<Prepared> {
+fn prepare(a: &OptimizeArgs, given: &[String]) -> Result<Prepared> {
     let (dir, mut ck) = match &a.resume {
-        Some(dir) => (dir.clone(), resumed_session(a, dir)?),
+        Some(dir) => (dir.clone(), resumed_session(a, dir, given)?),
         None => new_session(a)?,
     };
     let setup = ck.settings.eval_setup(a.isolate);
     let ev = setup.build(a.threads)?;
     // The same gaits on the other engine, for summary.md. An SSP session's plant is the system's FMU: no
     // in-process check.
-    let check_ev = if a.no_engine_check || ck.settings.ssp.is_some() {
+    let check_ev = if !ck.settings.engine_check || ck.settings.ssp.is_some() {
         None
     } else {
         Some(setup.on_other_engine().build_co_simulation(a.threads)?)
@@ -179,13 +182,51 @@ fn prepare(a: &OptimizeArgs) -> Result<Prepared> {
     Ok((dir, ck, ev, check_ev))
 }
 
-/// The checkpoint of `--resume DIR`, with the options a resume may change (`--fmu`, `--ssp`, `--runs`).
-fn resumed_session(a: &OptimizeArgs, dir: &Path) -> Result<Checkpoint> {
-    if a.plant.urdf.is_some() || a.fitness.any() {
+/// Options of the process, not of the session: how the work is spread (`--threads`, `--parallel-runs`,
+/// `--isolate`, the MPI options), where a new session goes (`--out`), which session to continue
+/// (`--resume`) and when to stop (`--halt-after`). They change neither what a session computes nor what it
+/// writes, so a resume takes them from its own command line.
+pub const PROCESS_OPTIONS: [&str; 9] = [
+    "threads",
+    "parallel_runs",
+    "isolate",
+    "mpi",
+    "mpi_root_threads",
+    "mpi_silence_limit",
+    "out",
+    "resume",
+    "halt_after",
+];
+
+/// Options a resume may change: where the FMU or the system is now (`--fmu`, `--ssp`: paths in a session
+/// are relative to where it ran) and the runs per method (`--runs`, raised only). Every other option of the
+/// optimization is the session's: kept in [`Settings`] and refused with `--resume`.
+pub const RESUME_OPTIONS: [&str; 3] = ["fmu", "ssp", "runs"];
+
+/// Refuses the session's options given with `--resume`: the session keeps those it started with, and
+/// taking another would silently not apply it (or change a session half-way).
+fn refuse_session_options(dir: &Path, given: &[String]) -> Result<()> {
+    let session: Vec<String> = given
+        .iter()
+        .filter(|id| {
+            !PROCESS_OPTIONS.contains(&id.as_str()) && !RESUME_OPTIONS.contains(&id.as_str())
+        })
+        .map(|id| option_name(id))
+        .collect();
+    if !session.is_empty() {
         bail!(
-            "a session keeps the robot and the fitness weights it started with: --resume cannot take --urdf or a fitness option (start a new session with --out for other ones)"
+            "a session keeps the robot, the fitness weights and every other option it started with (they are in {}), so --resume cannot take {}: drop {}, or start a new session with --out for other options (a resume can change --fmu, --ssp and --runs)",
+            dir.join(CHECKPOINT).display(),
+            session.join(", "),
+            if session.len() == 1 { "it" } else { "them" }
         );
     }
+    Ok(())
+}
+
+/// The checkpoint of `--resume DIR`, with the options a resume may change ([`RESUME_OPTIONS`]).
+fn resumed_session(a: &OptimizeArgs, dir: &Path, given: &[String]) -> Result<Checkpoint> {
+    refuse_session_options(dir, given)?;
     let mut ck = Checkpoint::load(dir)?;
     if let Some(f) = &a.fmu {
         ck.settings.fmu = f.clone();
@@ -212,7 +253,7 @@ fn new_session(a: &OptimizeArgs) -> Result<(PathBuf, Checkpoint)> {
     if runs == 0 {
         bail!("--runs must be at least 1");
     }
-    check_duration(a.duration)?;
+    let (duration, duration_source) = choose_duration(a.duration, a.ssp.as_deref())?;
     let fitness = a.fitness.fitness()?;
     let urdf = read_urdf(a.plant.urdf.as_deref())?;
     let ga = ga_config(a);
@@ -232,7 +273,8 @@ fn new_session(a: &OptimizeArgs) -> Result<(PathBuf, Checkpoint)> {
         methods: a.method.methods(),
         runs,
         ga,
-        duration: a.duration,
+        duration,
+        duration_source: Some(duration_source),
         seed_gait: a.seed_gait,
         bounds: vec![],
         fixed: parse_assignments(&a.set)?,
@@ -243,6 +285,7 @@ fn new_session(a: &OptimizeArgs) -> Result<(PathBuf, Checkpoint)> {
         urdf,
         fitness,
         ssp: a.ssp.clone(),
+        engine_check: !a.no_engine_check,
     };
     Ok((dir, Checkpoint::new(settings)))
 }
@@ -315,7 +358,7 @@ fn execute(
     });
     let s = &ck.settings;
     eprintln!(
-        "optimizing {} with {} on {}: {} run(s) x {} x {} generations, {} s evaluations -> {}",
+        "optimizing {} with {} on {}: {} run(s) x {} x {} generations, {} s evaluations{} -> {}",
         s.fmu.display(),
         s.methods_label(),
         ev.describe(),
@@ -323,6 +366,9 @@ fn execute(
         s.ga.population,
         s.ga.generations,
         s.duration,
+        s.duration_source
+            .map(|d| format!(" (duration from {})", d.text()))
+            .unwrap_or_default(),
         dir.display()
     );
     let stop = Arc::new(AtomicBool::new(false));
@@ -367,4 +413,177 @@ fn execute(
         dir.display()
     );
     Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+mod tests {
+    //! Every option of the optimization either lives in the session (recorded in the checkpoint, the same
+    //! after a resume, refused with `--resume`), or is one of [`PROCESS_OPTIONS`] or [`RESUME_OPTIONS`]. The
+    //! options are walked from the clap definition, so a new one without a place fails here.
+
+    use super::*;
+    use crate::cli::{Cli, parse_from};
+    use clap::CommandFactory;
+
+    /// The CPG FMU `cargo xtask fmu` writes.
+    fn cpg_fmu() -> String {
+        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/fmu/cpg.fmu");
+        assert!(
+            p.is_file(),
+            "{} is missing: run cargo xtask fmu",
+            p.display()
+        );
+        p.display().to_string()
+    }
+
+    /// A value for the session option `id` that differs from its default, as command-line words.
+    fn sample(id: &str) -> Option<Vec<String>> {
+        let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/ers7.urdf");
+        let words: &[&str] = match id {
+            "method" => &["--method", "repair"],
+            "population" => &["--population", "12"],
+            "generations" => &["--generations", "7"],
+            "seed" => &["--seed", "5"],
+            "duration" => &["--duration", "3"],
+            "seed_gait" => &["--seed-gait"],
+            "set" => &["--set", "knee_swing_lift=30"],
+            "bound" => &["--bound", "omega_sw=2:8"],
+            "crossover_prob" => &["--crossover-prob", "0.8"],
+            "eta_c" => &["--eta-c", "15"],
+            "mutation_prob" => &["--mutation-prob", "0.2"],
+            "eta_m" => &["--eta-m", "15"],
+            "elitism" => &["--elitism", "2"],
+            "survival" => &["--survival", "mu-plus-lambda"],
+            "urdf" => &["--urdf", urdf],
+            "rigid_abductors" => &["--rigid-abductors"],
+            // Rapier's option.
+            "per_leg_multibodies" => &["--per-leg-multibodies", "--engine", "rapier"],
+            "engine" => &["--engine", "rapier"],
+            "vibration" => &["--vibration", "variance"],
+            "vibration_axes" => &["--vibration-axes", "magnitude"],
+            "accel_filter_steps" => &["--accel-filter-steps", "10"],
+            "imu_point" => &["--imu-point", "0.01,0,0"],
+            "wsm_support" => &["--wsm-support", "contact"],
+            "com_shift" => &["--com-shift", "0.01"],
+            "no_engine_check" => &["--no-engine-check"],
+            "vibration_weight" => &["--vibration-weight", "1"],
+            "velocity_weight" => &["--velocity-weight", "0.02"],
+            "wsm_weight" => &["--wsm-weight", "0.2"],
+            "wsm_max" => &["--wsm-max", "30"],
+            "velocity_floor" => &["--velocity-floor", "0.003"],
+            "backward_slope" => &["--backward-slope", "40"],
+            "fall_penalty" => &["--fall-penalty", "10"],
+            "min_static_margin" => &["--min-static-margin", "5"],
+            "static_margin_penalty" => &["--static-margin-penalty", "0.02"],
+            _ => return None,
+        };
+        Some(words.iter().map(|w| w.to_string()).collect())
+    }
+
+    /// What a session prepared from `words` (after the program name) computes with: its settings and
+    /// whether it checks on the other engine.
+    fn prepared(words: &[String]) -> Result<(Checkpoint, bool)> {
+        let mut args = vec!["optimizer".to_string(), "--threads".into(), "1".into()];
+        args.extend(words.iter().cloned());
+        let parsed = parse_from(&args)?;
+        let (_, ck, _, check) = prepare(&parsed.cli.optimize, &parsed.given)?;
+        Ok((ck, check.is_some()))
+    }
+
+    fn words(w: &[&str]) -> Vec<String> {
+        w.iter().map(|s| s.to_string()).collect()
+    }
+
+    #[test]
+    fn every_option_survives_a_resume_or_does_not_change_results() {
+        let ids: Vec<String> = Cli::command()
+            .get_arguments()
+            .map(|a| a.get_id().to_string())
+            .filter(|id| id != "help" && id != "version")
+            .collect();
+        for listed in PROCESS_OPTIONS.iter().chain(&RESUME_OPTIONS) {
+            assert!(
+                ids.iter().any(|id| id == listed),
+                "{listed} is listed but is no option"
+            );
+        }
+        let tmp = tempfile::tempdir().unwrap();
+        let fmu = cpg_fmu();
+        let out = |name: &str| tmp.path().join(name).display().to_string();
+        let (plain, plain_check) =
+            prepared(&words(&["--fmu", &fmu, "--out", &out("plain")])).unwrap();
+        let mut walked = 0;
+        for id in &ids {
+            if PROCESS_OPTIONS.contains(&id.as_str()) || RESUME_OPTIONS.contains(&id.as_str()) {
+                continue;
+            }
+            let value = sample(id).unwrap_or_else(|| {
+                panic!(
+                    "{} is neither a session option with a sample value here, nor listed in PROCESS_OPTIONS \
+                     (changes nothing a session computes or writes) or RESUME_OPTIONS: if it changes results, \
+                     record it in session::Settings and give it a sample",
+                    option_name(id)
+                )
+            });
+            let dir = out(id);
+            let mut first = words(&["--fmu", &fmu, "--out", &dir]);
+            first.extend(value.iter().cloned());
+            let (ck, check) = prepared(&first).unwrap_or_else(|e| panic!("{value:?}: {e:#}"));
+            // The session without the option: a sample of more options than one (per-leg multibodies need
+            // Rapier) is compared with the session of the others.
+            let (without, without_check) = if value.len() > 2 {
+                let mut w = words(&["--fmu", &fmu, "--out", &out("without")]);
+                w.extend(value[1..].iter().cloned());
+                prepared(&w).unwrap()
+            } else {
+                (plain.clone(), plain_check)
+            };
+            assert!(
+                (ck.settings.clone(), check) != (without.settings, without_check),
+                "{value:?} is not recorded in the session: a resume would forget it"
+            );
+            std::fs::create_dir_all(&dir).unwrap();
+            ck.save(Path::new(&dir)).unwrap();
+            let (resumed, resumed_check) = prepared(&words(&["--resume", &dir])).unwrap();
+            assert_eq!(
+                (resumed.settings, resumed_check),
+                (ck.settings, check),
+                "{value:?} after a resume"
+            );
+            let mut again = words(&["--resume", &dir]);
+            again.extend(value.iter().cloned());
+            let e = format!("{:#}", prepared(&again).expect_err("refused"));
+            assert!(
+                e.contains(&format!("--resume cannot take {}", option_name(id))),
+                "{value:?} with --resume: {e}"
+            );
+            walked += 1;
+        }
+        assert!(walked >= 30, "{walked} session options walked");
+    }
+
+    #[test]
+    fn a_resume_takes_the_options_it_may_change_and_those_of_the_process() {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("s").display().to_string();
+        let fmu = cpg_fmu();
+        let (ck, _) =
+            prepared(&words(&["--fmu", &fmu, "--out", &dir, "--no-engine-check"])).unwrap();
+        std::fs::create_dir_all(&dir).unwrap();
+        ck.save(Path::new(&dir)).unwrap();
+        let (resumed, check) = prepared(&words(&[
+            "--resume",
+            &dir,
+            "--fmu",
+            &fmu,
+            "--runs",
+            "3",
+            "--halt-after",
+            "1",
+        ]))
+        .unwrap();
+        assert_eq!(resumed.settings.runs, 3);
+        assert!(!check, "--no-engine-check survives the resume");
+        assert!(!resumed.settings.engine_check);
+    }
 }

@@ -235,6 +235,7 @@ fn settings_of_summary(
             ..GaConfig::default()
         },
         duration,
+        duration_source: None,
         seed_gait: header.contains("seed gait yes"),
         bounds: vec![],
         fixed: vec![],
@@ -245,6 +246,7 @@ fn settings_of_summary(
         fitness: Default::default(),
         metrics: Default::default(),
         ssp: None,
+        engine_check: best.check.is_some(),
     }
 }
 

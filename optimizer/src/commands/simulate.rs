@@ -9,7 +9,10 @@ use anyhow::{Context, Result, bail};
 
 use cosim::MasterConfig;
 use fmi_import::ssp::Exchange;
-use gaitopt::evaluate::{EvalSetup, GaitEvaluator, Scene, Scored, SspEvaluator, simulated_time};
+use gaitopt::evaluate::{
+    DurationSource, EvalSetup, GaitEvaluator, Scene, Scored, SspEvaluator, choose_duration,
+    simulated_time,
+};
 use gaitopt::report::fall_text;
 use gaitopt::report::replay::{ReplayRecorder, replay_header};
 use gaitopt::session::BestGait;
@@ -17,7 +20,7 @@ use plant::Engine;
 use plant::metrics::{FallDetector, GaitMetrics};
 
 use super::read_urdf;
-use crate::cli::{DEFAULT_ENGINE, ExchangeArg, SimulateArgs, check_duration, parse_assignments};
+use crate::cli::{DEFAULT_ENGINE, ExchangeArg, SimulateArgs, parse_assignments};
 
 /// What a `--params` best.json gives (nothing without it): its `parameters`, and the plant it was optimized
 /// on where the command line does not say otherwise.
@@ -62,20 +65,37 @@ fn scene_of(ev: &dyn GaitEvaluator) -> Result<Scene> {
     )
 }
 
+/// The simulated time of a `simulate` and where it came from.
+#[derive(Debug, Clone, Copy)]
+struct Duration {
+    /// Seconds.
+    seconds: f64,
+    /// `--duration`, the SSD's DefaultExperiment or the default.
+    source: DurationSource,
+}
+
+impl Duration {
+    /// `--duration`, else with `--ssp` the SSD's DefaultExperiment, else the default.
+    fn of(a: &SimulateArgs) -> Result<Duration> {
+        let (seconds, source) = choose_duration(a.duration, a.ssp.as_deref())?;
+        Ok(Duration { seconds, source })
+    }
+}
+
 /// Simulates the gait the arguments describe and prints its metrics.
 pub fn run(a: SimulateArgs) -> Result<()> {
-    check_duration(a.duration)?;
+    if a.ssp.is_some() && a.isolate {
+        bail!("--isolate works with --fmu only: run the SSP system without --isolate");
+    }
+    let duration = Duration::of(&a)?;
     if let Some(ssp) = a.ssp.clone() {
-        if a.isolate {
-            bail!("--isolate works with --fmu only: run the SSP system without --isolate");
-        }
-        return run_ssp(&a, &ssp);
+        return run_ssp(&a, &ssp, duration);
     }
     let fmu = a
         .fmu
         .clone()
         .context("give the FMU with --fmu FILE or the system with --ssp FILE")?;
-    let (plant, values) = fmu_setup(&a, &fmu)?;
+    let (plant, values) = fmu_setup(&a, &fmu, duration.seconds)?;
     let fitness = a.fitness.fitness()?;
     let ev = plant.build(1)?;
     eprintln!("plant: {}", plant_text(&plant));
@@ -86,7 +106,11 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         _ => Some(scene_of(ev.as_ref())?),
     };
     let mut replay = match (&a.replay, &scene) {
-        (Some(_), Some(scene)) => Some(ReplayRecorder::new(&scene.robot, scene.dt, a.duration)),
+        (Some(_), Some(scene)) => Some(ReplayRecorder::new(
+            &scene.robot,
+            scene.dt,
+            duration.seconds,
+        )),
         _ => None,
     };
     let t0 = Instant::now();
@@ -103,7 +127,16 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         .collect();
     let fall = MasterConfig::default().metrics.fall;
     let fitness_value = Scored::new(ev.as_ref(), fitness).score(&metrics);
-    report(&a, &names, &x, &metrics, fitness_value, &fall, wall);
+    report(
+        &a,
+        duration,
+        &names,
+        &x,
+        &metrics,
+        fitness_value,
+        &fall,
+        wall,
+    );
     if let (Some(rec), Some(path), Some(scene)) = (replay, &a.replay, &scene) {
         let header = replay_header(
             ev.as_ref(),
@@ -112,7 +145,7 @@ pub fn run(a: SimulateArgs) -> Result<()> {
             &metrics,
             fitness_value,
             &format!("Gait replay: {}", fmu.display()),
-            &replay_subtitle(&a, &plant),
+            &replay_subtitle(&a, &plant, duration.seconds),
         );
         rec.write_html(path, &header)?;
         eprintln!("replay page: {}", path.display());
@@ -122,7 +155,11 @@ pub fn run(a: SimulateArgs) -> Result<()> {
 
 /// The evaluation settings of `simulate --fmu` and the parameter values it sets (best.json's, then
 /// `--set`'s, which win).
-fn fmu_setup(a: &SimulateArgs, fmu: &Path) -> Result<(EvalSetup, Vec<(String, f64)>)> {
+fn fmu_setup(
+    a: &SimulateArgs,
+    fmu: &Path,
+    duration: f64,
+) -> Result<(EvalSetup, Vec<(String, f64)>)> {
     let best = best_json_parameters(a)?;
     let mut values = best.values;
     values.extend(parse_assignments(&a.set)?);
@@ -130,7 +167,7 @@ fn fmu_setup(a: &SimulateArgs, fmu: &Path) -> Result<(EvalSetup, Vec<(String, f6
     let setup = EvalSetup {
         fmu: fmu.to_path_buf(),
         ssp: None,
-        duration: a.duration,
+        duration,
         fixed: values.clone(),
         rigid_abductors: best.rigid_abductors,
         per_leg_multibodies: best.per_leg_multibodies,
@@ -191,7 +228,7 @@ fn check_replay_folder(a: &SimulateArgs) -> Result<()> {
 }
 
 /// The replay page's subtitle: where the parameters come from, the engine, the duration.
-fn replay_subtitle(a: &SimulateArgs, plant: &EvalSetup) -> String {
+fn replay_subtitle(a: &SimulateArgs, plant: &EvalSetup, duration: f64) -> String {
     let source = match (&a.params, a.set.is_empty()) {
         (Some(p), _) => format!("parameters from {}", p.display()),
         (None, false) => "the FMU's start values with --set".to_string(),
@@ -200,13 +237,15 @@ fn replay_subtitle(a: &SimulateArgs, plant: &EvalSetup) -> String {
     format!(
         "{source}; {} engine; {} s at 1 ms, frames every 10 ms",
         plant.engine.name(),
-        a.duration
+        duration
     )
 }
 
 /// Prints the parameters and metrics (the same for `--fmu` and `--ssp`).
+#[allow(clippy::too_many_arguments)]
 fn report(
     a: &SimulateArgs,
+    duration: Duration,
     names: &[&str],
     x: &[f64],
     metrics: &GaitMetrics,
@@ -218,6 +257,11 @@ fn report(
     for (p, v) in names.iter().zip(x) {
         println!("  {p:<9} {v}");
     }
+    println!(
+        "duration {} s (from {})",
+        duration.seconds,
+        duration.source.text()
+    );
     println!(
         "metrics over {:.2} s (sampled every 30 ms):",
         metrics.duration
@@ -254,7 +298,7 @@ fn report(
         metrics.velocity, metrics.vibration, metrics.wsm_mean
     );
     // Real time: the simulated time actually run (a fall ends the simulation early).
-    let simulated = simulated_time(metrics, a.duration);
+    let simulated = simulated_time(metrics, duration.seconds);
     eprintln!(
         "simulated {simulated:.2} s{} in {wall:.2} s wall ({:.1}x real time)",
         if metrics.fall.is_some() {
@@ -272,7 +316,7 @@ fn report(
 /// `simulate --ssp`: the system's gait component gets the gait parameters (from `--params`, `--set
 /// COMPONENT.NAME=VALUE` or its start values), the other `--set` values go to their components, and the
 /// metrics are the plant component's outputs. The CSV has every output connector the SSD declares.
-fn run_ssp(a: &SimulateArgs, path: &Path) -> Result<()> {
+fn run_ssp(a: &SimulateArgs, path: &Path, duration: Duration) -> Result<()> {
     let json = best_json_parameters(a)?.values;
     let sets = component_assignments(&a.set)?;
     let exchange = match a.exchange {
@@ -283,7 +327,7 @@ fn run_ssp(a: &SimulateArgs, path: &Path) -> Result<()> {
     let plant = EvalSetup {
         fmu: path.to_path_buf(),
         ssp: Some(path.to_path_buf()),
-        duration: a.duration,
+        duration: duration.seconds,
         fixed: vec![],
         rigid_abductors: a.plant.rigid_abductors,
         per_leg_multibodies: a.plant.per_leg_multibodies,
@@ -324,7 +368,16 @@ fn run_ssp(a: &SimulateArgs, path: &Path) -> Result<()> {
     let names: Vec<&str> = specs.iter().map(|p| p.name.as_str()).collect();
     let fall = MasterConfig::default().metrics.fall;
     let fitness_value = Scored::new(&ev, fitness).score(&metrics);
-    report(a, &names, &x, &metrics, fitness_value, &fall, wall);
+    report(
+        a,
+        duration,
+        &names,
+        &x,
+        &metrics,
+        fitness_value,
+        &fall,
+        wall,
+    );
     Ok(())
 }
 
