@@ -451,3 +451,56 @@ fn simulate_replay_into_a_missing_folder() {
     );
     assert_mentions(&e, &["page.html", "folder does not exist"]);
 }
+
+/// Issue 25: session files, best.json and generations.csv with values no session writes (a NaN, a null
+/// parameter, a negative duration) are refused with the file and the field named.
+#[test]
+fn session_files_with_values_no_session_writes() {
+    let fmu = cpg_fmu();
+    let fmu = fmu.to_str().unwrap();
+    let d = tmp();
+    let best = d.path().join("best.json");
+    let best_text = r#"{"method": "repair", "run": 1, "seed": 0, "fitness": 0.2,
+        "parameters": {"muFL": null}, "fmu": "cpg.fmu", "engine": "tree",
+        "metrics": {"velocity": 0.05, "vibration": 0.3, "wsm": 40.0, "static_margin": 2.0,
+                    "fitness": 0.2, "fell": false}}"#;
+    std::fs::write(&best, best_text).unwrap();
+    let e = fails(
+        &["simulate", "--fmu", fmu, "--params", best.to_str().unwrap()],
+        1,
+    );
+    assert_mentions(
+        &e,
+        &[
+            "best.json",
+            "field parameters.muFL: null is not a finite number",
+        ],
+    );
+
+    // A results folder without a checkpoint: replay reads generations.csv, whose NaN is refused.
+    std::fs::write(&best, best_text.replace("null", "900")).unwrap();
+    std::fs::write(
+        d.path().join("summary.md"),
+        "FMU `cpg.fmu`; 12 s evaluations\n",
+    )
+    .unwrap();
+    std::fs::write(
+        d.path().join("generations.csv"),
+        "run,method,generation,best,mean,worst,feasible_share,simulations,wall_time_s\n\
+         1,repair,0,NaN,0.3,0.4,1,4,0.1\n",
+    )
+    .unwrap();
+    let e = fails(&["replay", d.path().to_str().unwrap()], 1);
+    assert_mentions(&e, &["generations.csv line 2", "best is NaN"]);
+
+    // A checkpoint whose duration no session can have.
+    let s = d.path().join("session");
+    std::fs::create_dir(&s).unwrap();
+    std::fs::write(
+        s.join("checkpoint.json"),
+        r#"{"version": 2, "settings": {"duration": -1}}"#,
+    )
+    .unwrap();
+    let e = fails(&["--resume", s.to_str().unwrap()], 1);
+    assert_mentions(&e, &["checkpoint.json", "field settings"]);
+}

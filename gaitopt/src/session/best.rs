@@ -92,3 +92,89 @@ impl BestGait {
             .collect()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    //! Hostile and mistaken best.json files (issue 25), as `simulate --params` and `replay` read them.
+
+    use super::*;
+    use serde_json::{Value, json};
+
+    fn best() -> Value {
+        json!({
+            "method": "repair",
+            "run": 1,
+            "seed": 0,
+            "fitness": 0.2,
+            "parameters": {"muFL": 900.0, "omega_sw": 6.0},
+            "metrics": {"velocity": 0.05, "vibration": 0.3, "wsm": 40.0, "static_margin": 2.0,
+                        "fitness": 0.2, "fell": false},
+            "fmu": "cpg.fmu",
+            "engine": "tree"
+        })
+    }
+
+    fn read_error(text: &[u8]) -> String {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("best.json");
+        std::fs::write(&path, text).unwrap();
+        let e = format!("{:#}", BestGait::read(&path).unwrap_err());
+        assert!(e.contains("best.json"), "names the file: {e}");
+        e
+    }
+
+    #[test]
+    fn a_best_json_reads() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("best.json");
+        std::fs::write(&path, best().to_string()).unwrap();
+        let b = BestGait::read(&path).unwrap();
+        assert_eq!(
+            b.parameter_values().unwrap(),
+            vec![("muFL".to_string(), 900.0), ("omega_sw".to_string(), 6.0)]
+        );
+    }
+
+    #[test]
+    fn a_parameter_that_is_no_finite_number_is_refused_naming_it() {
+        for bad in [Value::Null, json!("900"), json!([1])] {
+            let mut b = best();
+            b["parameters"]["muFL"] = bad.clone();
+            let e = read_error(b.to_string().as_bytes());
+            assert!(
+                e.contains("field parameters.muFL") && e.contains("is not a finite number"),
+                "{bad}: {e}"
+            );
+        }
+        let text = best().to_string().replace("900.0", "NaN");
+        let e = read_error(text.as_bytes());
+        assert!(e.contains("field parameters.muFL"), "{e}");
+    }
+
+    #[test]
+    fn fields_of_the_wrong_type_or_missing_are_named() {
+        let mut b = best();
+        b["engine"] = json!("warp");
+        let e = read_error(b.to_string().as_bytes());
+        assert!(
+            e.contains("field engine") && e.contains("expected \"tree\" or \"rapier\""),
+            "{e}"
+        );
+        let mut b = best();
+        b["metrics"]["fell"] = json!(0);
+        let e = read_error(b.to_string().as_bytes());
+        assert!(e.contains("field metrics.fell"), "{e}");
+        let mut b = best();
+        b.as_object_mut().unwrap().remove("fitness");
+        let e = read_error(b.to_string().as_bytes());
+        assert!(e.contains("missing field `fitness`"), "{e}");
+    }
+
+    #[test]
+    fn a_best_json_larger_than_the_optimizer_writes_is_refused() {
+        let mut text = best().to_string().into_bytes();
+        text.resize(BEST_JSON_LIMIT as usize + 1, b' ');
+        let e = read_error(&text);
+        assert!(e.contains("more than a best.json can be"), "{e}");
+    }
+}

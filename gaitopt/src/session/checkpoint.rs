@@ -306,3 +306,183 @@ pub fn save_run(dir: &Path, c: &CurrentRun) -> Result<()> {
         .with_context(|| format!("creating {}", dir.join(RUNS_DIR).display()))?;
     write_atomic(&path, &serde_json::to_vec(c)?)
 }
+
+#[cfg(test)]
+mod tests {
+    //! Hostile and mistaken checkpoints (issue 25): each refused with the file and the field named.
+
+    use super::*;
+    use crate::gait::MetricChoice;
+    use evo::ga::GaConfig;
+    use serde_json::{Value, json};
+
+    fn settings() -> Settings {
+        Settings {
+            fmu: "cpg.fmu".into(),
+            methods: vec![ConstraintHandling::Tournament],
+            runs: 1,
+            ga: GaConfig {
+                population: 4,
+                generations: 2,
+                ..GaConfig::default()
+            },
+            duration: 1.0,
+            duration_source: None,
+            seed_gait: false,
+            bounds: vec![(0.0, 1.0); PARAMETERS.len()],
+            fixed: vec![],
+            rigid_abductors: false,
+            per_leg_multibodies: false,
+            engine: plant::Engine::Tree,
+            metrics: MetricChoice::default(),
+            ssp: None,
+            urdf: None,
+            fitness: Default::default(),
+            engine_check: true,
+        }
+    }
+
+    /// A session folder whose checkpoint.json is the saved checkpoint of [`settings`] edited by `edit`; the
+    /// error of loading it.
+    fn load_error(edit: impl FnOnce(&mut Value)) -> String {
+        let dir = tempfile::tempdir().unwrap();
+        Checkpoint::new(settings()).save(dir.path()).unwrap();
+        let path = dir.path().join(CHECKPOINT);
+        let mut v: Value = serde_json::from_slice(&fs::read(&path).unwrap()).unwrap();
+        edit(&mut v);
+        fs::write(&path, serde_json::to_vec(&v).unwrap()).unwrap();
+        let e = format!("{:#}", Checkpoint::load(dir.path()).unwrap_err());
+        assert!(e.contains("checkpoint.json"), "names the file: {e}");
+        e
+    }
+
+    #[test]
+    fn a_saved_checkpoint_loads() {
+        let dir = tempfile::tempdir().unwrap();
+        let ck = Checkpoint::new(settings());
+        ck.save(dir.path()).unwrap();
+        assert_eq!(Checkpoint::load(dir.path()).unwrap(), ck);
+    }
+
+    #[test]
+    fn values_no_session_can_have_are_refused_naming_the_field() {
+        let cases: [(&str, Value, &str); 9] = [
+            ("duration", json!(-1.0), "field settings.duration"),
+            ("runs", json!(0), "field settings.runs"),
+            ("methods", json!([]), "field settings.methods"),
+            ("bounds", json!([[1.0, 0.0]]), "field settings.bounds"),
+            (
+                "fixed",
+                json!([["muFL", 1e308], ["", 1.0]]),
+                "field settings.fixed[1]",
+            ),
+            (
+                "duration",
+                json!("12"),
+                "field settings.duration: invalid type: string",
+            ),
+            (
+                "duration",
+                Value::Null,
+                "field settings.duration: invalid type: null",
+            ),
+            ("engine_check", json!("no"), "field settings.engine_check"),
+            (
+                "duration_source",
+                json!("guess"),
+                "field settings.duration_source",
+            ),
+        ];
+        for (field, value, needle) in cases {
+            let e = load_error(|v| v["settings"][field] = value.clone());
+            assert!(e.contains(needle), "{field} = {value}: {e}");
+        }
+        let e = load_error(|v| v["settings"]["bounds"][2] = json!([1.0, 0.0]));
+        assert!(e.contains("field settings.bounds[2] (muHL): [1, 0]"), "{e}");
+        let e = load_error(|v| v["settings"]["ga"]["population"] = json!(1));
+        assert!(
+            e.contains("field settings.ga") && e.contains("population"),
+            "{e}"
+        );
+        let e = load_error(|v| v["settings"]["fitness"]["wsm_max"] = json!(0.0));
+        assert!(
+            e.contains("field settings.fitness") && e.contains("wsm_max 0"),
+            "{e}"
+        );
+        let e = load_error(|v| v["settings"]["metrics"]["accel_window_steps"] = json!(0));
+        assert!(
+            e.contains("field settings.metrics: accel_window_steps"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn numbers_json_cannot_hold_are_refused_naming_the_field() {
+        let dir = tempfile::tempdir().unwrap();
+        Checkpoint::new(settings()).save(dir.path()).unwrap();
+        let path = dir.path().join(CHECKPOINT);
+        let text = fs::read_to_string(&path).unwrap();
+        for bad in ["NaN", "Infinity", "1e999"] {
+            fs::write(
+                &path,
+                text.replace("\"duration\":1.0", &format!("\"duration\":{bad}")),
+            )
+            .unwrap();
+            let e = format!("{:#}", Checkpoint::load(dir.path()).unwrap_err());
+            assert!(
+                e.contains("checkpoint.json") && e.contains("settings.duration"),
+                "{bad}: {e}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_checkpoint_larger_than_any_session_writes_is_refused_before_it_is_read() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join(CHECKPOINT);
+        // Sparse: no disk used, and nothing read.
+        fs::File::create(&path)
+            .unwrap()
+            .set_len(SESSION_FILE_LIMIT + 1)
+            .unwrap();
+        let e = format!("{:#}", Checkpoint::load(dir.path()).unwrap_err());
+        assert!(
+            e.contains(&format!(
+                "is {} bytes, more than a checkpoint can be",
+                SESSION_FILE_LIMIT + 1
+            )),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_run_in_progress_of_another_problem_is_refused_naming_the_field() {
+        let dir = tempfile::tempdir().unwrap();
+        Checkpoint::new(settings()).save(dir.path()).unwrap();
+        let file = run_file(dir.path(), ConstraintHandling::Tournament, 0);
+        let run = json!({
+            "method": "Tournament",
+            "run": 0,
+            "state": {
+                "config": serde_json::to_value(settings().ga).unwrap(),
+                "n_variables": 7,
+                "completed_generations": 1,
+                "initial": [[1.0, 2.0]],
+                "population": [],
+                "evaluations": 0,
+                "failed_evaluations": 0,
+                "best": null,
+                "history": []
+            },
+            "rows": [],
+            "elapsed_s": 0.0
+        });
+        fs::create_dir_all(file.parent().unwrap()).unwrap();
+        fs::write(&file, serde_json::to_vec(&run).unwrap()).unwrap();
+        let e = format!("{:#}", Checkpoint::load(dir.path()).unwrap_err());
+        assert!(
+            e.contains("tournament-0.json") && e.contains("field state.initial[0]"),
+            "{e}"
+        );
+    }
+}

@@ -12,6 +12,7 @@ use std::path::Path;
 use anyhow::{Context, Result, bail};
 
 use evo::ga::{ConstraintHandling, GaConfig};
+use gaitopt::files;
 use gaitopt::report::{GaitSummary, GenerationRow, RunSummary};
 use gaitopt::session::{self, BestGait, Checkpoint, Settings};
 use plant::Engine;
@@ -65,18 +66,15 @@ pub fn run(a: ReplayArgs) -> Result<()> {
 
 /// A checkpoint rebuilt from best.json, summary.md and generations.csv.
 fn from_report_files(dir: &Path) -> Result<Checkpoint> {
-    let read = |name: &str| {
-        let p = dir.join(name);
-        std::fs::read_to_string(&p).with_context(|| {
-            format!(
-                "reading {} (a results folder without checkpoint.json needs best.json, summary.md and generations.csv)",
-                p.display()
-            )
-        })
-    };
-    let best: BestGait = serde_json::from_str(&read("best.json")?)
-        .with_context(|| format!("{} is not a best.json", dir.join("best.json").display()))?;
-    let summary = read("summary.md")?;
+    const NEEDS: &str =
+        "a results folder without checkpoint.json needs best.json, summary.md and generations.csv";
+    let best = BestGait::read(&dir.join("best.json")).context(NEEDS)?;
+    let summary = files::read_text(
+        &dir.join("summary.md"),
+        files::SESSION_FILE_LIMIT,
+        "summary.md",
+    )
+    .context(NEEDS)?;
     let mut runs = runs_of_csv(&dir.join("generations.csv"))?;
     let mut methods: Vec<ConstraintHandling> = vec![];
     for r in &runs {
@@ -116,11 +114,20 @@ fn from_report_files(dir: &Path) -> Result<Checkpoint> {
 
 /// The runs of a generations.csv, with their rows, in the file's order.
 fn runs_of_csv(path: &Path) -> Result<Vec<RunSummary>> {
-    let mut rdr =
-        csv::Reader::from_path(path).with_context(|| format!("reading {}", path.display()))?;
+    let bytes = files::read_bounded(path, files::SESSION_FILE_LIMIT, "generations.csv")?;
+    let mut rdr = csv::Reader::from_reader(bytes.as_slice());
     let mut runs: Vec<RunSummary> = vec![];
-    for row in rdr.deserialize::<GenerationRow>() {
-        let row = row.with_context(|| format!("{}: bad row", path.display()))?;
+    for (i, row) in rdr.deserialize::<GenerationRow>().enumerate() {
+        // Line 1 is the header.
+        let line = i + 2;
+        let row = row.with_context(|| {
+            format!(
+                "{} line {line}: not a row of generations.csv",
+                path.display()
+            )
+        })?;
+        row.check()
+            .with_context(|| format!("{} line {line}", path.display()))?;
         match runs
             .iter_mut()
             .find(|r| r.method == row.method && r.run == row.run)
