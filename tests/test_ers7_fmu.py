@@ -208,3 +208,20 @@ def test_bad_input_is_refused_and_the_instance_stays_usable(ers7):
     error_of(lambda: u.setInteger([vr["engine"]], [3]), ulog, "engine", "3")
     error_of(lambda: u.setReal([vr["friction"]], [-1.0]), ulog, "friction", "range")
     error_of(lambda: u.doStep(0.0, 0.001), ulog, "may not be called")
+
+
+def test_a_shipped_urdf_that_cannot_be_read_refuses_the_instance(tmp_path):
+    """Issue 25: resources/ers7.urdf that is not UTF-8 text, or a folder, is refused with its name instead of
+    the compiled-in URDF silently standing in for it."""
+    md = read_model_description(str(ERS7))
+    for name, spoil in [
+        ("not-utf8", lambda p: p.write_bytes(b"<robot name=\"\xff\"/>")),
+        ("folder", lambda p: (p.unlink(), p.mkdir())),
+    ]:
+        d = extract(str(ERS7), unzipdir=str(tmp_path / name))
+        spoil(Path(d) / "resources" / "ers7.urdf")
+        s = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier="ers7", instanceName=name)
+        log = Log()
+        with pytest.raises(Exception):
+            s.instantiate(callbacks=log.callbacks)
+        assert "ers7.urdf" in log.text(), (name, log.text())

@@ -4,6 +4,7 @@ resources/start_values.txt) behaves by them in any tool, even one that does not 
 import math
 import re
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -81,3 +82,62 @@ def test_bad_start_values_file_refuses_to_instantiate(fmu_path, tmp_path):
     with pytest.raises(Exception):
         s.instantiate(callbacks=log.callbacks)
     assert "noSuchParameter" in log.text() and "start_values.txt" in log.text()
+
+
+def refused_at_instantiation(fmu, tmp_path, name, prepare=None):
+    """Instantiating the extracted `fmu` (after `prepare(folder)`) fails; the FMU's log text."""
+    md = read_model_description(fmu, validate=False)
+    d = extract(fmu, unzipdir=str(tmp_path / name))
+    if prepare is not None:
+        prepare(d)
+    s, log = new_slave(md, d)
+    with pytest.raises(Exception):
+        s.instantiate(callbacks=log.callbacks)
+    return log.text()
+
+
+@pytest.mark.parametrize(
+    "txt, needle",
+    [
+        ("muFL = nan\n", "not a finite number"),
+        ("muFL = inf\n", "not a finite number"),
+        ("muFL = 900\nOFL = 1\nmuFL = 800\n", "muFL is given again (first at line 1)"),
+    ],
+)
+def test_start_values_file_with_non_finite_or_repeated_values_refuses_to_instantiate(
+    fmu_path, tmp_path, txt, needle
+):
+    """Issue 25: NaN, infinities and a parameter given twice in resources/start_values.txt are refused, naming
+    the file."""
+    edited = with_starts(fmu_path, tmp_path / "bad.fmu", {}, txt=txt)
+    text = refused_at_instantiation(edited, tmp_path, "x")
+    assert needle in text and "start_values.txt" in text, text
+
+
+def test_nan_start_in_model_description_refuses_to_instantiate(fmu_path, tmp_path):
+    edited = with_starts(fmu_path, tmp_path / "nan.fmu", {"muFL": "NaN"})
+    text = refused_at_instantiation(edited, tmp_path, "x")
+    assert "muFL" in text and "not a finite number" in text and "modelDescription.xml" in text, text
+
+
+def test_start_value_resources_that_cannot_be_read_are_not_ignored(fmu_path, tmp_path):
+    """Issue 25: a start_values.txt that is not text, is a folder or is larger than 1 MiB refused the
+    instance, naming the file, instead of silently leaving the compiled start values."""
+
+    def txt(d):
+        (Path(d) / "resources").mkdir(exist_ok=True)
+        return Path(d) / "resources" / "start_values.txt"
+
+    def not_utf8(d):
+        txt(d).write_bytes(b"muFL = 9\xff00\n")
+
+    def folder(d):
+        txt(d).mkdir()
+
+    def huge(d):
+        with open(txt(d), "wb") as f:
+            f.truncate((1 << 20) + 1)  # sparse: nothing written
+
+    for prepare, needle in [(not_utf8, "not UTF-8"), (folder, "is not a file"), (huge, "bytes, more than")]:
+        text = refused_at_instantiation(fmu_path, tmp_path, prepare.__name__, prepare)
+        assert needle in text and "start_values.txt" in text, (prepare.__name__, text)

@@ -292,7 +292,11 @@ impl<M: Model, L: Logger> Instance<M, L> {
             starts.push((vr, v));
             Ok(())
         };
-        if let Ok(xml) = std::fs::read_to_string(&xml_path) {
+        let unusable = |e: String| format!("a start value is unusable: {e}");
+        if let Some(xml) =
+            start_values::read_resource(&xml_path, start_values::MODEL_DESCRIPTION_LIMIT)
+                .map_err(unusable)?
+        {
             let pairs = start_values::real_parameter_starts(&xml)
                 .map_err(|e| format!("a start value in {} is unusable: {e}", xml_path.display()))?;
             for (vr, v) in pairs {
@@ -300,7 +304,9 @@ impl<M: Model, L: Logger> Instance<M, L> {
             }
             sources.push(xml_path.display().to_string());
         }
-        if let Ok(txt) = std::fs::read_to_string(&txt_path) {
+        if let Some(txt) = start_values::read_resource(&txt_path, start_values::START_VALUES_LIMIT)
+            .map_err(unusable)?
+        {
             let pairs = start_values::parse_start_values_txt(&txt)
                 .map_err(|e| format!("a start value in {} is unusable: {e}", txt_path.display()))?;
             for (n, v) in pairs {

@@ -14,7 +14,56 @@
 
 use quick_xml::Reader;
 use quick_xml::events::Event;
-use std::path::PathBuf;
+use std::io::Read;
+use std::path::{Path, PathBuf};
+
+/// The largest shipped `modelDescription.xml` read at instantiation: 16 MiB (ours are 20-60 kB; the
+/// importer's archive limit is larger, but a model description this size is not one of ours).
+pub const MODEL_DESCRIPTION_LIMIT: u64 = 16 << 20;
+
+/// The largest `resources/start_values.txt` read: 1 MiB (one short line per parameter).
+pub const START_VALUES_LIMIT: u64 = 1 << 20;
+
+/// The text of the resource file `path` (at most `limit` bytes, UTF-8), or `None` when there is none.
+/// A file that exists but cannot be used (not readable, a folder, too large, not UTF-8) is an error naming
+/// it: falling back to the compiled values would silently ignore what the FMU was shipped with.
+pub fn read_resource(path: &Path, limit: u64) -> Result<Option<String>, String> {
+    let file = match std::fs::File::open(path) {
+        Ok(f) => f,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(format!("cannot read {}: {e}", path.display())),
+    };
+    let meta = file
+        .metadata()
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    if !meta.is_file() {
+        return Err(format!("{} is not a file", path.display()));
+    }
+    if meta.len() > limit {
+        return Err(format!(
+            "{} is {} bytes, more than the {limit} bytes such a file can be",
+            path.display(),
+            meta.len()
+        ));
+    }
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    file.take(limit + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    if bytes.len() as u64 > limit {
+        return Err(format!(
+            "{} grew past {limit} bytes while it was read",
+            path.display()
+        ));
+    }
+    String::from_utf8(bytes).map(Some).map_err(|e| {
+        format!(
+            "{} is not UTF-8 text (at byte {})",
+            path.display(),
+            e.utf8_error().valid_up_to()
+        )
+    })
+}
 
 /// The folder of the extracted FMU (the parent of `resources/`) from an `fmuResourceLocation` URI.
 pub fn fmu_root_from_resource_uri(uri: &str) -> Option<PathBuf> {
@@ -106,9 +155,12 @@ pub fn real_parameter_starts(xml: &str) -> Result<Vec<(u32, f64)>, String> {
     Ok(out)
 }
 
-/// `(name, value)` pairs of a `start_values.txt`.
+/// `(name, value)` pairs of a `start_values.txt`; a name given twice is refused (which one was meant?).
+/// The values are checked against each variable's range (NaN and infinities refused) where they are
+/// applied.
 pub fn parse_start_values_txt(text: &str) -> Result<Vec<(String, f64)>, String> {
-    let mut out = vec![];
+    let mut out: Vec<(String, f64)> = vec![];
+    let mut first_line = std::collections::HashMap::new();
     for (i, line) in text.lines().enumerate() {
         let line = line.split('#').next().unwrap_or("").trim();
         if line.is_empty() {
@@ -121,7 +173,14 @@ pub fn parse_start_values_txt(text: &str) -> Result<Vec<(String, f64)>, String> 
             .trim()
             .parse()
             .map_err(|_| format!("line {}: `{}` is not a number", i + 1, value.trim()))?;
-        out.push((name.trim().to_string(), v));
+        let name = name.trim().to_string();
+        if let Some(first) = first_line.insert(name.clone(), i + 1) {
+            return Err(format!(
+                "line {}: {name} is given again (first at line {first}); give each parameter once",
+                i + 1
+            ));
+        }
+        out.push((name, v));
     }
     Ok(out)
 }
@@ -172,6 +231,34 @@ mod tests {
                 .unwrap_err()
                 .contains("`x`")
         );
+    }
+
+    #[test]
+    fn a_parameter_given_twice_is_refused() {
+        let e = parse_start_values_txt("muFL = 900\nOFL = 1\nmuFL = 800\n").unwrap_err();
+        assert!(
+            e.contains("line 3: muFL is given again (first at line 1)"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn resources_that_exist_but_cannot_be_used_are_errors() {
+        let dir = std::env::temp_dir().join(format!("fmi_export-resource-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        assert_eq!(read_resource(&dir.join("none.txt"), 10), Ok(None));
+        let e = read_resource(&dir, 10).unwrap_err();
+        assert!(e.contains("is not a file"), "{e}");
+        let big = dir.join("big.txt");
+        std::fs::write(&big, "x".repeat(11)).unwrap();
+        let e = read_resource(&big, 10).unwrap_err();
+        assert!(e.contains("big.txt is 11 bytes, more than the 10"), "{e}");
+        std::fs::write(&big, b"ab\xff").unwrap();
+        let e = read_resource(&big, 10).unwrap_err();
+        assert!(e.contains("not UTF-8 text (at byte 2)"), "{e}");
+        std::fs::write(&big, "muFL = 1").unwrap();
+        assert_eq!(read_resource(&big, 10), Ok(Some("muFL = 1".into())));
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

@@ -536,7 +536,7 @@ impl FitnessFlags {
     }
 }
 
-/// Parses `NAME=VALUE` items (`--set`).
+/// Parses `NAME=VALUE` items (`--set`); NaN and infinities are refused.
 pub fn parse_assignments(items: &[String]) -> Result<Vec<(String, f64)>> {
     items
         .iter()
@@ -548,6 +548,9 @@ pub fn parse_assignments(items: &[String]) -> Result<Vec<(String, f64)>> {
                 .trim()
                 .parse()
                 .with_context(|| format!("'{v}' in '{s}' is not a number"))?;
+            if !v.is_finite() {
+                bail!("'{s}': {v} is not a finite number (a parameter takes one)");
+            }
             Ok((k.trim().to_string(), v))
         })
         .collect()

@@ -303,6 +303,11 @@ fn simulate_value_out_of_range() {
         1,
     );
     assert_mentions(&e, &["'muFL' is not NAME=VALUE"]);
+    // Issue 25: NaN is a number to Rust's parser, not to a parameter.
+    for v in ["muFL=NaN", "muFL=inf"] {
+        let e = fails(&["simulate", "--fmu", fmu.to_str().unwrap(), "--set", v], 1);
+        assert_mentions(&e, &[&format!("'{v}'"), "is not a finite number"]);
+    }
 }
 
 #[test]

@@ -18,6 +18,9 @@ use plant::{Engine, JointTargets, LEGS, Plant, PlantConfig, Sensors, ServoGains}
 
 use crate::variables::{INFO, Metric, Param, Quantity, VARIABLES, Var};
 
+/// The largest `resources/ers7.urdf` read: 16 MiB (ours is 7 kB; as the optimizer's `--urdf` bound).
+pub const URDF_LIMIT: u64 = 16 << 20;
+
 /// The URDF compiled in, used when the host extracted no `resources/ers7.urdf`.
 pub const EMBEDDED_URDF: &str = include_str!("../../models/ers7.urdf");
 
@@ -149,12 +152,11 @@ impl Model for Ers7Model {
     const INFO: ModelInfo<Quantity> = INFO;
 
     fn new(resources: Option<&Path>) -> Result<Self, String> {
-        let urdf = match resources.map(|r| r.join("ers7.urdf")) {
-            Some(p) if p.is_file() => {
-                std::fs::read_to_string(&p).map_err(|e| format!("reading {}: {e}", p.display()))?
-            }
-            _ => EMBEDDED_URDF.to_string(),
+        let shipped = match resources.map(|r| r.join("ers7.urdf")) {
+            Some(p) => fmi_export::start_values::read_resource(&p, URDF_LIMIT)?,
+            None => None,
         };
+        let urdf = shipped.unwrap_or_else(|| EMBEDDED_URDF.to_string());
         let mut m = Ers7Model {
             params: start_params(),
             inputs: start_inputs(),
