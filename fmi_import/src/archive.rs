@@ -210,12 +210,20 @@ pub fn write_with_start_values(
                     archive: src.to_path_buf(),
                 })?;
         let mut xml = String::new();
-        entry
+        // Bounded as opening bounds the whole archive: a deflated entry can claim any size.
+        (&mut entry)
+            .take(DEFAULT_MAX_EXTRACTED_BYTES + 1)
             .read_to_string(&mut xml)
             .map_err(|e| FmiError::TruncatedZip {
                 path: src.to_path_buf(),
                 detail: format!("while reading modelDescription.xml: {e}"),
             })?;
+        if xml.len() as u64 > DEFAULT_MAX_EXTRACTED_BYTES {
+            return Err(FmiError::TooLarge {
+                archive: src.to_path_buf(),
+                limit: DEFAULT_MAX_EXTRACTED_BYTES,
+            });
+        }
         xml
     };
     let md = ModelDescription::parse(&xml)?;

@@ -26,9 +26,9 @@ pub const SESSION_FILE_LIMIT: u64 = 1024 * MIB;
 /// The largest `best.json` read: 1 MiB (the optimizer writes about 1 kB: seven parameters and the metrics).
 pub const BEST_JSON_LIMIT: u64 = MIB;
 
-/// The largest `--urdf` robot read: 16 MiB (models/ers7.urdf is 7 kB; meshes are separate files the plant
-/// does not read).
-pub const URDF_LIMIT: u64 = 16 * MIB;
+/// The largest `--urdf` robot read: the plant's bound, 16 MiB (models/ers7.urdf is 7 kB; meshes are separate
+/// files the plant does not read).
+pub const URDF_LIMIT: u64 = plant::model::URDF_LIMIT;
 
 /// The largest workers' settings file of `--isolate` read: a URDF and room for the rest.
 pub const EVAL_SETUP_LIMIT: u64 = URDF_LIMIT + MIB;

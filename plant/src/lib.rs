@@ -115,6 +115,18 @@ pub enum PlantError {
         /// The I/O error.
         source: std::io::Error,
     },
+    /// The URDF file is larger than any robot description this plant reads ([`model::URDF_LIMIT`]).
+    #[error(
+        "the URDF file {path} is {bytes} bytes, more than the {limit} bytes a robot description can be (models/ers7.urdf is 7 kB; meshes are separate files)"
+    )]
+    UrdfTooLarge {
+        /// The file.
+        path: PathBuf,
+        /// Its size.
+        bytes: u64,
+        /// The bound.
+        limit: u64,
+    },
     /// The URDF text is not valid URDF XML.
     #[error("the URDF file {path} is malformed: {message}; fix the XML or use models/ers7.urdf")]
     UrdfParse {

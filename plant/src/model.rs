@@ -68,12 +68,33 @@ pub struct RobotSpec {
     pub total_mass: f64,
 }
 
-/// Reads and checks a URDF file.
+/// The largest URDF file read: 16 MiB (models/ers7.urdf is 7 kB; meshes are separate files).
+pub const URDF_LIMIT: u64 = 16 << 20;
+
+/// Reads (at most [`URDF_LIMIT`] bytes) and checks a URDF file.
 pub fn load(path: &Path) -> Result<RobotSpec, PlantError> {
-    let text = std::fs::read_to_string(path).map_err(|source| PlantError::UrdfRead {
+    use std::io::Read;
+    let read_error = |source| PlantError::UrdfRead {
         path: path.to_path_buf(),
         source,
-    })?;
+    };
+    let file = std::fs::File::open(path).map_err(read_error)?;
+    let bytes = file.metadata().map_err(read_error)?.len();
+    let too_large = |bytes| PlantError::UrdfTooLarge {
+        path: path.to_path_buf(),
+        bytes,
+        limit: URDF_LIMIT,
+    };
+    if bytes > URDF_LIMIT {
+        return Err(too_large(bytes));
+    }
+    let mut text = String::new();
+    file.take(URDF_LIMIT + 1)
+        .read_to_string(&mut text)
+        .map_err(read_error)?;
+    if text.len() as u64 > URDF_LIMIT {
+        return Err(too_large(text.len() as u64));
+    }
     parse(&text, path)
 }
 

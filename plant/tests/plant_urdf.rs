@@ -76,6 +76,24 @@ fn missing_urdf_is_a_read_error() {
 }
 
 #[test]
+fn a_urdf_file_past_the_size_bound_is_refused_before_it_is_read() {
+    let path = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("huge.urdf");
+    // Sparse: no disk used.
+    std::fs::File::create(&path)
+        .unwrap()
+        .set_len(plant::model::URDF_LIMIT + 1)
+        .unwrap();
+    let cfg = PlantConfig {
+        urdf: UrdfSource::File(path.clone()),
+        ..Default::default()
+    };
+    let e = Plant::new(cfg).err().expect("must fail");
+    assert!(matches!(e, PlantError::UrdfTooLarge { .. }), "{e}");
+    assert!(e.to_string().contains("huge.urdf"), "{e}");
+    std::fs::remove_file(&path).unwrap();
+}
+
+#[test]
 fn malformed_urdf_is_a_parse_error() {
     let text = urdf_text();
     let broken = &text[..text.len() / 2];

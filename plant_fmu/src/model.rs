@@ -18,9 +18,6 @@ use plant::{Engine, JointTargets, LEGS, Plant, PlantConfig, Sensors, ServoGains}
 
 use crate::variables::{INFO, Metric, Param, Quantity, VARIABLES, Var};
 
-/// The largest `resources/ers7.urdf` read: 16 MiB (ours is 7 kB; as the optimizer's `--urdf` bound).
-pub const URDF_LIMIT: u64 = 16 << 20;
-
 /// The URDF compiled in, used when the host extracted no `resources/ers7.urdf`.
 pub const EMBEDDED_URDF: &str = include_str!("../../models/ers7.urdf");
 
@@ -153,7 +150,7 @@ impl Model for Ers7Model {
 
     fn new(resources: Option<&Path>) -> Result<Self, String> {
         let shipped = match resources.map(|r| r.join("ers7.urdf")) {
-            Some(p) => fmi_export::start_values::read_resource(&p, URDF_LIMIT)?,
+            Some(p) => fmi_export::start_values::read_resource(&p, plant::model::URDF_LIMIT)?,
             None => None,
         };
         let urdf = shipped.unwrap_or_else(|| EMBEDDED_URDF.to_string());

@@ -12,6 +12,7 @@ use super::ssd::{
     ParameterValue, SspUnit, SystemStructure,
 };
 use super::{SSD_NAME, SspError};
+use crate::FmiError;
 use crate::xml_edit::{AttributeEdit, VALUE_ELEMENTS};
 
 const NS_SSC: &str = "http://ssp-standard.org/SSP1/SystemStructureCommon";
@@ -466,10 +467,22 @@ pub fn write_with_parameters(
             w.write_all(bytes).map_err(io(dst))?;
         } else if let Some(map) = per_file.get(&name) {
             let mut text = String::new();
+            // Bounded as opening bounds the whole archive: a deflated entry can claim any size.
+            let limit = crate::DEFAULT_MAX_EXTRACTED_BYTES;
             zip.by_index(i)
                 .map_err(zip_err(src))?
+                .take(limit + 1)
                 .read_to_string(&mut text)
                 .map_err(io(src))?;
+            if text.len() as u64 > limit {
+                return Err(SspError::Archive {
+                    archive: src.to_path_buf(),
+                    error: FmiError::TooLarge {
+                        archive: src.to_path_buf(),
+                        limit,
+                    },
+                });
+            }
             let new = rewrite_ssv(&text, &name, map)?;
             w.start_file(name.as_str(), opts).map_err(zip_err(dst))?;
             w.write_all(new.as_bytes()).map_err(io(dst))?;
