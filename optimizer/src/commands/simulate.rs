@@ -17,7 +17,7 @@ use gaitopt::report::fall_text;
 use gaitopt::report::replay::{ReplayRecorder, replay_header};
 use gaitopt::session::BestGait;
 use plant::Engine;
-use plant::metrics::{FallDetector, GaitMetrics};
+use plant::metrics::GaitMetrics;
 
 use super::read_urdf;
 use crate::cli::{DEFAULT_ENGINE, ExchangeArg, SimulateArgs, parse_assignments};
@@ -125,18 +125,8 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         .iter()
         .map(|p| p.name.as_str())
         .collect();
-    let fall = MasterConfig::default().metrics.fall;
     let fitness_value = Scored::new(ev.as_ref(), fitness).score(&metrics);
-    report(
-        &a,
-        duration,
-        &names,
-        &x,
-        &metrics,
-        fitness_value,
-        &fall,
-        wall,
-    );
+    report(&a, duration, &names, &x, &metrics, fitness_value, wall);
     if let (Some(rec), Some(path), Some(scene)) = (replay, &a.replay, &scene) {
         let header = replay_header(
             ev.as_ref(),
@@ -242,7 +232,6 @@ fn replay_subtitle(a: &SimulateArgs, plant: &EvalSetup, duration: f64) -> String
 }
 
 /// Prints the parameters and metrics (the same for `--fmu` and `--ssp`).
-#[allow(clippy::too_many_arguments)]
 fn report(
     a: &SimulateArgs,
     duration: Duration,
@@ -250,9 +239,9 @@ fn report(
     x: &[f64],
     metrics: &GaitMetrics,
     fitness: f64,
-    fall: &FallDetector,
     wall: f64,
 ) {
+    let fall = MasterConfig::default().metrics.fall;
     println!("parameters:");
     for (p, v) in names.iter().zip(x) {
         println!("  {p:<9} {v}");
@@ -289,7 +278,7 @@ fn report(
     }
     match metrics.fall {
         None => println!("  fall               no"),
-        Some(f) => println!("  fall               {}", fall_text(&f, fall)),
+        Some(f) => println!("  fall               {}", fall_text(&f, &fall)),
     }
     // The exact values too, so a best.json (and the --ssp path) can be checked against a re-simulation.
     println!("  fitness, lower is better  {fitness:.4}  (exactly {fitness:?})");
@@ -366,18 +355,8 @@ fn run_ssp(a: &SimulateArgs, path: &Path, duration: Duration) -> Result<()> {
     };
     let wall = t0.elapsed().as_secs_f64();
     let names: Vec<&str> = specs.iter().map(|p| p.name.as_str()).collect();
-    let fall = MasterConfig::default().metrics.fall;
     let fitness_value = Scored::new(&ev, fitness).score(&metrics);
-    report(
-        a,
-        duration,
-        &names,
-        &x,
-        &metrics,
-        fitness_value,
-        &fall,
-        wall,
-    );
+    report(a, duration, &names, &x, &metrics, fitness_value, wall);
     Ok(())
 }
 
