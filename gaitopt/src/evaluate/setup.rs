@@ -213,13 +213,36 @@ impl EvalSetup {
         })
     }
 
-    /// Reads a setup written by [`EvalSetup::worker_command`].
+    /// Reads a setup written by [`EvalSetup::worker_command`] (bounded in size, errors naming the field),
+    /// checked as the command line's values are: a usable duration, finite `--set` values, a usable metric
+    /// choice.
     pub fn read(path: &Path) -> Result<EvalSetup> {
-        crate::files::read_json(
+        let setup: EvalSetup = crate::files::read_json(
             path,
             crate::files::EVAL_SETUP_LIMIT,
             "evaluation settings file",
-        )
+        )?;
+        setup.check().with_context(|| {
+            format!(
+                "{} holds evaluation settings no command gives",
+                path.display()
+            )
+        })?;
+        Ok(setup)
+    }
+
+    /// Checks the values a file may hold that no command line gives.
+    fn check(&self) -> Result<()> {
+        super::check_duration(self.duration).context("field duration")?;
+        if let Some((i, (name, v))) = self
+            .fixed
+            .iter()
+            .enumerate()
+            .find(|(_, (name, v))| name.is_empty() || !v.is_finite())
+        {
+            bail!("field fixed[{i}]: '{name}' = {v} needs a name and a finite value");
+        }
+        self.metrics.check().context("field metrics")
     }
 }
 
@@ -250,6 +273,42 @@ mod tests {
         let back: EvalSetup = serde_json::from_str(&serde_json::to_string(&s).unwrap()).unwrap();
         assert_eq!(back, s);
         assert_eq!(back.duration.to_bits(), s.duration.to_bits());
+    }
+
+    #[test]
+    fn a_setup_file_with_values_no_command_gives_is_refused_naming_the_field() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("setup.json");
+        let write = |s: &EvalSetup| std::fs::write(&path, serde_json::to_vec(s).unwrap()).unwrap();
+        write(&setup());
+        assert_eq!(EvalSetup::read(&path).unwrap(), setup());
+        let cases = [
+            (
+                EvalSetup {
+                    duration: -1.0,
+                    ..setup()
+                },
+                "field duration",
+            ),
+            (
+                EvalSetup {
+                    fixed: vec![("muFL".into(), 1.0), (String::new(), 1.0)],
+                    ..setup()
+                },
+                "field fixed[1]",
+            ),
+        ];
+        for (s, needle) in cases {
+            write(&s);
+            let e = format!("{:#}", EvalSetup::read(&path).unwrap_err());
+            assert!(e.contains("setup.json") && e.contains(needle), "{e}");
+        }
+        std::fs::write(&path, br#"{"fmu": "cpg.fmu", "duration": NaN}"#).unwrap();
+        let e = format!("{:#}", EvalSetup::read(&path).unwrap_err());
+        assert!(
+            e.contains("setup.json") && e.contains("field duration"),
+            "{e}"
+        );
     }
 
     #[test]
