@@ -9,7 +9,6 @@ use clap::parser::ValueSource;
 use clap::{Args, CommandFactory, FromArgMatches, Parser, Subcommand, ValueEnum};
 
 use evo::ga::ConstraintHandling;
-pub use gaitopt::evaluate::check_duration;
 use gaitopt::gait::{Fitness, MetricChoice};
 use plant::Engine;
 
@@ -334,9 +333,10 @@ pub struct BenchArgs {
     /// Generations.
     #[arg(long, default_value_t = 50)]
     pub generations: usize,
-    /// Simulated seconds per evaluation.
-    #[arg(long, default_value_t = 12.0)]
-    pub duration: f64,
+    /// Simulated seconds per evaluation [default: 12; with --ssp the DefaultExperiment of the system's
+    /// SSD (stopTime - startTime) when it gives a stopTime].
+    #[arg(long, value_name = "SECONDS")]
+    pub duration: Option<f64>,
     /// Evaluation threads (0 = one per core).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,

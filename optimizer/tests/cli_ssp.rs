@@ -357,8 +357,8 @@ fn simulate_ssp_takes_its_duration_from_the_ssd_unless_told() {
     ]);
 }
 
-/// Issue 25: the optimizer's `--ssp` takes the SSD's DefaultExperiment as the evaluations' duration
-/// (summary.md says so), `--duration` wins, and a resume keeps the session's.
+/// Issue 25: the optimizer's `--ssp` (and `bench --ssp`) takes the SSD's DefaultExperiment as the
+/// evaluations' duration (summary.md says so), `--duration` wins, and a resume keeps the session's.
 #[test]
 fn optimizer_ssp_takes_its_duration_from_the_ssd_unless_told() {
     let ssp = crawl_with_experiment(
@@ -381,6 +381,25 @@ fn optimizer_ssp_takes_its_duration_from_the_ssd_unless_told() {
     assert!(
         summary.contains("0.3 s evaluations; duration from the SSD's DefaultExperiment;"),
         "{summary}"
+    );
+
+    // bench times evaluations of the same duration.
+    let out = said(&optimizer_ok(&[
+        "bench",
+        "--ssp",
+        s,
+        "--method",
+        "repair",
+        "--population",
+        "2",
+        "--generations",
+        "1",
+        "--threads",
+        "1",
+    ]));
+    assert!(
+        out.contains("0.3 s evaluations (duration from the SSD's DefaultExperiment)"),
+        "{out}"
     );
 
     let told = scratch("ssd-duration-told");

@@ -5,15 +5,15 @@ use std::time::Instant;
 use anyhow::{Result, bail};
 
 use evo::ga::GaConfig;
-use gaitopt::evaluate::EvalSetup;
+use gaitopt::evaluate::{EvalSetup, choose_duration};
 use gaitopt::session::{self, Checkpoint, RunControl, Settings};
 
 use super::read_urdf;
-use crate::cli::{BenchArgs, DEFAULT_ENGINE, check_duration};
+use crate::cli::{BenchArgs, DEFAULT_ENGINE};
 
 /// Times one run per method and prints the wall times.
 pub fn run(a: BenchArgs) -> Result<()> {
-    check_duration(a.duration)?;
+    let (duration, duration_source) = choose_duration(a.duration, a.ssp.as_deref())?;
     let urdf = read_urdf(a.plant.urdf.as_deref())?;
     let fitness = a.fitness.fitness()?;
     let Some(fmu) = a.ssp.clone().or(a.fmu.clone()) else {
@@ -23,7 +23,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let ev = EvalSetup {
         fmu,
         ssp: a.ssp.clone(),
-        duration: a.duration,
+        duration,
         fixed: vec![],
         rigid_abductors: a.plant.rigid_abductors,
         per_leg_multibodies: a.plant.per_leg_multibodies,
@@ -34,10 +34,10 @@ pub fn run(a: BenchArgs) -> Result<()> {
     }
     .build(a.threads)?;
     println!(
-        "GA bench: population {} x {} generations, {} s evaluations, {} thread(s)",
+        "GA bench: population {} x {} generations, {duration} s evaluations (duration from {}), {} thread(s)",
         a.population,
         a.generations,
-        a.duration,
+        duration_source.text(),
         ev.workers()
     );
     for method in a.method.methods() {
@@ -53,8 +53,8 @@ pub fn run(a: BenchArgs) -> Result<()> {
                 seed: a.seed,
                 ..GaConfig::default()
             },
-            duration: a.duration,
-            duration_source: None,
+            duration,
+            duration_source: Some(duration_source),
             seed_gait: false,
             rigid_abductors: a.plant.rigid_abductors,
             per_leg_multibodies: a.plant.per_leg_multibodies,
@@ -79,7 +79,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
             "{:<10} {wall:8.1} s wall, {sims} simulations, {:.3} s per simulation ({:.1} simulated s per wall s)",
             method.name(),
             wall / sims.max(1) as f64,
-            sims as f64 * a.duration / wall
+            sims as f64 * duration / wall
         );
     }
     Ok(())
