@@ -12,6 +12,7 @@ use std::path::Path;
 use anyhow::{Context, Result, bail};
 
 use evo::ga::{ConstraintHandling, GaConfig};
+use gaitopt::evaluate::{DEFAULT_DURATION, check_duration};
 use gaitopt::files;
 use gaitopt::report::{GaitSummary, GenerationRow, RunSummary};
 use gaitopt::session::{self, BestGait, Checkpoint, Settings};
@@ -232,7 +233,13 @@ fn settings_of_summary(
     let duration = header
         .split("; ")
         .find_map(|p| p.strip_suffix(" s evaluations")?.trim().parse::<f64>().ok())
-        .unwrap_or(12.0);
+        .filter(|d| check_duration(*d).is_ok())
+        .unwrap_or_else(|| {
+            eprintln!(
+                "note: summary.md names no usable duration (\"N s evaluations\" in its FMU line): replaying {DEFAULT_DURATION} s"
+            );
+            DEFAULT_DURATION
+        });
     Settings {
         fmu: best.fmu.clone(),
         methods,
