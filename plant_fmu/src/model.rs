@@ -149,12 +149,11 @@ impl Model for Ers7Model {
     const INFO: ModelInfo<Quantity> = INFO;
 
     fn new(resources: Option<&Path>) -> Result<Self, String> {
-        let urdf = match resources.map(|r| r.join("ers7.urdf")) {
-            Some(p) if p.is_file() => {
-                std::fs::read_to_string(&p).map_err(|e| format!("reading {}: {e}", p.display()))?
-            }
-            _ => EMBEDDED_URDF.to_string(),
+        let shipped = match resources.map(|r| r.join("ers7.urdf")) {
+            Some(p) => fmi_export::start_values::read_resource(&p, plant::model::URDF_LIMIT)?,
+            None => None,
         };
+        let urdf = shipped.unwrap_or_else(|| EMBEDDED_URDF.to_string());
         let mut m = Ers7Model {
             params: start_params(),
             inputs: start_inputs(),
