@@ -1,6 +1,7 @@
 """ers7.fmu, the ERS-7 plant as an FMU: compliance (fmpy's validation), standing and walking behaviour
 against the project's own numbers, independence of instances, and bad input refused with a message."""
 
+import math
 import shutil
 import tempfile
 import zipfile
@@ -167,3 +168,57 @@ def test_bad_input_is_refused_and_the_instance_stays_usable(ers7):
     error_of(lambda: u.setInteger([vr["engine"]], [3]), ulog, "engine", "3")
     error_of(lambda: u.setReal([vr["friction"]], [-1.0]), ulog, "friction", "range")
     error_of(lambda: u.doStep(0.0, 0.001), ulog, "may not be called")
+
+
+def walk_wired(ers7, cpg_inputs=None, seconds=12.0):
+    """cpg.fmu driving ers7.fmu in fmpy (the in-process master's order), the CPG's inputs held constant."""
+    md, d = ers7
+    cmd = read_model_description(str(CPG))
+    cd = extract(str(CPG), unzipdir=tempfile.mkdtemp(prefix="cpg-test-"))
+    cpg = FMU2Slave(guid=cmd.guid, unzipDirectory=cd, modelIdentifier="cpg", instanceName="cpg")
+    cpg.instantiate()
+    cpg.setupExperiment(startTime=0.0)
+    cpg.enterInitializationMode()
+    cvr = {v.name: v.valueReference for v in cmd.modelVariables}
+    for k, v in (cpg_inputs or {}).items():
+        cpg.setReal([cvr[k]], [v])
+    cpg.exitInitializationMode()
+    ers, _, vr = slave(md, d)
+    src = [cvr[j] for j in JOINTS]
+    dst = [vr[j] for j in JOINTS]
+    for k in range(round(seconds / 0.001)):
+        ers.setReal(dst, cpg.getReal(src))
+        ers.doStep(k * 0.001, 0.001)
+        cpg.doStep(k * 0.001, 0.001)
+    names = ["heading", "yaw_rate", "lateral_drift", "path_curvature", "strides", "stride_period",
+             "phase_lag_FR", "phase_lag_HL", "phase_lag_HR", "velocity", "trunk_x", "trunk_y"]
+    out = dict(zip(names, ers.getReal([vr[n] for n in names])))
+    out.update({f"duty_{leg}": v for leg, v in zip(["FL", "FR", "HL", "HR"], ers.getReal(
+        [vr[f"duty_factor_{leg}"] for leg in ["FL", "FR", "HL", "HR"]]))})
+    shutil.rmtree(cd, ignore_errors=True)
+    return out
+
+
+def test_the_crawls_contacts_give_its_phase_relations_and_a_straight_path(ers7):
+    """The default gait on the tree engine: the paws step in the CPG's sequence (lags 0.5, 0.75, 0.25 of the
+    stride behind FL, measured 0.500, 0.715, 0.245) at its period (2.09 s; measured over five strides, the
+    first from the standing start, 2.06 s), with the duty factors of `optimizer simulate` (0.641 0.641 0.786
+    0.711) and hardly a turn."""
+    m = walk_wired(ers7)
+    assert m["strides"] == 5 and abs(m["stride_period"] - 4 * math.pi / 6) < 0.05, m
+    for leg, want in [("FR", 0.5), ("HL", 0.75), ("HR", 0.25)]:
+        assert abs(m[f"phase_lag_{leg}"] - want) < 0.05, (leg, m)
+    for leg, want in [("FL", 0.641), ("FR", 0.641), ("HL", 0.786), ("HR", 0.711)]:
+        assert abs(m[f"duty_{leg}"] - want) < 0.001, (leg, m)
+    assert abs(m["heading"]) < 3 and abs(m["yaw_rate"]) < 0.3 and abs(m["lateral_drift"]) < 0.05, m
+
+
+def test_a_commanded_left_turn_curves_the_path_left(ers7):
+    """turn = 1 into cpg.fmu: measured 53 deg of heading in 12 s (4.4 deg/s), a path of radius 0.56 m."""
+    m = walk_wired(ers7, {"turn": 1.0})
+    assert 40 < m["heading"] < 70 and abs(m["yaw_rate"] - m["heading"] / 12.0) < 0.1, m
+    assert 1.2 < m["path_curvature"] < 2.5 and m["lateral_drift"] > 0.1, m
+    # The fitted circle's radius against the chord and heading change of the path (a circular arc).
+    chord = math.hypot(m["trunk_x"], m["trunk_y"])
+    arc_radius = chord / (2 * math.sin(math.radians(m["heading"]) / 2))
+    assert abs(1 / m["path_curvature"] / arc_radius - 1) < 0.2, (arc_radius, m)

@@ -15,7 +15,11 @@
 //!   distance to it; samples with no paw in contact are skipped;
 //! - **duty factor** per leg: the fraction of samples in which the paw touches the ground;
 //! - **fall**: the first sample in which the trunk is below a height or |roll| or |pitch| is past
-//!   a limit; [`MetricsRecorder::record`] then returns the [`Fall`] so the caller stops early.
+//!   a limit; [`MetricsRecorder::record`] then returns the [`Fall`] so the caller stops early;
+//! - **path** ([`PathMetrics`], [`MetricsRecorder::path`]): heading, yaw rate, lateral drift and the turning
+//!   radius of the trunk's path;
+//! - **contact phases** ([`ContactPhases`], [`MetricsRecorder::contact_phases`]): stride period and each leg's
+//!   lift-off lag behind FL, measured from the paw contacts.
 //!
 //! Those are the defaults. [`MetricDefinition`] selects other definitions, for comparing the metrics' scale with
 //! the paper's: variance instead of standard deviation, the acceleration's magnitude instead of its axes, the
@@ -28,6 +32,12 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::{JointTargets, Plant, PlantError, STANDARD_GRAVITY, Sensors};
+
+mod path;
+mod phases;
+
+pub use path::PathMetrics;
+pub use phases::ContactPhases;
 
 /// A 2-D point (m or any unit; the functions are unit-agnostic).
 pub type Point2 = [f64; 2];
@@ -331,6 +341,8 @@ pub struct MetricsRecorder {
     sm_n: usize,
     contacts: [usize; 4],
     fall: Option<Fall>,
+    path: path::PathRecorder,
+    phases: phases::PhaseRecorder,
 }
 
 impl MetricsRecorder {
@@ -351,6 +363,8 @@ impl MetricsRecorder {
             sm_n: 0,
             contacts: [0; 4],
             fall: None,
+            path: path::PathRecorder::default(),
+            phases: phases::PhaseRecorder::default(),
         }
     }
 
@@ -423,8 +437,20 @@ impl MetricsRecorder {
                 self.wsm_n += 1;
             }
         }
+        self.path.record(s);
+        self.phases.record(s);
         self.fall = self.cfg.fall.check(s);
         self.fall
+    }
+
+    /// Heading, yaw rate, drift and turning radius of the samples so far.
+    pub fn path(&self) -> PathMetrics {
+        self.path.finish()
+    }
+
+    /// Stride period and phase relations of the paw contacts so far.
+    pub fn contact_phases(&self) -> ContactPhases {
+        self.phases.finish()
     }
 
     /// The metrics of the samples so far. With no samples every value is 0 (margins NaN).

@@ -13,10 +13,10 @@
 use std::path::Path;
 
 use fmi_export::{Model, ModelInfo};
-use plant::metrics::{GaitMetrics, MetricsConfig, MetricsRecorder};
+use plant::metrics::{ContactPhases, GaitMetrics, MetricsConfig, MetricsRecorder, PathMetrics};
 use plant::{Engine, JointTargets, LEGS, Plant, PlantConfig, Sensors, ServoGains};
 
-use crate::variables::{INFO, Metric, Param, Quantity, VARIABLES, Var};
+use crate::variables::{INFO, Locomotion, Metric, Param, Quantity, VARIABLES, Var};
 
 /// The URDF compiled in, used when the host extracted no `resources/ers7.urdf`.
 pub const EMBEDDED_URDF: &str = include_str!("../../models/ers7.urdf");
@@ -34,6 +34,8 @@ pub struct Ers7Model {
     plant: Plant,
     recorder: MetricsRecorder,
     metrics: GaitMetrics,
+    path: PathMetrics,
+    phases: ContactPhases,
     sensors: Sensors,
     angles: JointTargets,
     targets: JointTargets,
@@ -123,6 +125,24 @@ impl Ers7Model {
         self.sensors = self.plant.sense();
         self.angles = self.plant.joint_angles();
         self.metrics = self.recorder.finish();
+        self.path = self.recorder.path();
+        self.phases = self.recorder.contact_phases();
+    }
+
+    /// A path or contact-phase output; what is not measured yet (a lag before a complete stride) reads 0.
+    fn locomotion(&self, l: Locomotion) -> f64 {
+        let (p, c) = (&self.path, &self.phases);
+        let v = match l {
+            Locomotion::Heading => p.heading.to_degrees(),
+            Locomotion::YawRate => p.yaw_rate.to_degrees(),
+            Locomotion::LateralDrift => p.lateral_drift,
+            Locomotion::Curvature => p.curvature,
+            Locomotion::Strides => c.strides as f64,
+            Locomotion::StridePeriod => c.stride_period,
+            Locomotion::DutyFactor(leg) => self.metrics.duty_factor[leg],
+            Locomotion::PhaseLag(leg) => c.lag[leg],
+        };
+        if v.is_finite() { v } else { 0.0 }
     }
 
     /// The plant (for tests in Rust).
@@ -155,6 +175,8 @@ impl Model for Ers7Model {
             urdf,
             recorder: MetricsRecorder::new(MetricsConfig::default()),
             metrics: MetricsRecorder::new(MetricsConfig::default()).finish(),
+            path: MetricsRecorder::new(MetricsConfig::default()).path(),
+            phases: MetricsRecorder::new(MetricsConfig::default()).contact_phases(),
             sensors: Sensors::default(),
             angles: JointTargets::default(),
             targets: JointTargets::default(),
@@ -192,6 +214,7 @@ impl Model for Ers7Model {
                 Metric::StaticMarginMin => m.static_margin_min,
                 Metric::FallTime => m.fall.map(|f| f.time).unwrap_or(-1.0),
             },
+            Quantity::Locomotion(l) => self.locomotion(l),
             Quantity::Contact(_) | Quantity::Fallen => f64::NAN,
         }
     }

@@ -31,6 +31,25 @@ pub enum Quantity {
     Contact(usize),
     /// The robot has fallen (trunk too low or tilted too far); the metrics stopped at the fall.
     Fallen,
+    /// Where the robot went and how its paws stepped.
+    Locomotion(Locomotion),
+}
+
+/// The running path and contact-phase metrics ([`plant::metrics::PathMetrics`],
+/// [`plant::metrics::ContactPhases`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[allow(missing_docs)]
+pub enum Locomotion {
+    Heading,
+    YawRate,
+    LateralDrift,
+    Curvature,
+    Strides,
+    StridePeriod,
+    /// Fraction of the samples paw `n` touched the ground.
+    DutyFactor(usize),
+    /// Lift-off lag of leg `n` behind FL, as a fraction of the stride.
+    PhaseLag(usize),
 }
 
 /// The parameters.
@@ -72,6 +91,8 @@ const RAD: [i32; 8] = [0, 0, 0, 0, 0, 0, 0, 1];
 const M_PER_S: [i32; 8] = [0, 1, -1, 0, 0, 0, 0, 0];
 const M_PER_S2: [i32; 8] = [0, 1, -2, 0, 0, 0, 0, 0];
 const S: [i32; 8] = [0, 0, 1, 0, 0, 0, 0, 0];
+const RAD_PER_S: [i32; 8] = [0, 0, -1, 0, 0, 0, 0, 1];
+const PER_M: [i32; 8] = [0, -1, 0, 0, 0, 0, 0, 0];
 const NM: [i32; 8] = [1, 2, -2, 0, 0, 0, 0, 0];
 const NM_PER_RAD: [i32; 8] = [1, 2, -2, 0, 0, 0, 0, -1];
 const NMS_PER_RAD: [i32; 8] = [1, 2, -1, 0, 0, 0, 0, -1];
@@ -87,6 +108,9 @@ pub const UNITS: &[UnitDef] = &[
     UnitDef::new("N.m", NM, 1.0),
     UnitDef::new("N.m/rad", NM_PER_RAD, 1.0),
     UnitDef::new("N.m.s/rad", NMS_PER_RAD, 1.0),
+    UnitDef::new("deg/s", RAD_PER_S, std::f64::consts::PI / 180.0),
+    UnitDef::new("1/m", PER_M, 1.0),
+    UnitDef::new("1", [0; 8], 1.0),
 ];
 
 /// The engine enumeration: item 1 Rapier, item 2 the tree engine.
@@ -253,6 +277,26 @@ pub const VARIABLES: &[Var] = &[
     flag("contact_HL", 2, Contact(2), "Hind left paw touches the ground"),
     flag("contact_HR", 3, Contact(3), "Hind right paw touches the ground"),
     flag("fallen", 4, Fallen, "The robot has fallen (trunk below 0.07 m or roll/pitch beyond 40 deg); the metrics stop there"),
+    // Outputs: where the robot went (the path itself is trunk_x, trunk_y over time), and how its paws stepped,
+    // from the same samples as the gait metrics (frozen at a fall).
+    out("heading", 230, Locomotion(Locomotion::Heading), Some("deg"),
+        "Trunk yaw change since t = 0, unwrapped (positive left, counterclockwise seen from above)"),
+    out("yaw_rate", 231, Locomotion(Locomotion::YawRate), Some("deg/s"), "Mean yaw rate since t = 0: heading / time"),
+    out("lateral_drift", 232, Locomotion(Locomotion::LateralDrift), Some("m"),
+        "Trunk displacement to the left of its initial heading"),
+    out("path_curvature", 233, Locomotion(Locomotion::Curvature), Some("1/m"),
+        "Signed curvature of the circle fitted to the trunk's path since t = 0 (positive left; the turning radius is its inverse; 0 before three samples)"),
+    out("strides", 234, Locomotion(Locomotion::Strides), Some("1"),
+        "Complete strides of FL (between two of its lift-offs) since t = 0"),
+    out("stride_period", 235, Locomotion(Locomotion::StridePeriod), Some("s"), "Mean stride period (0 before a complete stride)"),
+    out("duty_factor_FL", 236, Locomotion(Locomotion::DutyFactor(0)), Some("1"), "Fraction of the samples the fore left paw touched the ground"),
+    out("duty_factor_FR", 237, Locomotion(Locomotion::DutyFactor(1)), Some("1"), "Fraction of the samples the fore right paw touched the ground"),
+    out("duty_factor_HL", 238, Locomotion(Locomotion::DutyFactor(2)), Some("1"), "Fraction of the samples the hind left paw touched the ground"),
+    out("duty_factor_HR", 239, Locomotion(Locomotion::DutyFactor(3)), Some("1"), "Fraction of the samples the hind right paw touched the ground"),
+    out("phase_lag_FR", 241, Locomotion(Locomotion::PhaseLag(1)), Some("1"),
+        "Fore right paw's lift-off lag behind FL's, fraction of the stride, circular mean over the strides (0 before a complete stride)"),
+    out("phase_lag_HL", 242, Locomotion(Locomotion::PhaseLag(2)), Some("1"), "Hind left paw's lift-off lag behind FL's (as phase_lag_FR)"),
+    out("phase_lag_HR", 243, Locomotion(Locomotion::PhaseLag(3)), Some("1"), "Hind right paw's lift-off lag behind FL's (as phase_lag_FR)"),
 ];
 
 /// `ers7.fmu`'s static description.
