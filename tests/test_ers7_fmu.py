@@ -214,7 +214,7 @@ def test_the_crawls_contacts_give_its_phase_relations_and_a_straight_path(ers7):
 
 
 def test_a_commanded_left_turn_curves_the_path_left(ers7):
-    """turn = 1 into cpg.fmu: measured 53 deg of heading in 12 s (4.4 deg/s), a path of radius 0.56 m."""
+    """turn = 1 into cpg.fmu: measured 53 deg of heading in 12 s (4.4 deg/s), a path of radius 0.64 m."""
     m = walk_wired(ers7, {"turn": 1.0})
     assert 40 < m["heading"] < 70 and abs(m["yaw_rate"] - m["heading"] / 12.0) < 0.1, m
     assert 1.2 < m["path_curvature"] < 2.5 and m["lateral_drift"] > 0.1, m

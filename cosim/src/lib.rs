@@ -7,12 +7,20 @@
 //! parameters + initialization of the FMU, and `reset()` of the plant, so one [`CoSimulation`] serves any
 //! number of evaluations without reloading anything. The 1 ms loop does no file I/O and no allocation.
 //!
+//! An [`InputSchedule`] ([`schedule`]) drives the FMU's inputs over the evaluation (a drive ramp, a turn);
+//! without one the loop makes no input calls at all. After an evaluation, [`CoSimulation::path_metrics`] and
+//! [`CoSimulation::contact_phases`] say where the robot went and how its paws stepped.
+//!
 //! The plant does not know this module exists; the FMU is reached only through [`fmi_import`].
 
 use std::sync::Arc;
 
+pub mod schedule;
+
+pub use schedule::{InputSchedule, Profile, ProfileError};
+
 use fmi_import::{Causality, FmiError, Fmu, Instance, ModelDescription, VariableType};
-use plant::metrics::{GaitMetrics, MetricsConfig, MetricsRecorder};
+use plant::metrics::{ContactPhases, GaitMetrics, MetricsConfig, MetricsRecorder, PathMetrics};
 use plant::{JointTargets, LEGS, Plant, PlantError, Sensors};
 
 /// The eight outputs a CPG FMU must have: hips then knees, legs in [`LEGS`] order.
@@ -94,6 +102,22 @@ pub enum MasterError {
     /// The evaluation settings are unusable.
     #[error("invalid co-simulation settings: {0}")]
     Config(String),
+    /// A scheduled input the FMU does not have (or that is not an input).
+    #[error("'{name}' is not a Real or Integer input of this FMU; its inputs: {valid}")]
+    UnknownInput {
+        /// The name given.
+        name: String,
+        /// The FMU's Real and Integer inputs with their ranges.
+        valid: String,
+    },
+    /// A scheduled input's profile does not fit the input.
+    #[error("the profile for input '{name}' {problem}")]
+    InputProfile {
+        /// The input.
+        name: String,
+        /// What is wrong, as the end of a sentence.
+        problem: String,
+    },
 }
 
 /// How the master reaches the CPG: value references of the joint outputs and their conversion to rad.
@@ -278,6 +302,16 @@ impl std::fmt::Debug for Frame<'_> {
     }
 }
 
+/// A scheduled input resolved against the FMU.
+#[derive(Debug, Clone)]
+struct ScheduledInput {
+    vr: u32,
+    integer: bool,
+    profile: Profile,
+    /// The value last set, to set it again only when it changes.
+    last: Option<f64>,
+}
+
 /// One CPG FMU instance and one plant, evaluated together.
 pub struct CoSimulation {
     instance: Instance,
@@ -287,6 +321,7 @@ pub struct CoSimulation {
     recorder: MetricsRecorder,
     outputs: [f64; 8],
     stance: [bool; 4],
+    schedule: Vec<ScheduledInput>,
 }
 
 impl CoSimulation {
@@ -313,6 +348,7 @@ impl CoSimulation {
             config,
             outputs: [0.0; 8],
             stance: [false; 4],
+            schedule: Vec::new(),
         })
     }
 
@@ -330,6 +366,107 @@ impl CoSimulation {
     /// The plant.
     pub fn plant(&self) -> &Plant {
         &self.plant
+    }
+
+    /// Drives the FMU's inputs by `schedule` in the next evaluations (an empty one: the start values hold).
+    /// Every input is checked first: it must be a Real or Integer (Enumeration) input of the FMU, the profile
+    /// within its declared range, and whole numbers for an Integer.
+    pub fn set_schedule(&mut self, schedule: &InputSchedule) -> Result<(), MasterError> {
+        let md = self.instance.fmu().model_description();
+        let inputs: Vec<_> = md
+            .model_variables
+            .iter()
+            .filter(|v| v.causality == Causality::Input)
+            .filter(|v| {
+                matches!(
+                    v.var_type,
+                    VariableType::Real | VariableType::Integer | VariableType::Enumeration
+                )
+            })
+            .collect();
+        let mut resolved = Vec::with_capacity(schedule.entries().len());
+        for (name, profile) in schedule.entries() {
+            let Some(var) = inputs.iter().find(|v| &v.name == name) else {
+                let valid: Vec<String> = inputs
+                    .iter()
+                    .map(|v| {
+                        let (lo, hi) = (
+                            v.min.unwrap_or(f64::NEG_INFINITY),
+                            v.max.unwrap_or(f64::INFINITY),
+                        );
+                        format!("{} [{lo}, {hi}]", v.name)
+                    })
+                    .collect();
+                return Err(MasterError::UnknownInput {
+                    name: name.clone(),
+                    valid: if valid.is_empty() {
+                        "none".into()
+                    } else {
+                        valid.join(", ")
+                    },
+                });
+            };
+            let (lo, hi) = profile.range();
+            let (min, max) = (
+                var.min.unwrap_or(f64::NEG_INFINITY),
+                var.max.unwrap_or(f64::INFINITY),
+            );
+            if lo < min || hi > max {
+                return Err(MasterError::InputProfile {
+                    name: name.clone(),
+                    problem: format!(
+                        "takes values from {lo} to {hi}, outside the range [{min}, {max}] the FMU declares"
+                    ),
+                });
+            }
+            let integer = var.var_type != VariableType::Real;
+            if integer && !profile.is_integral() {
+                return Err(MasterError::InputProfile {
+                    name: name.clone(),
+                    problem: "has a value that is not a whole number, and the input is an Integer"
+                        .into(),
+                });
+            }
+            resolved.push(ScheduledInput {
+                vr: var.value_reference,
+                integer,
+                profile: profile.clone(),
+                last: None,
+            });
+        }
+        self.schedule = resolved;
+        Ok(())
+    }
+
+    /// Sets the scheduled inputs whose value at `t` differs from the one set last (all of them when `fresh`).
+    fn apply_schedule(&mut self, t: f64, fresh: bool) -> Result<(), MasterError> {
+        for input in &mut self.schedule {
+            let v = if input.integer {
+                input.profile.held_at(t)
+            } else {
+                input.profile.value_at(t)
+            };
+            if !fresh && input.last == Some(v) {
+                continue;
+            }
+            if input.integer {
+                self.instance.set_integer(&[input.vr], &[v as i32])?;
+            } else {
+                self.instance.set_real(&[input.vr], &[v])?;
+            }
+            input.last = Some(v);
+        }
+        Ok(())
+    }
+
+    /// Heading, yaw rate, drift and turning radius of the last evaluation (up to its fall, if any).
+    pub fn path_metrics(&self) -> PathMetrics {
+        self.recorder.path()
+    }
+
+    /// Stride period and phase relations the paws made in the last evaluation.
+    pub fn contact_phases(&self) -> ContactPhases {
+        self.recorder.contact_phases()
     }
 
     /// Runs one evaluation with the given parameters (value reference, value; see [`resolve_parameters`]).
@@ -354,7 +491,9 @@ impl CoSimulation {
         for (vr, value) in params {
             inst.set_real(&[*vr], &[*value])?;
         }
-        inst.exit_initialization_mode()?;
+        // The inputs' values at t = 0, before initialization ends: the FMU starts with them.
+        self.apply_schedule(0.0, true)?;
+        self.instance.exit_initialization_mode()?;
         Ok(())
     }
 
@@ -400,6 +539,9 @@ impl CoSimulation {
             }
             if k == steps {
                 break;
+            }
+            if !self.schedule.is_empty() {
+                self.apply_schedule(t, false)?;
             }
             self.read_targets(t, &mut targets)?;
             if let Some(obs) = observer.as_deref_mut() {

@@ -1,7 +1,7 @@
 //! The master's 1 ms loop allocates nothing of its own: a co-simulation allocates exactly as much per step as the
 //! plant stepped alone with the same targets (what remains is inside Rapier's pipeline, see plant_alloc.rs).
 
-use cosim::{CoSimulation, MasterConfig};
+use cosim::{CoSimulation, InputSchedule, MasterConfig};
 use fmi_import::Fmu;
 use plant::metrics::{MetricsConfig, MetricsRecorder};
 use plant::{JointTargets, Plant, PlantConfig};
@@ -27,19 +27,12 @@ fn plant_alone(plant: &mut Plant, targets: &[JointTargets]) {
     let _ = rec.finish();
 }
 
-#[test]
-fn master_adds_no_allocation_per_step() {
-    let fmu = Fmu::open(test_support::cpg_fmu_path()).unwrap();
-    let mut cosim = CoSimulation::new(
-        &fmu,
-        Plant::new(PlantConfig::default()).unwrap(),
-        MasterConfig {
-            duration: 2.0,
-            ..MasterConfig::default()
-        },
-        "alloc",
-    )
-    .unwrap();
+/// The master's allocations per evaluation minus the plant's alone, for 1 s and 2 s evaluations.
+fn overhead(cosim: &mut CoSimulation) -> Vec<i64> {
+    cosim.set_config(MasterConfig {
+        duration: 2.0,
+        ..MasterConfig::default()
+    });
     let mut targets = Vec::with_capacity(2000);
     cosim
         .evaluate_observed(&[], &mut |f| targets.push(*f.targets))
@@ -62,10 +55,36 @@ fn master_adds_no_allocation_per_step() {
         assert!(alone > 0, "the plant is expected to allocate inside Rapier");
         overhead.push(master as i64 - alone as i64);
     }
+    overhead
+}
+
+#[test]
+fn master_adds_no_allocation_per_step() {
+    let fmu = Fmu::open(test_support::cpg_fmu_path()).unwrap();
+    let mut cosim = CoSimulation::new(
+        &fmu,
+        Plant::new(PlantConfig::default()).unwrap(),
+        MasterConfig::default(),
+        "alloc",
+    )
+    .unwrap();
     // Whatever the master allocates once per evaluation (FMU reset and setup) is the same for 1 s and 2 s;
     // anything per step would show up as a difference over the extra 1000 steps.
+    let plain = overhead(&mut cosim);
     assert_eq!(
-        overhead[1], overhead[0],
-        "master overhead grew with the number of steps: {overhead:?}"
+        plain[1], plain[0],
+        "master overhead grew with the number of steps: {plain:?}"
+    );
+    // The same with inputs driven over time: a drive ramp (a new value, one fmi2SetReal, every step), a turn
+    // step and a gait command.
+    let schedule = InputSchedule::new()
+        .with("drive", "0:0.8@0.1-1.9".parse().unwrap())
+        .with("turn", "0:0.5@0.5".parse().unwrap())
+        .with("gait_command", "0=0,0.7=2".parse().unwrap());
+    cosim.set_schedule(&schedule).unwrap();
+    let driven = overhead(&mut cosim);
+    assert_eq!(
+        driven[1], driven[0],
+        "with a schedule, master overhead grew with the number of steps: {driven:?}"
     );
 }

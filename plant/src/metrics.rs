@@ -437,8 +437,8 @@ impl MetricsRecorder {
                 self.wsm_n += 1;
             }
         }
-        self.path.record(s);
-        self.phases.record(s);
+        let stride_ended = self.phases.record(s);
+        self.path.record(s, stride_ended);
         self.fall = self.cfg.fall.check(s);
         self.fall
     }

@@ -5,13 +5,15 @@
 //!   counterclockwise seen from above);
 //! - **yaw rate**: heading / duration (rad/s);
 //! - **lateral drift**: the trunk origin's displacement to the left of the initial heading (m), and per second;
-//! - **turning radius**: of the circle fitted to the trunk origin's path (x, y of every sample) by Taubin's
-//!   algebraic fit (Taubin 1991, in Chernov's Newton form, "Circular and linear regression", 2010), from running
-//!   moments of the samples up to the fourth order, taken in the frame of the first sample. The path carries the
-//!   trunk's sway within each stride; Kåsa's simpler fit is biased by it on the short arcs a 12 s evaluation
-//!   walks (measured on a 0.6 m circle walked at 0.04 m/s with 5 mm of sway: Kåsa 0.567 m, Taubin 0.600 m),
-//!   Taubin's is not. A straight path has no finite circle: its curvature is 0 up to rounding and its radius
-//!   huge (fewer than three samples, or a singular fit, give exactly 0 and an infinite radius). The
+//! - **turning radius**: of the circle fitted to the trunk's path by Taubin's algebraic fit (Taubin 1991, in
+//!   Chernov's Newton form, "Circular and linear regression", 2010), from running moments up to the fourth
+//!   order, in the frame of the first sample. The trunk sways sideways within every stride, by centimetres
+//!   against the few decimetres a 12 s evaluation walks, and a circle fitted to every sample follows the sway
+//!   (measured on the tree engine, the straight crawl over 8 s: a radius of 1.1 m). So the path is the trunk's
+//!   position averaged over each stride (between two touch-downs of FL's steps, see
+//!   [`crate::metrics::ContactPhases`]), one point a stride, over which the sway cancels; Taubin's fit of those
+//!   points is also free of the bias Kåsa's simpler fit has on short noisy arcs. Fewer than three strides give
+//!   no circle: curvature 0, radius infinite; a straight path gives a curvature of 0 up to rounding. The
 //!   curvature is signed like a turn: positive when the path goes round its centre counterclockwise (a left
 //!   turn walking forward), from the sign of the area it sweeps.
 
@@ -52,16 +54,21 @@ pub(super) struct PathRecorder {
     /// Twice the area swept by the path around the first sample (positive counterclockwise): the sign of
     /// the turn whichever way the robot walks.
     swept: f64,
-    /// Raw moments of the positions in that frame.
+    /// Raw moments of the stride-averaged positions in that frame.
     moments: Moments,
+    /// Sums of the positions since the last stride boundary, and their count.
+    stride_sum: [f64; 2],
+    stride_n: f64,
 }
 
 impl PathRecorder {
-    pub(super) fn record(&mut self, s: &Sensors) {
+    /// Takes a sample; `stride_ended` says FL's step ended at it, closing the stride's average.
+    pub(super) fn record(&mut self, s: &Sensors, stride_ended: bool) {
         let [x, y, _] = s.trunk_position;
         let yaw = s.orientation[2];
+        let first = self.origin.is_none();
         let [t0, x0, y0, yaw0] = *self.origin.get_or_insert([s.time, x, y, yaw]);
-        if self.moments.n > 0.0 {
+        if !first {
             let d = yaw - self.last_yaw;
             self.heading += d - std::f64::consts::TAU * (d / std::f64::consts::TAU).round();
         }
@@ -73,7 +80,16 @@ impl PathRecorder {
         let p = [dx * cos + dy * sin, -dx * sin + dy * cos];
         self.swept += self.last[0] * p[1] - self.last[1] * p[0];
         self.last = p;
-        self.moments.add(p);
+        self.stride_sum[0] += p[0];
+        self.stride_sum[1] += p[1];
+        self.stride_n += 1.0;
+        if stride_ended {
+            let n = self.stride_n;
+            self.moments
+                .add([self.stride_sum[0] / n, self.stride_sum[1] / n]);
+            self.stride_sum = [0.0; 2];
+            self.stride_n = 0.0;
+        }
     }
 
     pub(super) fn finish(&self) -> PathMetrics {
@@ -229,7 +245,7 @@ mod tests {
     }
 
     /// A robot driving a circle of radius `r` (left if `r > 0`) at `v` m/s from (1, 2) heading `yaw0`, with
-    /// a sideways sway of `sway` m at 1 Hz, sampled every 30 ms for `secs`.
+    /// a sideways sway of `sway` m over each stride of 0.99 s (33 samples), sampled every 30 ms for `secs`.
     fn circle(r: f64, v: f64, yaw0: f64, sway: f64, secs: f64) -> PathMetrics {
         let mut p = PathRecorder::default();
         let n = (secs / 0.03) as usize;
@@ -238,17 +254,15 @@ mod tests {
             let a = v * t / r;
             // Centre to the left of the start for r > 0.
             let (lx, ly) = (r * a.sin(), r * (1.0 - a.cos()));
-            let s = sway * (std::f64::consts::TAU * t).sin();
+            let s = sway * (std::f64::consts::TAU * t / 0.99).sin();
             let (lx, ly) = (lx - s * a.sin(), ly + s * a.cos());
             let (sin, cos) = yaw0.sin_cos();
             let yaw = (yaw0 + a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU)
                 - std::f64::consts::PI;
-            p.record(&at(
-                t,
-                1.0 + lx * cos - ly * sin,
-                2.0 + lx * sin + ly * cos,
-                yaw,
-            ));
+            p.record(
+                &at(t, 1.0 + lx * cos - ly * sin, 2.0 + lx * sin + ly * cos, yaw),
+                k % 33 == 32,
+            );
         }
         p.finish()
     }
@@ -257,11 +271,12 @@ mod tests {
     fn a_circle_gives_its_radius_heading_and_yaw_rate() {
         for (r, yaw0) in [(0.5, 0.3), (-0.8, 3.0), (2.0, -2.0)] {
             let m = circle(r, 0.05, yaw0, 0.0, 12.0);
+            // A stride's average lies inside its arc by r d^2 / 24 (d: the arc's angle, 0.1 rad at r 0.5).
             assert!(
-                (m.turning_radius - r.abs()).abs() < 1e-6 * r.abs(),
+                (m.turning_radius - r.abs()).abs() < 1e-3 * r.abs(),
                 "{r}: {m:?}"
             );
-            assert!((m.curvature - 1.0 / r).abs() < 1e-6 / r.abs(), "{r}: {m:?}");
+            assert!((m.curvature * r - 1.0).abs() < 1e-3, "{r}: {m:?}");
             // Through +-pi unwrapped: 0.6 m of arc is 1.2 rad at r 0.5.
             let want = 0.05 * 12.0 / r;
             assert!(
@@ -343,7 +358,7 @@ mod tests {
             let t = k as f64 * 0.03;
             let (f, l) = (0.04 * t, 0.01 * t);
             let (s, c) = 1.0f64.sin_cos();
-            p.record(&at(t, f * c - l * s, f * s + l * c, 1.0));
+            p.record(&at(t, f * c - l * s, f * s + l * c, 1.0), k % 33 == 32);
         }
         let m = p.finish();
         // Exactly collinear samples: only rounding is left of the curvature.
@@ -358,8 +373,8 @@ mod tests {
     fn too_few_samples_give_zeros() {
         let mut p = PathRecorder::default();
         assert_eq!(p.finish().curvature, 0.0);
-        p.record(&at(0.0, 0.0, 0.0, 0.0));
-        p.record(&at(0.03, 0.001, 0.0, 0.01));
+        p.record(&at(0.0, 0.0, 0.0, 0.0), false);
+        p.record(&at(0.03, 0.001, 0.0, 0.01), true);
         let m = p.finish();
         assert_eq!(m.curvature, 0.0);
         assert!((m.yaw_rate - 0.01 / 0.03).abs() < 1e-12);

@@ -61,24 +61,27 @@ pub(super) struct PhaseRecorder {
 }
 
 impl PhaseRecorder {
-    pub(super) fn record(&mut self, s: &Sensors) {
+    /// Takes a sample; true if FL touched down at it at the end of a step (a stride boundary).
+    pub(super) fn record(&mut self, s: &Sensors) -> bool {
+        let mut fl_stepped = false;
         for leg in 0..4 {
             let contact = s.paw_contact[leg];
             if self.in_contact[leg] && !contact {
                 self.swing_start[leg] = Some(s.time);
             } else if contact && let Some(start) = self.swing_start[leg].take() {
-                self.swing_ended(leg, start, s.time - start);
+                fl_stepped |= self.swing_ended(leg, start, s.time - start) && leg == 0;
             }
             self.in_contact[leg] = contact;
         }
+        fl_stepped
     }
 
-    /// A paw touched down after a swing of `duration` s that began at `start`.
-    fn swing_ended(&mut self, leg: usize, start: f64, duration: f64) {
+    /// A paw touched down after a swing of `duration` s that began at `start`; true if it was a step.
+    fn swing_ended(&mut self, leg: usize, start: f64, duration: f64) -> bool {
         let is_step = duration >= STEP_FRACTION * self.reference[leg];
         self.reference[leg] = duration.max(REFERENCE_DECAY * self.reference[leg]);
         if !is_step {
-            return;
+            return false;
         }
         if leg == 0 {
             self.fl_stepped(start);
@@ -86,6 +89,7 @@ impl PhaseRecorder {
             self.waiting[leg][self.waiting_n[leg]] = start;
             self.waiting_n[leg] += 1;
         }
+        true
     }
 
     /// FL stepped at `lift_off`: a stride ended, and the steps waiting for it find their stride.
