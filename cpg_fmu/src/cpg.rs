@@ -590,8 +590,10 @@ impl Cpg {
                 dz[i] += coupling * cz;
             }
             // Further per-leg terms (sensory feedback) add to (du, dz) here, before the speed limit.
-            if limit {
+            if transition {
                 (du[i], dz[i]) = no_faster_than_steady_swing(m.omega_sw * a_i, du[i], dz[i]);
+            } else if limit {
+                (du[i], dz[i]) = no_hurry_past_own_rhythm(u, z, omega, du[i], dz[i]);
             }
         }
         for i in 0..N_LEGS {
@@ -680,10 +682,8 @@ impl Cpg {
 /// across the cycle: set-point steps larger than the gait ever makes. With this limit the speed of `(u, z)`
 /// stays within `omega_sw A`, the speed of the steady swing, so no hip set point moves faster than
 /// `omega_sw A` and no knee faster than `knee_swing_lift omega_sw`, the steady gait's largest rates; the
-/// relations are then restored mostly by the leading legs waiting. It holds from the first switch on (the
-/// corrections after a transition, too, would otherwise step a little further than the steady gait); a network
-/// that never switched is exactly the paper's. It trims the steady walk's swing peak, where the coupling adds
-/// up to 0.5 % to `omega_sw A`, by that much.
+/// relations are then restored mostly by the leading legs waiting. It holds during a transition; after it
+/// [`no_hurry_past_own_rhythm`] does.
 fn no_faster_than_steady_swing(max_speed: f64, du: f64, dz: f64) -> (f64, f64) {
     let speed = (du * du + dz * dz).sqrt();
     if speed <= max_speed {
@@ -691,6 +691,31 @@ fn no_faster_than_steady_swing(max_speed: f64, du: f64, dz: f64) -> (f64, f64) {
     }
     let f = max_speed / speed;
     (du * f, dz * f)
+}
+
+/// The speed limit after a transition: the coupling may slow a leg, never hurry it past its own rhythm.
+///
+/// Once a transition has settled (within 0.01 rad of the new relations), the coupling corrects what is left;
+/// a leg that is behind would otherwise catch up faster than it ever swings, a set-point step a little larger
+/// than the steady gait's (measured: 0.02 % at omega_sw 3). Here the tangential speed of `(u, z)` never
+/// exceeds the oscillator's own `omega r`, so what is left is closed by the leading legs waiting; the radial
+/// pull toward the amplitude passes untouched. A cap on the whole speed, as during the transition, would not
+/// do here: in the two-beat gaits every leg runs at about that speed all the cycle, so a cap would leave the
+/// coupling no speed to correct with, and the last 0.01 rad would stay. It holds from the first switch on, so
+/// a network that never switched is exactly the paper's.
+fn no_hurry_past_own_rhythm(u: f64, z: f64, omega: f64, du: f64, dz: f64) -> (f64, f64) {
+    let r2 = u * u + z * z;
+    if r2 <= 0.0 {
+        return (du, dz);
+    }
+    let r = r2.sqrt();
+    // Tangential speed (counterclockwise, the direction of the rhythm) and its excess over omega r.
+    let tangential = (-z * du + u * dz) / r;
+    let excess = tangential - omega * r;
+    if excess <= 0.0 {
+        return (du, dz);
+    }
+    (du + excess * z / r, dz - excess * u / r)
 }
 
 /// Fraction of the gait cycle elapsed since touch-down (0..1) at geometric phase `phase` (rad, any range),
@@ -882,6 +907,28 @@ mod tests {
                 assert!(a.clone().set_state(&s).is_err(), "field {at} = {v}");
             }
         }
+    }
+
+    #[test]
+    fn after_a_transition_the_limit_only_removes_hurry() {
+        // On the unit circle at phase 0 the rhythm moves along +z at omega.
+        assert_eq!(
+            no_hurry_past_own_rhythm(1.0, 0.0, 2.0, 0.5, 1.0),
+            (0.5, 1.0)
+        );
+        assert_eq!(
+            no_hurry_past_own_rhythm(1.0, 0.0, 2.0, 0.5, 3.0),
+            (0.5, 2.0)
+        );
+        // Radial and backward parts pass untouched.
+        assert_eq!(
+            no_hurry_past_own_rhythm(0.0, 2.0, 1.0, -5.0, 0.3),
+            (-2.0, 0.3)
+        );
+        assert_eq!(
+            no_hurry_past_own_rhythm(0.0, 0.0, 1.0, 4.0, 4.0),
+            (4.0, 4.0)
+        );
     }
 
     #[test]

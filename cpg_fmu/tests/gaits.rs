@@ -392,3 +392,34 @@ fn a_turn_offset_gain_shifts_the_strokes_of_the_two_sides_apart() {
         assert!((a.hip[leg] - b.hip[leg] - want).abs() < 1e-9, "leg {leg}");
     }
 }
+
+#[test]
+fn after_a_transition_the_coupling_closes_what_is_left() {
+    // The transition ends within 0.01 rad; the plain coupling (and its no-hurry limit) takes the rest. The
+    // two-beat gaits lock exactly (the walk keeps a periodic 0.02 rad from the ideal cycle, see steady runs).
+    for drive in [0.0, 0.8] {
+        for to in [Gait::Trot, Gait::Pace, Gait::Bound] {
+            let p = CpgParams::default();
+            let mut cpg = Cpg::new(p);
+            cpg.set_inputs(CpgInputs {
+                drive,
+                gait_command: to.value(),
+                ..CpgInputs::NEUTRAL
+            });
+            let period = cpg.rhythm().period();
+            for _ in 0..steps(2.0 * p.period()) {
+                cpg.step(DT);
+            }
+            assert!(!cpg.gait_control().in_transition());
+            let settled = relation_error(&cpg.cycle_fractions(), &p.pattern(to));
+            for _ in 0..steps(6.0 * period) {
+                cpg.step(DT);
+            }
+            let later = relation_error(&cpg.cycle_fractions(), &p.pattern(to));
+            assert!(
+                later < 1e-3,
+                "drive {drive} {to:?}: {settled} -> {later} rad"
+            );
+        }
+    }
+}

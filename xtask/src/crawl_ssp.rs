@@ -6,7 +6,7 @@
 //! connectors use, a DefaultExperiment of 12 s, and `resources/crawl.ssv` holding every parameter's start
 //! value (bound at system level, names `component.variable`).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use fmi_import::ssp::ssd::{
@@ -14,9 +14,6 @@ use fmi_import::ssp::ssd::{
     ParameterSet, ParameterValue, SspDefaultExperiment, SspUnit, System, SystemStructure,
 };
 use fmi_import::{Causality, ModelDescription, StartValue, VariableType};
-
-/// Where the parameter set lives inside the archive.
-pub const SSV: &str = "resources/crawl.ssv";
 
 fn connectors(md: &ModelDescription, kinds: &[Causality]) -> Vec<Connector> {
     md.model_variables
@@ -84,36 +81,62 @@ fn parameters(
     Ok(())
 }
 
-/// The SSD and the SSV of the crawl system.
-pub fn system(cpg_xml: &str, ers7_xml: &str) -> Result<(String, String)> {
-    let cpg = ModelDescription::parse(cpg_xml).context("parsing cpg's modelDescription.xml")?;
-    let ers7 = ModelDescription::parse(ers7_xml).context("parsing ers7's modelDescription.xml")?;
-    let cpg_connectors = connectors(&cpg, &[Causality::Output]);
-    let ers7_connectors = connectors(&ers7, &[Causality::Input, Causality::Output]);
+/// One FMU of a system: its component name, its model description, and which of its variables become
+/// connectors.
+struct Part<'a> {
+    name: &'a str,
+    xml: &'a str,
+    md: ModelDescription,
+    kinds: &'a [Causality],
+}
+
+impl<'a> Part<'a> {
+    fn new(name: &'a str, xml: &'a str, kinds: &'a [Causality]) -> Result<Part<'a>> {
+        let md = ModelDescription::parse(xml)
+            .with_context(|| format!("parsing {name}'s modelDescription.xml"))?;
+        Ok(Part {
+            name,
+            xml,
+            md,
+            kinds,
+        })
+    }
+}
+
+/// The SSD and the SSV of a system of packaged FMUs: every input connector is wired from the output of the
+/// same name of another component (one that no component provides stays unconnected, at the FMU's start
+/// value), the units the connectors use, every parameter's start value bound at system level.
+fn system_of(name: &str, parts: &[Part], stop_time: f64) -> Result<(String, String)> {
+    let lists: Vec<Vec<Connector>> = parts.iter().map(|p| connectors(&p.md, p.kinds)).collect();
     let mut connections = vec![];
-    for input in ers7_connectors
-        .iter()
-        .filter(|c| c.kind == ConnectorKind::Input)
-    {
-        if !cpg_connectors.iter().any(|c| c.name == input.name) {
-            bail!("ers7 input {} has no CPG output of that name", input.name);
+    for (to, list) in parts.iter().zip(&lists) {
+        for input in list.iter().filter(|c| c.kind == ConnectorKind::Input) {
+            let from = parts.iter().zip(&lists).find(|(p, l)| {
+                p.name != to.name
+                    && l.iter()
+                        .any(|c| c.kind == ConnectorKind::Output && c.name == input.name)
+            });
+            let Some((from, _)) = from else {
+                continue;
+            };
+            connections.push(Connection {
+                start_element: Some(from.name.into()),
+                start_connector: input.name.clone(),
+                end_element: Some(to.name.into()),
+                end_connector: input.name.clone(),
+                suppress_unit_conversion: false,
+                linear_transformation: None,
+            });
         }
-        connections.push(Connection {
-            start_element: Some("cpg".into()),
-            start_connector: input.name.clone(),
-            end_element: Some("ers7".into()),
-            end_connector: input.name.clone(),
-            suppress_unit_conversion: false,
-            linear_transformation: None,
-        });
     }
     let mut units: Vec<SspUnit> = vec![];
-    for (md, list) in [(&cpg, &cpg_connectors), (&ers7, &ers7_connectors)] {
+    for (part, list) in parts.iter().zip(&lists) {
         for c in list.iter() {
             if let Some(ConnectorType::Real { unit: Some(u) }) = &c.connector_type
                 && !units.iter().any(|x| &x.name == u)
             {
-                let def = md
+                let def = part
+                    .md
                     .unit_definitions
                     .iter()
                     .find(|d| &d.name == u)
@@ -127,16 +150,17 @@ pub fn system(cpg_xml: &str, ers7_xml: &str) -> Result<(String, String)> {
         }
     }
     let mut params = vec![];
-    parameters("cpg", &cpg, cpg_xml, &mut params)?;
-    parameters("ers7", &ers7, ers7_xml, &mut params)?;
+    for part in parts {
+        parameters(part.name, &part.md, part.xml, &mut params)?;
+    }
     let mut ssv_units: Vec<SspUnit> = vec![];
     for p in &params {
         if let ParameterValue::Real { unit: Some(u), .. } = &p.value
             && !ssv_units.iter().any(|x| &x.name == u)
         {
-            let def = [&cpg, &ers7]
+            let def = parts
                 .iter()
-                .flat_map(|md| md.unit_definitions.iter())
+                .flat_map(|part| part.md.unit_definitions.iter())
                 .find(|d| &d.name == u)
                 .and_then(|d| d.base_unit.clone())
                 .with_context(|| format!("unit {u} has no BaseUnit in the FMUs"))?;
@@ -146,66 +170,111 @@ pub fn system(cpg_xml: &str, ers7_xml: &str) -> Result<(String, String)> {
             });
         }
     }
+    let fmus: Vec<String> = parts.iter().map(|p| format!("{}.fmu", p.name)).collect();
     let ssd = SystemStructure {
-        name: "crawl".into(),
+        name: name.into(),
         version: "1.0".into(),
         system: System {
-            name: "crawl".into(),
+            name: name.into(),
             connectors: vec![],
             parameter_bindings: vec![ParameterBinding {
-                source: Some(SSV.into()),
+                source: Some(ssv_path(name)),
                 prefix: String::new(),
                 inline: None,
             }],
-            components: vec![
-                Component {
-                    name: "cpg".into(),
+            components: parts
+                .iter()
+                .zip(lists)
+                .map(|(p, connectors)| Component {
+                    name: p.name.into(),
                     component_type: "application/x-fmu-sharedlibrary".into(),
-                    source: "resources/cpg.fmu".into(),
-                    connectors: cpg_connectors,
+                    source: format!("resources/{}.fmu", p.name),
+                    connectors,
                     parameter_bindings: vec![],
-                },
-                Component {
-                    name: "ers7".into(),
-                    component_type: "application/x-fmu-sharedlibrary".into(),
-                    source: "resources/ers7.fmu".into(),
-                    connectors: ers7_connectors,
-                    parameter_bindings: vec![],
-                },
-            ],
+                })
+                .collect(),
             connections,
         },
         units,
         default_experiment: Some(SspDefaultExperiment {
             start_time: Some(0.0),
-            stop_time: Some(12.0),
+            stop_time: Some(stop_time),
         }),
     };
     let ssv = ParameterSet {
-        name: "start values of cpg.fmu and ers7.fmu".into(),
+        name: match fmus.split_last() {
+            Some((last, rest)) if !rest.is_empty() => {
+                format!("start values of {} and {last}", rest.join(", "))
+            }
+            _ => format!("start values of {}", fmus.join("")),
+        },
         parameters: params,
         units: ssv_units,
     };
     Ok((ssd.to_xml(), ssv.to_xml()))
 }
 
-/// Writes `crawl.ssp` next to the two FMUs and checks that our master opens it.
-pub fn write(out_dir: &Path, cpg_xml: &str, ers7_xml: &str) -> Result<std::path::PathBuf> {
-    let (ssd, ssv) = system(cpg_xml, ers7_xml)?;
-    let read = |name: &str| {
-        let p = out_dir.join(name);
-        std::fs::read(&p).with_context(|| format!("reading {}", p.display()))
-    };
-    let out = out_dir.join("crawl.ssp");
-    fmi_import::ssp::write_archive(
-        &out,
-        &ssd,
-        &[
-            ("resources/cpg.fmu".into(), read("cpg.fmu")?),
-            ("resources/ers7.fmu".into(), read("ers7.fmu")?),
-            (SSV.into(), ssv.into_bytes()),
-        ],
-    )?;
+/// Where a system's parameter set lives inside its archive.
+fn ssv_path(system: &str) -> String {
+    format!("resources/{system}.ssv")
+}
+
+/// The SSD and the SSV of the crawl system.
+pub fn system(cpg_xml: &str, ers7_xml: &str) -> Result<(String, String)> {
+    let parts = [
+        Part::new("cpg", cpg_xml, &[Causality::Output])?,
+        Part::new("ers7", ers7_xml, &[Causality::Input, Causality::Output])?,
+    ];
+    for input in parts[1]
+        .md
+        .model_variables
+        .iter()
+        .filter(|v| v.causality == Causality::Input)
+    {
+        if !parts[0]
+            .md
+            .model_variables
+            .iter()
+            .any(|v| v.causality == Causality::Output && v.name == input.name)
+        {
+            bail!("ers7 input {} has no CPG output of that name", input.name);
+        }
+    }
+    system_of("crawl", &parts, 12.0)
+}
+
+/// The SSD and the SSV of the transition system: the commander's drive and turn into the CPG's inputs, the
+/// CPG into the plant, 14 s (the commander's default ramp and turn, see `commander_fmu`).
+pub fn transition_system(
+    commander_xml: &str,
+    cpg_xml: &str,
+    ers7_xml: &str,
+) -> Result<(String, String)> {
+    let parts = [
+        Part::new("commander", commander_xml, &[Causality::Output])?,
+        Part::new("cpg", cpg_xml, &[Causality::Input, Causality::Output])?,
+        Part::new("ers7", ers7_xml, &[Causality::Input, Causality::Output])?,
+    ];
+    system_of("transition", &parts, 14.0)
+}
+
+/// Writes `NAME.ssp` from the SSD, the SSV and the FMUs `fmus` in `out_dir`, and checks that our master opens
+/// it.
+fn write_archive(
+    out_dir: &Path,
+    name: &str,
+    (ssd, ssv): (String, String),
+    fmus: &[&str],
+) -> Result<PathBuf> {
+    let mut files = vec![];
+    for fmu in fmus {
+        let p = out_dir.join(format!("{fmu}.fmu"));
+        let bytes = std::fs::read(&p).with_context(|| format!("reading {}", p.display()))?;
+        files.push((format!("resources/{fmu}.fmu"), bytes));
+    }
+    files.push((ssv_path(name), ssv.into_bytes()));
+    let out = out_dir.join(format!("{name}.ssp"));
+    fmi_import::ssp::write_archive(&out, &ssd, &files)?;
     let ssp =
         fmi_import::ssp::Ssp::open(&out).with_context(|| format!("checking {}", out.display()))?;
     eprintln!(
@@ -216,4 +285,25 @@ pub fn write(out_dir: &Path, cpg_xml: &str, ers7_xml: &str) -> Result<std::path:
         ssp.bound_parameters().len()
     );
     Ok(out)
+}
+
+/// Writes `transition.ssp` next to the three FMUs.
+pub fn write_transition(
+    out_dir: &Path,
+    commander_xml: &str,
+    cpg_xml: &str,
+    ers7_xml: &str,
+) -> Result<PathBuf> {
+    let system = transition_system(commander_xml, cpg_xml, ers7_xml)?;
+    write_archive(out_dir, "transition", system, &["commander", "cpg", "ers7"])
+}
+
+/// Writes `crawl.ssp` next to the two FMUs and checks that our master opens it.
+pub fn write(out_dir: &Path, cpg_xml: &str, ers7_xml: &str) -> Result<PathBuf> {
+    write_archive(
+        out_dir,
+        "crawl",
+        system(cpg_xml, ers7_xml)?,
+        &["cpg", "ers7"],
+    )
 }

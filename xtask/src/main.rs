@@ -96,6 +96,14 @@ stop time are the evaluation gaitfmu's optimizer scores.</p>
 <p>FMI 2.0 Co-Simulation; a communication step must be a whole number of physics steps
 (<code>step_size</code>, default 1 ms). The default experiment runs 12 s at 1 ms.</p>"#;
 
+const COMMANDER_INTRO: &str = r#"<p>A small controller of the kind another tool would send commands from: <code>drive</code> is
+<code>drive_from</code> until <code>ramp_start</code>, then a linear ramp to <code>drive_to</code> at
+<code>ramp_end</code>; <code>turn</code> is <code>turn_value</code> from <code>turn_start</code> until
+<code>turn_end</code>, 0 otherwise. In <code>transition.ssp</code> its outputs feed the inputs of the same names of
+<code>cpg.fmu</code>: by default the walk turns left (0.5) from 1 to 5 s, then the drive ramps from 0.2 to 0.8
+between 6 and 9 s, crossing the CPG's walk-to-trot threshold at 7.5 s.</p>
+<p>FMI 2.0 Co-Simulation; any communication step. The default experiment runs 14 s.</p>"#;
+
 /// What goes into one FMU archive.
 struct FmuPackage<'a> {
     /// Cargo package to build.
@@ -171,7 +179,7 @@ fn fmu() -> Result<()> {
             identifier: cpg::model_description::MODEL_IDENTIFIER,
             xml,
             docs: documentation(
-                "cpg.fmu: a Central Pattern Generator for a quadruped crawl",
+                "cpg.fmu: a Central Pattern Generator for quadruped gaits",
                 CPG_INTRO,
                 &variable_rows(cpg::variables::VARIABLES),
             ),
@@ -197,11 +205,25 @@ fn fmu() -> Result<()> {
     let out_dir = ers7_fmu
         .parent()
         .context("the FMU is written into a folder")?;
-    crawl_ssp::write(
-        out_dir,
-        &cpg_xml,
-        &fmi_export::model_description::xml(&ers7::variables::INFO),
+    let ers7_xml = fmi_export::model_description::xml(&ers7::variables::INFO);
+    crawl_ssp::write(out_dir, &cpg_xml, &ers7_xml)?;
+    let commander_xml = fmi_export::model_description::xml(&commander::INFO);
+    package(
+        &root,
+        FmuPackage {
+            package: "commander_fmu",
+            lib: "commander",
+            identifier: commander::INFO.model_identifier,
+            xml: commander_xml.clone(),
+            docs: documentation(
+                "commander.fmu: drive and turn commands over time, for cpg.fmu",
+                COMMANDER_INTRO,
+                &variable_rows(commander::VARIABLES),
+            ),
+            resources: vec![],
+        },
     )?;
+    crawl_ssp::write_transition(out_dir, &commander_xml, &cpg_xml, &ers7_xml)?;
     Ok(())
 }
 
@@ -212,7 +234,7 @@ fn main() -> Result<()> {
         "model-description" => write_model_description(&root()).map(|_| ()),
         _ => {
             eprintln!(
-                "usage: cargo xtask <task>\n\n  fmu                 build target/fmu/cpg.fmu, target/fmu/ers7.fmu (release) and target/fmu/crawl.ssp, refresh modelDescription/\n  model-description   only refresh modelDescription/modelDescription.xml"
+                "usage: cargo xtask <task>\n\n  fmu                 build target/fmu/{{cpg,ers7,commander}}.fmu (release) and target/fmu/{{crawl,transition}}.ssp, refresh modelDescription/\n  model-description   only refresh modelDescription/modelDescription.xml"
             );
             std::process::exit(2)
         }
