@@ -81,3 +81,52 @@ def test_bad_start_values_file_refuses_to_instantiate(fmu_path, tmp_path):
     with pytest.raises(Exception):
         s.instantiate(callbacks=log.callbacks)
     assert "noSuchParameter" in log.text() and "start_values.txt" in log.text()
+
+
+def with_gait_start(src, dst, value):
+    """The FMU with the `gait` Enumeration's start edited in modelDescription.xml."""
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == "modelDescription.xml":
+                xml, n = re.subn(r'(<ScalarVariable name="gait".*?<Enumeration[^>]*?start=")[^"]*(")',
+                                 rf"\g<1>{value}\g<2>", data.decode(), count=1, flags=re.S)
+                assert n == 1
+                data = xml.encode()
+            zout.writestr(item, data)
+    return str(dst)
+
+
+def test_an_edited_gait_start_value_starts_that_gait(fmu_path, tmp_path):
+    """The gait is an Enumeration parameter: a best.fmu of a trot carries gait = 2 as its start value (in the
+    XML and in start_values.txt) and trots in a tool that sets nothing."""
+    for edited in [with_gait_start(fmu_path, tmp_path / "xml.fmu", 2),
+                   with_starts(fmu_path, tmp_path / "txt.fmu", {}, txt="gait = 2\n")]:
+        md = read_model_description(edited)
+        d = extract(edited, unzipdir=str(tmp_path / "x"))
+        s, log = new_slave(md, d)
+        s.instantiate(callbacks=log.callbacks)
+        vr = {v.name: v.valueReference for v in md.modelVariables}
+        s.setupExperiment(startTime=0)
+        s.enterInitializationMode()
+        s.exitInitializationMode()
+        assert s.getInteger([vr["gait_active"]]) == [2]
+        # The trot's diagonal pair in step.
+        for k in range(500):
+            s.doStep(k * 0.001, 0.001)
+            fl, hr = s.getBoolean([vr["stance_FL"], vr["stance_HR"]])
+            assert fl == hr
+        s.freeInstance()
+
+
+@pytest.mark.parametrize("txt,words", [("gait = 7\n", ["gait", "outside its range [1, 4]"]),
+                                       ("gait = 1.5\n", ["gait", "whole numbers"])])
+def test_a_gait_start_value_that_is_no_gait_refuses_to_instantiate(fmu_path, tmp_path, txt, words):
+    edited = with_starts(fmu_path, tmp_path / "bad.fmu", {}, txt=txt)
+    md = read_model_description(edited)
+    d = extract(edited, unzipdir=str(tmp_path / "z"))
+    s, log = new_slave(md, d)
+    with pytest.raises(Exception):
+        s.instantiate(callbacks=log.callbacks)
+    for w in words:
+        assert w in log.text(), log.text()

@@ -154,8 +154,9 @@ pub struct Instance<M: Model, L: Logger> {
     time: f64,
     stop_time: Option<f64>,
     model: M,
-    /// The shipped start values applied after instantiation and every reset: (value reference, value).
-    shipped_starts: Vec<(u32, f64)>,
+    /// The shipped start values applied after instantiation and every reset: (value reference, type family
+    /// (Real or Integer), value).
+    shipped_starts: Vec<(u32, VarType, f64)>,
     guid: String,
     /// Every FMU state handed out and not yet freed; dropped with the instance.
     states: Vec<(usize, Box<Snapshot<M>>)>,
@@ -277,26 +278,37 @@ impl<M: Model, L: Logger> Instance<M, L> {
         let txt_path = root.join("resources").join("start_values.txt");
         let mut sources = vec![];
         let mut starts = vec![];
-        let mut check = |vr: u32, v: f64, file: &Path| -> Result<(), String> {
+        let mut check = |vr: u32, family: VarType, v: f64, file: &Path| -> Result<(), String> {
+            let unusable =
+                |e: String| format!("a start value in {} is unusable: {e}", file.display());
             let var = M::INFO
-                .lookup(vr, VarType::Real)
+                .lookup(vr, family)
                 .filter(|v| v.kind != Kind::Output)
                 .ok_or_else(|| {
-                    format!(
-                        "a start value in {} is unusable: value reference {vr} is not a Real parameter",
-                        file.display()
-                    )
+                    unusable(format!(
+                        "value reference {vr} is not a {} parameter",
+                        family.family()
+                    ))
                 })?;
-            check_set(var, v, true)
-                .map_err(|e| format!("a start value in {} is unusable: {e}", file.display()))?;
-            starts.push((vr, v));
+            if family == VarType::Real {
+                check_set(var, v, true).map_err(unusable)?;
+            } else if v.fract() != 0.0 || v.abs() > f64::from(i32::MAX) {
+                return Err(unusable(format!(
+                    "{} = {v}: an {} takes whole numbers",
+                    var.name,
+                    family.family()
+                )));
+            } else {
+                check_integer::<M>(var, v as i32, true).map_err(unusable)?;
+            }
+            starts.push((vr, family, v));
             Ok(())
         };
         if let Ok(xml) = std::fs::read_to_string(&xml_path) {
-            let pairs = start_values::real_parameter_starts(&xml)
+            let pairs = start_values::parameter_starts(&xml)
                 .map_err(|e| format!("a start value in {} is unusable: {e}", xml_path.display()))?;
-            for (vr, v) in pairs {
-                check(vr, v, &xml_path)?;
+            for (vr, family, v) in pairs {
+                check(vr, family, v, &xml_path)?;
             }
             sources.push(xml_path.display().to_string());
         }
@@ -304,17 +316,22 @@ impl<M: Model, L: Logger> Instance<M, L> {
             let pairs = start_values::parse_start_values_txt(&txt)
                 .map_err(|e| format!("a start value in {} is unusable: {e}", txt_path.display()))?;
             for (n, v) in pairs {
-                let vr = M::INFO
+                let var = M::INFO
                     .parameter(&n)
-                    .filter(|v| v.ty == VarType::Real)
-                    .map(|v| v.vr)
+                    .filter(|v| v.ty == VarType::Real || v.ty.is_integer_like())
                     .ok_or_else(|| {
                         format!(
-                            "a start value in {} is unusable: '{n}' is not a parameter of this FMU",
+                            "a start value in {} is unusable: '{n}' is not a Real, Integer or Enumeration \
+                             parameter of this FMU",
                             txt_path.display()
                         )
                     })?;
-                check(vr, v, &txt_path)?;
+                let family = if var.ty == VarType::Real {
+                    VarType::Real
+                } else {
+                    VarType::Integer
+                };
+                check(var.vr, family, v, &txt_path)?;
             }
             sources.push(txt_path.display().to_string());
         }
@@ -327,11 +344,15 @@ impl<M: Model, L: Logger> Instance<M, L> {
     }
 
     fn apply_shipped_starts(&mut self) -> Result<(), String> {
-        for &(vr, v) in &self.shipped_starts {
+        for &(vr, family, v) in &self.shipped_starts {
             let var = M::INFO
-                .lookup(vr, VarType::Real)
-                .ok_or_else(|| format!("no Real variable {vr}"))?;
-            self.model.set_real(var, v, true)?;
+                .lookup(vr, family)
+                .ok_or_else(|| format!("no {} variable {vr}", family.family()))?;
+            if family == VarType::Real {
+                self.model.set_real(var, v, true)?;
+            } else {
+                self.model.set_integer(var, v as i32, true)?;
+            }
         }
         Ok(())
     }

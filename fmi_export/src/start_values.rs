@@ -12,6 +12,7 @@
 //! Without either (some hosts pass a location that does not exist) the compiled defaults hold. Generic FMI
 //! knowledge: nothing here knows the CPG.
 
+use crate::variables::VarType;
 use quick_xml::Reader;
 use quick_xml::events::Event;
 use std::path::PathBuf;
@@ -54,6 +55,17 @@ fn percent_decode(s: &str) -> Option<String> {
 
 /// `(value reference, start)` of every Real parameter with a start value, in document order.
 pub fn real_parameter_starts(xml: &str) -> Result<Vec<(u32, f64)>, String> {
+    Ok(parameter_starts(xml)?
+        .into_iter()
+        .filter(|(_, family, _)| *family == VarType::Real)
+        .map(|(vr, _, v)| (vr, v))
+        .collect())
+}
+
+/// `(value reference, type family, start)` of every Real, Integer and Enumeration parameter with a start
+/// value, in document order; the family is [`VarType::Real`] or [`VarType::Integer`] (Enumerations are read and
+/// written as Integers).
+pub fn parameter_starts(xml: &str) -> Result<Vec<(u32, VarType, f64)>, String> {
     let mut reader = Reader::from_str(xml);
     let mut out = vec![];
     // The ScalarVariable being read: (name, value reference, is parameter).
@@ -81,12 +93,21 @@ pub fn real_parameter_starts(xml: &str) -> Result<Vec<(u32, f64)>, String> {
                         let param = attr(b"causality").as_deref() == Some("parameter");
                         current = Some((name, vr, param));
                     }
-                    b"Real" => {
+                    tag @ (b"Real" | b"Integer" | b"Enumeration") => {
                         if let (Some((name, vr, true)), Some(start)) = (&current, attr(b"start")) {
-                            let v: f64 = start.trim().parse().map_err(|_| {
-                                format!("{name}: start=\"{start}\" is not a number")
+                            let family = if tag == b"Real" {
+                                VarType::Real
+                            } else {
+                                VarType::Integer
+                            };
+                            let v: f64 = match family {
+                                VarType::Real => start.trim().parse().ok(),
+                                _ => start.trim().parse::<i32>().ok().map(f64::from),
+                            }
+                            .ok_or_else(|| {
+                                format!("{name}: start=\"{start}\" is not a number of its type")
                             })?;
-                            out.push((*vr, v));
+                            out.push((*vr, family, v));
                         }
                     }
                     _ => {}
