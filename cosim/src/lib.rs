@@ -30,6 +30,9 @@ pub const JOINT_OUTPUTS: [&str; 8] = [
 
 /// The CPG's optional Boolean outputs saying which legs it commands in stance, legs in [`LEGS`] order.
 pub const STANCE_OUTPUTS: [&str; 4] = ["stance_FL", "stance_FR", "stance_HL", "stance_HR"];
+/// The Integer (Enumeration) output of the CPG naming the gait it is in or moving to, read for observers
+/// when the FMU has it (see [`Frame::gait`]).
+pub const GAIT_OUTPUT: &str = "gait_active";
 
 /// Everything that can stop an evaluation.
 #[derive(Debug, thiserror::Error)]
@@ -129,6 +132,8 @@ pub struct CpgPorts {
     pub to_rad: [(f64, f64); 8],
     /// Value references of [`STANCE_OUTPUTS`] when the FMU has all four as Boolean outputs.
     pub stance_vrs: Option<[u32; 4]>,
+    /// Value reference of [`GAIT_OUTPUT`] when the FMU has it as an Integer or Enumeration output.
+    pub gait_vr: Option<u32>,
 }
 
 impl CpgPorts {
@@ -181,10 +186,21 @@ impl CpgPorts {
                 _ => has_stance = false,
             }
         }
+        let gait_vr = md
+            .variable(GAIT_OUTPUT)
+            .filter(|v| {
+                v.causality == Causality::Output
+                    && matches!(
+                        v.var_type,
+                        VariableType::Integer | VariableType::Enumeration
+                    )
+            })
+            .map(|v| v.value_reference);
         Ok(CpgPorts {
             vrs,
             to_rad,
             stance_vrs: has_stance.then_some(stance),
+            gait_vr,
         })
     }
 }
@@ -262,6 +278,56 @@ pub fn resolve_parameters(
     Ok(out)
 }
 
+/// The value reference and value of Integer or Enumeration parameter `name` set to `value`: an item name of
+/// its Enumeration type (`trot`) or a whole number, within the range the FMU declares.
+pub fn resolve_enumeration(
+    md: &ModelDescription,
+    name: &str,
+    value: &str,
+) -> Result<(u32, i32), MasterError> {
+    let var = md
+        .variable(name)
+        .filter(|v| {
+            v.causality == Causality::Parameter
+                && matches!(
+                    v.var_type,
+                    VariableType::Integer | VariableType::Enumeration
+                )
+        })
+        .ok_or_else(|| {
+            MasterError::Config(format!(
+                "this FMU has no Integer or Enumeration parameter '{name}'"
+            ))
+        })?;
+    let items = md.enumeration_items(var);
+    let number = items
+        .iter()
+        .find(|i| i.name == value.trim())
+        .map(|i| i.value)
+        .or_else(|| value.trim().parse::<i32>().ok());
+    let (min, max) = (
+        var.min.unwrap_or(f64::from(i32::MIN)),
+        var.max.unwrap_or(f64::from(i32::MAX)),
+    );
+    match number {
+        Some(n) if f64::from(n) >= min && f64::from(n) <= max => Ok((var.value_reference, n)),
+        _ => {
+            let names: Vec<String> = items
+                .iter()
+                .map(|i| format!("{} ({})", i.name, i.value))
+                .collect();
+            Err(MasterError::Config(format!(
+                "'{value}' is not a value of the parameter '{name}': give {}",
+                if names.is_empty() {
+                    format!("a whole number from {min} to {max}")
+                } else {
+                    format!("one of {}", names.join(", "))
+                }
+            )))
+        }
+    }
+}
+
 /// Settings of one evaluation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MasterConfig {
@@ -294,6 +360,9 @@ pub struct Frame<'a> {
     /// The CPG's commanded stance per leg at this time (its Boolean outputs [`STANCE_OUTPUTS`]),
     /// `None` if the FMU has no such outputs.
     pub stance: Option<&'a [bool; 4]>,
+    /// The gait the CPG is in or moving to at this time (its output [`GAIT_OUTPUT`]), `None` if the FMU has
+    /// no such output.
+    pub gait: Option<i32>,
     /// The plant, for further read-outs (e.g. [`Plant::link_poses`]).
     pub plant: &'a Plant,
 }
@@ -306,6 +375,7 @@ impl std::fmt::Debug for Frame<'_> {
             .field("sensors", self.sensors)
             .field("angles", self.angles)
             .field("stance", &self.stance)
+            .field("gait", &self.gait)
             .finish_non_exhaustive()
     }
 }
@@ -330,6 +400,8 @@ pub struct CoSimulation {
     outputs: [f64; 8],
     stance: [bool; 4],
     schedule: Vec<ScheduledInput>,
+    /// Integer (Enumeration) parameters set before every evaluation, after the Real ones.
+    integer_parameters: Vec<(u32, i32)>,
 }
 
 impl CoSimulation {
@@ -357,6 +429,7 @@ impl CoSimulation {
             outputs: [0.0; 8],
             stance: [false; 4],
             schedule: Vec::new(),
+            integer_parameters: Vec::new(),
         })
     }
 
@@ -446,6 +519,13 @@ impl CoSimulation {
         Ok(())
     }
 
+    /// Sets these Integer or Enumeration parameters (value reference, value; see [`resolve_enumeration`])
+    /// before every evaluation from now on, in initialization mode after the Real parameters (e.g. the
+    /// gait a CPG starts in).
+    pub fn set_integer_parameters(&mut self, values: Vec<(u32, i32)>) {
+        self.integer_parameters = values;
+    }
+
     /// Sets the scheduled inputs whose value at `t` differs from the one set last (all of them when `fresh`).
     fn apply_schedule(&mut self, t: f64, fresh: bool) -> Result<(), MasterError> {
         for input in &mut self.schedule {
@@ -498,6 +578,9 @@ impl CoSimulation {
         inst.enter_initialization_mode()?;
         for (vr, value) in params {
             inst.set_real(&[*vr], &[*value])?;
+        }
+        for (vr, value) in &self.integer_parameters {
+            inst.set_integer(&[*vr], &[*value])?;
         }
         // The inputs' values at t = 0, before initialization ends: the FMU starts with them.
         self.apply_schedule(0.0, true)?;
@@ -561,6 +644,14 @@ impl CoSimulation {
                     }
                     None => None,
                 };
+                let gait = match self.ports.gait_vr {
+                    Some(vr) => {
+                        let mut g = [0];
+                        self.instance.get_integer(&[vr], &mut g)?;
+                        Some(g[0])
+                    }
+                    None => None,
+                };
                 let (sensors, angles) = (self.plant.sense(), self.plant.joint_angles());
                 obs(&Frame {
                     time: t,
@@ -568,6 +659,7 @@ impl CoSimulation {
                     sensors: &sensors,
                     angles: &angles,
                     stance,
+                    gait,
                     plant: &self.plant,
                 });
             }

@@ -51,9 +51,9 @@ pub use archive::{DEFAULT_MAX_EXTRACTED_BYTES, write_with_start_values};
 pub use error::{FmiError, FmiStatus};
 pub use instance::{FmuState, Instance};
 pub use model_description::{
-    BaseUnit, Causality, CoSimulation, DefaultExperiment, Initial, LogCategory, ModelDescription,
-    ModelStructure, ScalarVariable, SimpleType, StartValue, Unit, Unknown, Variability,
-    VariableType,
+    BaseUnit, Causality, CoSimulation, DefaultExperiment, EnumerationItem, Initial, LogCategory,
+    ModelDescription, ModelStructure, ScalarVariable, SimpleType, StartValue, Unit, Unknown,
+    Variability, VariableType,
 };
 
 use library::Library;

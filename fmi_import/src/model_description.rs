@@ -142,6 +142,19 @@ pub struct SimpleType {
     pub min: Option<f64>,
     /// `max`.
     pub max: Option<f64>,
+    /// The `<Item>`s of an Enumeration type, in document order (empty for the other types).
+    pub items: Vec<EnumerationItem>,
+}
+
+/// One `<Item>` of an Enumeration `<SimpleType>`: a name for an Integer value.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EnumerationItem {
+    /// `name`.
+    pub name: String,
+    /// `value`.
+    pub value: i32,
+    /// `description`.
+    pub description: Option<String>,
 }
 
 /// One `<Category>` of `<LogCategories>`.
@@ -446,6 +459,16 @@ impl ModelDescription {
             .collect()
     }
 
+    /// The items of an Enumeration variable's `declaredType` (empty for other variables, or a type without
+    /// items).
+    pub fn enumeration_items(&self, var: &ScalarVariable) -> &[EnumerationItem] {
+        var.declared_type
+            .as_deref()
+            .and_then(|d| self.type_definitions.iter().find(|t| t.name == d))
+            .filter(|t| t.var_type == VariableType::Enumeration)
+            .map_or(&[], |t| t.items.as_slice())
+    }
+
     /// The unit of a variable: its own `unit`, else that of its `declaredType`.
     pub fn unit_of<'a>(&'a self, var: &'a ScalarVariable) -> Option<&'a str> {
         var.unit.as_deref().or_else(|| {
@@ -621,9 +644,9 @@ fn malformed(xml: &str, pos: usize, message: String) -> FmiError {
     }
 }
 
-/// The longest parent path [`Parser::open`] matches (`fmiModelDescription/ModelVariables/ScalarVariable`):
-/// the elements it reads are at most this many levels below the root.
-const READ_DEPTH: usize = 3;
+/// The longest parent path [`Parser::open`] matches (`fmiModelDescription/TypeDefinitions/SimpleType/
+/// Enumeration`, whose `<Item>`s it reads): the elements it reads are at most this many levels below the root.
+const READ_DEPTH: usize = 4;
 
 #[derive(Default)]
 struct Parser {
@@ -805,8 +828,31 @@ impl Parser {
                         unit: a.string("unit"),
                         min: a.f64("min")?,
                         max: a.f64("max")?,
+                        items: vec![],
                     };
                     self.md().type_definitions.push(st);
+                }
+            }
+            (
+                [
+                    "fmiModelDescription",
+                    "TypeDefinitions",
+                    "SimpleType",
+                    "Enumeration",
+                ],
+                "Item",
+            ) => {
+                let item = EnumerationItem {
+                    name: a.required("name")?,
+                    value: a.parse("value", "an integer")?.ok_or_else(|| {
+                        FmiError::InvalidModelDescription(
+                            "an <Item> of an Enumeration has no value attribute".into(),
+                        )
+                    })?,
+                    description: a.string("description"),
+                };
+                if let Some(t) = self.md().type_definitions.last_mut() {
+                    t.items.push(item);
                 }
             }
             (["fmiModelDescription", "LogCategories"], "Category") => {
@@ -1076,6 +1122,28 @@ mod tests {
         assert_eq!(md.model_structure.outputs[0].dependencies, Some(vec![1]));
         assert_eq!(md.model_structure.outputs[1].index, 5);
         assert_eq!(md.model_structure.initial_unknowns.len(), 1);
+    }
+
+    #[test]
+    fn enumeration_items_are_read_by_type() {
+        let xml = XML
+            .replace(
+                "</TypeDefinitions>",
+                r#"<SimpleType name="Gait"><Enumeration><Item name="walk" value="1" description="slow"/><Item name="trot" value="2"/></Enumeration></SimpleType></TypeDefinitions>"#,
+            )
+            .replace(
+                "</ModelVariables>",
+                r#"<ScalarVariable name="gait" valueReference="9" causality="parameter" variability="fixed"><Enumeration declaredType="Gait" start="1"/></ScalarVariable></ModelVariables>"#,
+            );
+        let md = ModelDescription::parse(&xml).unwrap();
+        let items = md.enumeration_items(md.variable("gait").unwrap());
+        let named: Vec<(&str, i32)> = items.iter().map(|i| (i.name.as_str(), i.value)).collect();
+        assert_eq!(named, [("walk", 1), ("trot", 2)]);
+        assert_eq!(items[0].description.as_deref(), Some("slow"));
+        assert!(md.enumeration_items(md.variable("k").unwrap()).is_empty());
+        let no_value = xml.replace(r#"<Item name="trot" value="2"/>"#, r#"<Item name="trot"/>"#);
+        let e = ModelDescription::parse(&no_value).unwrap_err().to_string();
+        assert!(e.contains("no value"), "{e}");
     }
 
     #[test]

@@ -25,6 +25,9 @@ use plant::model::RobotSpec;
 
 use evo::{Problem, RepairError};
 
+/// The CPG FMU's Enumeration parameter choosing the gait it starts in (`walk`, the crawl, by default).
+pub const GAIT_PARAMETER: &str = "gait";
+
 /// Names of the 7 optimised parameters, in chromosome order (the FMU's variable names).
 pub const PARAMETERS: [&str; 7] = ["muFL", "OFL", "muHL", "OHL", "omega_sw", "KFL", "KHL"];
 

@@ -39,6 +39,8 @@ fn main() {
             urdf: None,
             metrics: Default::default(),
             isolate: true,
+            gait: None,
+            inputs: vec![],
         }
         .worker_command(PathBuf::from(env!("CARGO_BIN_EXE_optimizer")))
         .unwrap();

@@ -252,8 +252,75 @@ pub struct SimulateArgs {
     pub metrics: MetricFlags,
     #[command(flatten)]
     pub fitness: FitnessFlags,
+    // Boxed: four more strings would make `simulate`'s arguments the one large variant of [`Command`].
+    #[command(flatten)]
+    pub commands: Box<CommandFlags>,
     #[arg(long, help = ISOLATE_HELP, conflicts_with_all = ["csv", "replay"])]
     pub isolate: bool,
+}
+
+/// Help of the input profiles.
+const PROFILE_FORMS: &str = "a constant 0.5, a step 0.2:0.8@6 (at 6 s), a ramp 0.2:0.8@2-8 (from 2 s to 8 s) \
+or breakpoints 0=0.2,6=0.8 (time=value, linear in between)";
+
+/// What `simulate` commands the CPG FMU besides its parameters: the gait it starts in and its inputs over
+/// time (the in-process co-simulation of `--fmu`). With any of them the summary says which gaits ran, when
+/// they switched, the phase lags the paws made and where the robot went.
+#[derive(Args, Debug, Clone, Default)]
+#[command(
+    next_help_heading = "Gaits and steering (the CPG's gait and inputs; --fmu without --isolate)"
+)]
+pub struct CommandFlags {
+    /// The gait the CPG starts in: walk (the paper's crawl, the default), trot, pace or bound (the items of
+    /// the FMU's `gait` parameter, or their numbers 1-4).
+    #[arg(long, value_name = "NAME")]
+    pub gait: Option<String>,
+    /// The `drive` input (0..1, the speed command; the CPG switches walk to trot at its thresholds) over
+    /// the simulation.
+    #[arg(long, value_name = "PROFILE", value_parser = profile_text, long_help = format!(
+        "The `drive` input (0..1, the speed command; the CPG switches walk to trot at its thresholds) over \
+         the simulation: {PROFILE_FORMS}"))]
+    pub drive: Option<String>,
+    /// The `turn` input (-1..1, positive left) over the simulation, in the forms of --drive.
+    #[arg(long, value_name = "PROFILE", value_parser = profile_text)]
+    pub turn: Option<String>,
+    /// The `gait_command` input (0: the drive chooses; 1-4: walk, trot, pace, bound) over the simulation,
+    /// held from breakpoint to breakpoint, e.g. 0=0,6=2 (trot from 6 s).
+    #[arg(long, value_name = "PROFILE", value_parser = profile_text)]
+    pub gait_command: Option<String>,
+}
+
+/// A profile given on the command line, checked and kept as text (what the evaluation settings hold).
+fn profile_text(s: &str) -> Result<String, String> {
+    s.parse::<cosim::Profile>()
+        .map(|_| s.trim().to_string())
+        .map_err(|e| e.to_string())
+}
+
+impl CommandFlags {
+    /// The driven inputs: `(input name, profile text)`.
+    pub fn inputs(&self) -> Vec<(String, String)> {
+        [
+            ("drive", &self.drive),
+            ("turn", &self.turn),
+            ("gait_command", &self.gait_command),
+        ]
+        .into_iter()
+        .filter_map(|(name, p)| p.as_ref().map(|p| (name.to_string(), p.clone())))
+        .collect()
+    }
+
+    /// The flags as given, for the summary: "--gait trot --drive 0.2:0.8@6".
+    pub fn describe(&self) -> String {
+        let mut parts = vec![];
+        if let Some(g) = &self.gait {
+            parts.push(format!("--gait {g}"));
+        }
+        for (name, p) in self.inputs() {
+            parts.push(format!("--{} {p}", name.replace('_', "-")));
+        }
+        parts.join(" ")
+    }
 }
 
 /// `--exchange` of `simulate --ssp`.

@@ -55,6 +55,8 @@ fn worker(fmu: &Path) -> WorkerCommand {
         urdf: None,
         metrics: Default::default(),
         isolate: true,
+        gait: None,
+        inputs: vec![],
     }
     .worker_command(PathBuf::from(env!("CARGO_BIN_EXE_optimizer")))
     .unwrap()

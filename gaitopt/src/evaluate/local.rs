@@ -9,10 +9,10 @@ use std::path::Path;
 use std::sync::Arc;
 
 use anyhow::{Context, Result, bail};
-use cosim::{CoSimulation, MasterConfig, ParameterSpec, real_parameters};
+use cosim::{CoSimulation, InputSchedule, MasterConfig, ParameterSpec, real_parameters};
 use evo::EvalError;
 use fmi_import::Fmu;
-use plant::metrics::GaitMetrics;
+use plant::metrics::{ContactPhases, GaitMetrics, PathMetrics};
 use plant::{Plant, PlantConfig};
 
 use super::pool::{Instances, WorkerPool};
@@ -30,8 +30,30 @@ pub struct CoSimEvaluator {
     specs: Vec<ParameterSpec>,
     /// Extra parameter values set before every evaluation (`--set`).
     fixed: Vec<(u32, f64)>,
+    /// What the CPG is commanded besides its parameters (`--gait`, `--drive`, `--turn`).
+    commands: GaitCommands,
     pool: WorkerPool,
     instances: Instances<CoSimulation>,
+}
+
+/// What the CPG is commanded in every evaluation besides its Real parameters: Integer (Enumeration)
+/// parameters such as the gait it starts in, and its inputs over time. The default commands nothing: the
+/// FMU's start values hold, as in the paper.
+#[derive(Debug, Clone, Default)]
+pub struct GaitCommands {
+    /// Integer or Enumeration parameters (value reference, value), set after the Real ones.
+    pub integers: Vec<(u32, i32)>,
+    /// The inputs driven over each evaluation.
+    pub schedule: InputSchedule,
+}
+
+/// Where the robot went and how its paws stepped in one evaluation (besides its [`GaitMetrics`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Locomotion {
+    /// Heading, yaw rate, drift, turning radius.
+    pub path: PathMetrics,
+    /// Stride period and the lift-off lags of the paws.
+    pub phases: ContactPhases,
 }
 
 /// Opens the CPG FMU `fmu_path` and finds the 7 parameters [`PARAMETERS`] (with their declared ranges, in
@@ -75,6 +97,7 @@ impl CoSimEvaluator {
             plant,
             master,
             fixed: vec![],
+            commands: GaitCommands::default(),
             pool: WorkerPool::new(threads)?,
             instances: Instances::default(),
         };
@@ -87,6 +110,42 @@ impl CoSimEvaluator {
     pub fn with_fixed(mut self, fixed: Vec<(u32, f64)>) -> Self {
         self.fixed = fixed;
         self
+    }
+
+    /// Commands `commands` in every evaluation from now on; a schedule that does not fit the FMU's inputs
+    /// is refused here.
+    pub fn with_commands(mut self, commands: GaitCommands) -> Result<Self> {
+        self.commands = commands;
+        let mut worker = self.instances.take_or(|| self.new_worker())?;
+        self.command(&mut worker)?;
+        self.instances.put(worker);
+        Ok(self)
+    }
+
+    /// Gives a worker this evaluator's commands.
+    fn command(&self, worker: &mut CoSimulation) -> Result<()> {
+        worker.set_integer_parameters(self.commands.integers.clone());
+        worker
+            .set_schedule(&self.commands.schedule)
+            .context("the commanded inputs do not fit the CPG FMU")?;
+        Ok(())
+    }
+
+    /// Simulates one chromosome on the calling thread like [`GaitEvaluator::simulate_observed`], with where
+    /// the robot went and how its paws stepped.
+    pub fn simulate_locomotion(
+        &self,
+        x: &[f64],
+        observer: &mut dyn FnMut(&cosim::Frame),
+    ) -> Result<(GaitMetrics, Locomotion)> {
+        let mut worker = self.instances.take_or(|| self.new_worker())?;
+        let result = worker.evaluate_observed(&self.params_of(x), observer);
+        let locomotion = Locomotion {
+            path: worker.path_metrics(),
+            phases: worker.contact_phases(),
+        };
+        self.instances.put(worker);
+        Ok((result?, locomotion))
     }
 
     /// The FMU.
@@ -116,7 +175,9 @@ impl CoSimEvaluator {
             "cpg-worker-{}-{n}",
             rayon::current_thread_index().unwrap_or(0)
         );
-        Ok(CoSimulation::new(&self.fmu, plant, self.master, &name)?)
+        let mut worker = CoSimulation::new(&self.fmu, plant, self.master, &name)?;
+        self.command(&mut worker)?;
+        Ok(worker)
     }
 
     fn params_of(&self, x: &[f64]) -> Vec<(u32, f64)> {

@@ -43,7 +43,7 @@ use plant::model::RobotSpec;
 use crate::gait::Fitness;
 
 pub use isolate::IsolatedEvaluator;
-pub use local::CoSimEvaluator;
+pub use local::{CoSimEvaluator, GaitCommands, Locomotion};
 pub use pool::{SimulationCounts, Tally, simulate_caught, simulated_time};
 pub use setup::EvalSetup;
 pub use ssp::{SspEvaluator, SspSetup};

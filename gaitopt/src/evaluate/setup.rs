@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use cosim::{MasterConfig, resolve_parameters};
+use cosim::{InputSchedule, MasterConfig, Profile, resolve_enumeration, resolve_parameters};
 use fmi_import::ssp::Exchange;
 use plant::PlantConfig;
 use serde::{Deserialize, Serialize};
@@ -13,8 +13,8 @@ use serde::{Deserialize, Serialize};
 use plant::Engine;
 
 use super::isolate::{IsolatedEvaluator, WorkerCommand};
-use super::{CoSimEvaluator, GaitEvaluator, SspEvaluator, SspSetup};
-use crate::gait::MetricChoice;
+use super::{CoSimEvaluator, GaitCommands, GaitEvaluator, SspEvaluator, SspSetup};
+use crate::gait::{GAIT_PARAMETER, MetricChoice};
 use crate::robot::{UrdfFile, gait_problem, urdf_source};
 
 /// Everything a process needs to evaluate gaits of a session or a command.
@@ -44,6 +44,14 @@ pub struct EvalSetup {
     /// Each evaluation thread's FMU instance in a child process (`--isolate`).
     #[serde(default)]
     pub isolate: bool,
+    /// The gait the CPG starts in (`--gait NAME`: an item of the FMU's Enumeration parameter
+    /// [`GAIT_PARAMETER`], or its number); `None`: the FMU's start value (the crawl).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gait: Option<String>,
+    /// Inputs of the CPG driven over every evaluation (`--drive`, `--turn`, `--gait-command`): input name
+    /// and profile as text ([`cosim::Profile`]'s form: `0.5`, `0.2:0.8@6`, `0.2:0.8@2-8`, `0=0.2,6=0.8`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub inputs: Vec<(String, String)>,
 }
 
 impl EvalSetup {
@@ -78,7 +86,32 @@ impl EvalSetup {
         let (plant, master) = self.plant_and_master()?;
         let ev = CoSimEvaluator::new(&self.fmu, plant, master, threads)?;
         let fixed = resolve_parameters(ev.fmu().model_description(), &self.fixed)?;
-        Ok(ev.with_fixed(fixed))
+        let commands = self.commands(ev.fmu().model_description())?;
+        ev.with_fixed(fixed).with_commands(commands)
+    }
+
+    /// Whether the CPG is commanded anything besides its parameters (a gait, inputs over time).
+    pub fn commands_anything(&self) -> bool {
+        self.gait.is_some() || !self.inputs.is_empty()
+    }
+
+    /// The gait and the input schedule, resolved against the FMU's model description.
+    fn commands(&self, md: &fmi_import::ModelDescription) -> Result<GaitCommands> {
+        let mut integers = vec![];
+        if let Some(gait) = &self.gait {
+            integers.push(
+                resolve_enumeration(md, GAIT_PARAMETER, gait)
+                    .with_context(|| format!("--gait {gait}"))?,
+            );
+        }
+        let mut schedule = InputSchedule::new();
+        for (name, text) in &self.inputs {
+            let profile: Profile = text
+                .parse()
+                .with_context(|| format!("the profile `{text}` for the input '{name}'"))?;
+            schedule = schedule.with(name, profile);
+        }
+        Ok(GaitCommands { integers, schedule })
     }
 
     /// The co-simulation of the CPG FMU in child processes (`--isolate`; `self.ssp` is ignored): each runs
@@ -89,8 +122,9 @@ impl EvalSetup {
             .context("--isolate: finding this program to start its worker processes")?;
         let worker = self.worker_command(program)?;
         let ev = IsolatedEvaluator::new(&self.fmu, master, threads, worker)?;
-        // The workers set the fixed parameters; they are checked here too.
+        // The workers set the fixed parameters and the commands; they are checked here too.
         resolve_parameters(ev.fmu().model_description(), &self.fixed)?;
+        self.commands(ev.fmu().model_description())?;
         Ok(ev)
     }
 
@@ -161,6 +195,13 @@ impl EvalSetup {
         if !self.metrics.is_default() {
             bail!(
                 "--ssp takes its metrics from the plant FMU, which computes the default definitions: the metric options (--vibration, --wsm-support, ...) need --fmu"
+            );
+        }
+        if self.commands_anything() {
+            bail!(
+                "--gait, --drive, --turn and --gait-command command the CPG FMU of --fmu; in an SSP system set \
+                 the CPG component's parameters with --set COMPONENT.gait=NUMBER, or drive its inputs with a \
+                 component of the system (see transition.ssp)"
             );
         }
         if self.rigid_abductors || self.per_leg_multibodies || self.urdf.is_some() {
@@ -238,6 +279,8 @@ mod tests {
             urdf: None,
             metrics: MetricChoice::default(),
             isolate: true,
+            gait: None,
+            inputs: vec![],
         }
     }
 

@@ -7,6 +7,7 @@
 
 pub mod best_files;
 pub mod figure;
+pub mod gait_timeline;
 pub mod replay;
 pub mod results_page;
 pub mod summary;

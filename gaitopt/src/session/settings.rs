@@ -81,6 +81,8 @@ impl Settings {
             urdf: self.urdf.clone(),
             metrics: self.metrics,
             isolate,
+            gait: None,
+            inputs: vec![],
         }
     }
 }

@@ -31,6 +31,8 @@ pub fn run(a: BenchArgs) -> Result<()> {
         urdf: urdf.clone(),
         metrics: Default::default(),
         isolate: a.isolate,
+        gait: None,
+        inputs: vec![],
     }
     .build(a.threads)?;
     println!(

@@ -1,16 +1,21 @@
 //! `optimizer simulate`: one gait on the plant, its metrics, optionally its trajectory as CSV and its replay
 //! page (`--replay FILE.html`), both from the same observed frames.
 
-use std::io::Write;
+use std::fs::File;
+use std::io::{BufWriter, Write};
 use std::path::Path;
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 
-use cosim::MasterConfig;
+use cosim::{Frame, MasterConfig};
 use fmi_import::ssp::Exchange;
-use gaitopt::evaluate::{EvalSetup, GaitEvaluator, Scene, Scored, SspEvaluator, simulated_time};
+use gaitopt::evaluate::{
+    CoSimEvaluator, EvalSetup, GaitEvaluator, Locomotion, Scene, Scored, SspEvaluator,
+    simulated_time,
+};
 use gaitopt::report::fall_text;
+use gaitopt::report::gait_timeline::{GaitNames, GaitTimeline};
 use gaitopt::report::replay::{ReplayRecorder, replay_header};
 use gaitopt::session::BestGait;
 use plant::Engine;
@@ -77,23 +82,39 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         .context("give the FMU with --fmu FILE or the system with --ssp FILE")?;
     let (plant, values) = fmu_setup(&a, &fmu)?;
     let fitness = a.fitness.fitness()?;
-    let ev = plant.build(1)?;
+    // A commanded CPG (a gait, a drive, a turn) is simulated on the in-process co-simulation itself: the
+    // summary needs where the robot went and the gaits the CPG reported.
+    let local = match (plant.commands_anything(), a.isolate) {
+        (false, _) => None,
+        (true, false) => Some(plant.build_co_simulation(1)?),
+        (true, true) => bail!(
+            "--gait, --drive, --turn and --gait-command are simulated in this process (the summary reads the \
+             path and the gaits from the co-simulation): run without --isolate"
+        ),
+    };
+    let built;
+    let ev: &dyn GaitEvaluator = match &local {
+        Some(l) => l,
+        None => {
+            built = plant.build(1)?;
+            built.as_ref()
+        }
+    };
     eprintln!("plant: {}", plant_text(&plant));
     let x = chromosome(ev.parameter_specs(), &values);
     check_replay_folder(&a)?;
     let scene = match (&a.csv, &a.replay) {
         (None, None) => None,
-        _ => Some(scene_of(ev.as_ref())?),
+        _ => Some(scene_of(ev)?),
     };
     let mut replay = match (&a.replay, &scene) {
         (Some(_), Some(scene)) => Some(ReplayRecorder::new(&scene.robot, scene.dt, a.duration)),
         _ => None,
     };
     let t0 = Instant::now();
-    let metrics = match (&a.csv, replay.as_mut()) {
-        (None, None) => ev.simulate(&x)?,
-        (Some(path), rec) => write_trajectory(ev.as_ref(), &x, path, rec)?,
-        (None, Some(rec)) => ev.simulate_observed(&x, &mut |f| rec.observe(f))?,
+    let (metrics, commanded) = match (&a.csv, &replay, &local) {
+        (None, None, None) => (ev.simulate(&x)?, None),
+        _ => simulate_observed(ev, local.as_ref(), &x, a.csv.as_deref(), replay.as_mut())?,
     };
     let wall = t0.elapsed().as_secs_f64();
     let names: Vec<&str> = ev
@@ -102,11 +123,14 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         .map(|p| p.name.as_str())
         .collect();
     let fall = MasterConfig::default().metrics.fall;
-    let fitness_value = Scored::new(ev.as_ref(), fitness).score(&metrics);
+    let fitness_value = Scored::new(ev, fitness).score(&metrics);
     report(&a, &names, &x, &metrics, fitness_value, &fall, wall);
+    if let (Some(c), Some(l)) = (&commanded, &local) {
+        print_commanded(&a, c, &GaitNames::of(l.fmu().model_description()));
+    }
     if let (Some(rec), Some(path), Some(scene)) = (replay, &a.replay, &scene) {
         let header = replay_header(
-            ev.as_ref(),
+            ev,
             scene,
             &x,
             &metrics,
@@ -138,6 +162,8 @@ fn fmu_setup(a: &SimulateArgs, fmu: &Path) -> Result<(EvalSetup, Vec<(String, f6
         urdf,
         metrics: a.metrics.choice()?,
         isolate: a.isolate,
+        gait: a.commands.gait.clone(),
+        inputs: a.commands.inputs(),
     };
     Ok((setup, values))
 }
@@ -291,6 +317,8 @@ fn run_ssp(a: &SimulateArgs, path: &Path) -> Result<()> {
         urdf,
         metrics: a.metrics.choice()?,
         isolate: false,
+        gait: a.commands.gait.clone(),
+        inputs: a.commands.inputs(),
     };
     let fitness = a.fitness.fitness()?;
     // Which component holds the gait parameters: open once without the --set values to find out.
@@ -439,26 +467,83 @@ pub fn csv_header() -> Vec<String> {
     header
 }
 
-/// Simulates `x`, writing every step to the CSV file `path` (and handing every frame to `replay` too).
-fn write_trajectory(
+/// What a commanded simulation measured besides the metrics: where the robot went, how its paws stepped,
+/// and the gaits the CPG reported.
+struct Commanded {
+    locomotion: Locomotion,
+    timeline: GaitTimeline,
+}
+
+/// Simulates `x` with an observer: every frame goes to the trajectory file `csv` and the replay page
+/// `replay` when asked for; with `local` (a commanded CPG), where the robot went and the gaits it used too.
+fn simulate_observed(
     ev: &dyn GaitEvaluator,
+    local: Option<&CoSimEvaluator>,
     x: &[f64],
-    path: &Path,
+    csv: Option<&Path>,
     mut replay: Option<&mut ReplayRecorder>,
-) -> Result<GaitMetrics> {
-    let mut file =
-        std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
-    file.write_all(CSV_COMMENT.as_bytes())
-        .with_context(|| format!("writing {}", path.display()))?;
-    let mut w = csv::Writer::from_writer(std::io::BufWriter::new(file));
-    let header = csv_header();
-    w.write_record(&header)?;
-    let mut err = None;
-    let mut row: Vec<String> = Vec::with_capacity(header.len());
-    let m = ev.simulate_observed(x, &mut |f| {
+) -> Result<(GaitMetrics, Option<Commanded>)> {
+    let mut csv = csv.map(TrajectoryWriter::create).transpose()?;
+    let mut timeline = GaitTimeline::default();
+    let mut observer = |f: &Frame| {
+        if let Some(w) = csv.as_mut() {
+            w.row(f);
+        }
         if let Some(r) = replay.as_deref_mut() {
             r.observe(f);
         }
+        timeline.observe(f);
+    };
+    let (metrics, locomotion) = match local {
+        Some(l) => {
+            let (m, loc) = l.simulate_locomotion(x, &mut observer)?;
+            (m, Some(loc))
+        }
+        None => (ev.simulate_observed(x, &mut observer)?, None),
+    };
+    if let Some(w) = csv {
+        w.finish()?;
+    }
+    Ok((
+        metrics,
+        locomotion.map(|locomotion| Commanded {
+            locomotion,
+            timeline,
+        }),
+    ))
+}
+
+/// The trajectory file (`--csv`): the comment lines, the header, then one row per frame.
+struct TrajectoryWriter {
+    path: std::path::PathBuf,
+    w: csv::Writer<BufWriter<File>>,
+    /// The row being written (reused).
+    row: Vec<String>,
+    /// The first write that failed.
+    err: Option<csv::Error>,
+}
+
+impl TrajectoryWriter {
+    /// Creates the file and writes its comment lines and header.
+    fn create(path: &Path) -> Result<TrajectoryWriter> {
+        let mut file =
+            File::create(path).with_context(|| format!("creating {}", path.display()))?;
+        file.write_all(CSV_COMMENT.as_bytes())
+            .with_context(|| format!("writing {}", path.display()))?;
+        let mut w = csv::Writer::from_writer(BufWriter::new(file));
+        let header = csv_header();
+        w.write_record(&header)?;
+        Ok(TrajectoryWriter {
+            path: path.to_path_buf(),
+            w,
+            row: Vec::with_capacity(header.len()),
+            err: None,
+        })
+    }
+
+    /// Writes the row of frame `f` (a failure is kept for [`TrajectoryWriter::finish`]).
+    fn row(&mut self, f: &Frame) {
+        let row = &mut self.row;
         row.clear();
         row.push(format!("{:.3}", f.time));
         for j in [f.targets, f.angles] {
@@ -479,14 +564,98 @@ fn write_trajectory(
         for c in s.paw_contact {
             row.push(if c { "1".into() } else { "0".into() });
         }
-        if let Err(e) = w.write_record(&row) {
-            err.get_or_insert(e);
+        if let Err(e) = self.w.write_record(&*row) {
+            self.err.get_or_insert(e);
         }
-    })?;
-    if let Some(e) = err {
-        return Err(e).with_context(|| format!("writing {}", path.display()));
     }
-    w.flush()
-        .with_context(|| format!("writing {}", path.display()))?;
-    Ok(m)
+
+    /// Flushes the file, or says which write failed.
+    fn finish(mut self) -> Result<()> {
+        let path = self.path.display().to_string();
+        if let Some(e) = self.err {
+            return Err(e).with_context(|| format!("writing {path}"));
+        }
+        self.w.flush().with_context(|| format!("writing {path}"))
+    }
+}
+
+/// A path's turn as people read it: "0.56 m, to the left", or why there is none.
+fn radius_text(curvature: f64, radius: f64) -> String {
+    /// Beyond this radius (m) a 12 s walk of a few decimetres is straight ahead.
+    const STRAIGHT: f64 = 100.0;
+    if curvature == 0.0 {
+        "none measured: fewer than three strides to fit a circle to".to_string()
+    } else if radius > STRAIGHT {
+        format!("none: straight ahead (the fitted circle's radius is {radius:.0} m)")
+    } else {
+        let side = if curvature > 0.0 { "left" } else { "right" };
+        format!("{radius:.3} m, to the {side} (the circle fitted to the stride-averaged path)")
+    }
+}
+
+/// Prints what a commanded simulation did: the gaits and their switches (the CPG's `gait_active`), the
+/// phase lags the paws made, heading, yaw rate, drift and the path's turning radius.
+fn print_commanded(a: &SimulateArgs, c: &Commanded, names: &GaitNames) {
+    println!("gaits and path ({}):", a.commands.describe());
+    let segments: Vec<String> = c
+        .timeline
+        .segments()
+        .iter()
+        .map(|&(start, end, g)| format!("{} {start:.2}-{end:.2} s", names.name(g)))
+        .collect();
+    if segments.is_empty() {
+        println!("  gaits              n/a (the FMU has no gait_active output)");
+    } else {
+        println!("  gaits              {}", segments.join(", "));
+    }
+    let switches: Vec<String> = c
+        .timeline
+        .transitions()
+        .iter()
+        .map(|&(t, from, to)| format!("{t:.2} s {} -> {}", names.name(from), names.name(to)))
+        .collect();
+    println!(
+        "  transitions        {}",
+        if switches.is_empty() {
+            "none".to_string()
+        } else {
+            switches.join(", ")
+        }
+    );
+    let ph = &c.locomotion.phases;
+    if ph.strides == 0 {
+        println!("  phase lags         n/a (no complete stride of FL)");
+    } else {
+        println!(
+            "  phase lags         FR {:.3}  HL {:.3}  HR {:.3} of the stride behind FL (coherence {:.2} / {:.2} / {:.2}; {} strides of {:.3} s)",
+            ph.lag[1],
+            ph.lag[2],
+            ph.lag[3],
+            ph.lag_coherence[1],
+            ph.lag_coherence[2],
+            ph.lag_coherence[3],
+            ph.strides,
+            ph.stride_period
+        );
+    }
+    let p = &c.locomotion.path;
+    println!(
+        "  heading            {:.2} deg, yaw rate {:.3} deg/s, lateral drift {:.4} m",
+        p.heading.to_degrees(),
+        p.yaw_rate.to_degrees(),
+        p.lateral_drift
+    );
+    println!(
+        "  turning radius     {}",
+        radius_text(p.curvature, p.turning_radius)
+    );
+    // The arc through the end points with the heading change, for a check of the fit: chord = 2 R sin(h / 2).
+    let chord = p.forward.hypot(p.lateral_drift);
+    let half = (p.heading / 2.0).sin().abs();
+    if half > 1e-9 {
+        println!(
+            "  arc radius         {:.3} m (the arc from start to end point turning by the heading change)",
+            chord / (2.0 * half)
+        );
+    }
 }
