@@ -28,6 +28,33 @@ use evo::{Problem, RepairError};
 /// The CPG FMU's Enumeration parameter choosing the gait it starts in (`walk`, the crawl, by default).
 pub const GAIT_PARAMETER: &str = "gait";
 
+/// The gait a session optimizes (`--gait NAME`), resolved against the FMU's `gait` parameter: its item name
+/// and value.
+///
+/// What changes for a gait other than the paper's crawl (`walk`), and what does not:
+/// - **the same bounds** (Table 1, the FMU's declared ranges): at the two-beat gaits' duty factor 0.5 the
+///   period is `2 pi / omega_sw`, so Table 1's omega_sw of 1-12 rad/s gives strides of 6.3 s down to 0.52 s
+///   (the crawl's 12.6-1.05 s); faster strides come from the `drive` input, not from the tuned parameters;
+/// - **the same 8 posture constraints**: they bound the hip height of a leg standing on its paw at both ends of
+///   its sweep, geometry that holds whatever the phase relations between the legs;
+/// - **no static-margin floor**: a trot, pace or bound stands on two paws (a line), so its static margin
+///   is never positive and `--min-static-margin` is refused for it ([`SessionGait::statically_stable`]); the
+///   WSM term of the fitness (all four paws) is kept as the paper defines it.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct SessionGait {
+    /// The item name (`trot`).
+    pub name: String,
+    /// Its value in the FMU's Enumeration (2).
+    pub value: i32,
+}
+
+impl SessionGait {
+    /// Whether the gait keeps three paws down (the crawl, `walk`), so a static margin can be demanded.
+    pub fn statically_stable(&self) -> bool {
+        self.name == "walk"
+    }
+}
+
 /// Names of the 7 optimised parameters, in chromosome order (the FMU's variable names).
 pub const PARAMETERS: [&str; 7] = ["muFL", "OFL", "muHL", "OHL", "omega_sw", "KFL", "KHL"];
 
@@ -375,6 +402,26 @@ pub struct Fitness {
     /// Fitness units per mm of mean static margin below `min_static_margin`. Default 0.01 (a gait 10 mm short
     /// loses about what 0.16 g more vibration costs).
     pub static_margin_penalty: f64,
+    /// If set (`--target-speed V`): reach this speed instead of the fastest one; the velocity term
+    /// `velocity_weight / v` becomes `weight |v - V| / V`. Default none (the paper's fitness).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub target_speed: Option<SpeedTarget>,
+}
+
+/// A speed to reach (`--target-speed V`, `--target-speed-weight W`): with the vibration and stability terms
+/// unchanged, the optimizer looks for the calmest, most stable gait at that speed rather than the fastest.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SpeedTarget {
+    /// The speed (m/s, positive).
+    pub speed: f64,
+    /// Fitness units per relative speed error: at the default 1, a gait 10 % off the target loses 0.1,
+    /// about what 0.16 g more vibration costs (the vibration weight is 0.63 / g).
+    pub weight: f64,
+}
+
+impl SpeedTarget {
+    /// The weight when none is given.
+    pub const DEFAULT_WEIGHT: f64 = 1.0;
 }
 
 impl Default for Fitness {
@@ -390,6 +437,7 @@ impl Default for Fitness {
             fall_penalty: 20.0,
             min_static_margin: None,
             static_margin_penalty: 0.01,
+            target_speed: None,
         }
     }
 }
@@ -432,8 +480,12 @@ impl Fitness {
     pub fn of(&self, m: &FitnessInputs) -> f64 {
         let v = m.velocity.max(self.velocity_floor);
         let backward = (self.velocity_floor - m.velocity).max(0.0);
+        let speed = match self.target_speed {
+            None => self.velocity_weight / v,
+            Some(t) => t.weight * (m.velocity - t.speed).abs() / t.speed,
+        };
         let mut f = self.vibration_weight * m.vibration
-            + self.velocity_weight / v
+            + speed
             + self.backward_slope * backward
             + self.wsm_weight * (-m.wsm / self.wsm_max).exp();
         if let Some(missed) = m.fell {

@@ -8,7 +8,7 @@ use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
 use evo::ga::ConstraintHandling;
-use gaitopt::gait::Fitness;
+use gaitopt::gait::{Fitness, SpeedTarget};
 use plant::Engine;
 
 /// The engine when `--engine` is not given: the tree engine (about 10x faster than Rapier; checked against
@@ -175,6 +175,12 @@ pub struct OptimizeArgs {
     pub plant: PlantFlags,
     #[command(flatten)]
     pub metrics: MetricFlags,
+    /// The gait to optimize: walk (the paper's crawl, the default), trot, pace or bound (the items of the FMU's
+    /// `gait` parameter): the CPG starts every evaluation in it. Kept in the session; best.json and best.fmu
+    /// carry it. The same bounds and posture constraints as the crawl's; --min-static-margin is refused for
+    /// the two-beat gaits (two paws down: no positive static margin). See the README's gait section.
+    #[arg(long, value_name = "NAME")]
+    pub gait: Option<String>,
     /// Do not re-simulate each run's best gait (and the hand-tuned gait) on the other engine for summary.md.
     #[arg(long)]
     pub no_engine_check: bool,
@@ -539,6 +545,14 @@ pub struct FitnessFlags {
     /// Fitness added per mm of mean static margin below --min-static-margin [default: 0.01].
     #[arg(long, value_name = "W")]
     pub static_margin_penalty: Option<f64>,
+    /// Reach this speed (m/s) instead of the fastest: the velocity term becomes --target-speed-weight x
+    /// |v - V| / V, so the calmest, most stable gait at that speed wins [default: none, the paper's term].
+    #[arg(long, value_name = "M_PER_S")]
+    pub target_speed: Option<f64>,
+    /// Fitness per relative speed error with --target-speed [default: 1: 10 % off costs 0.1, about 0.16 g
+    /// of vibration].
+    #[arg(long, value_name = "W", requires = "target_speed")]
+    pub target_speed_weight: Option<f64>,
 }
 
 impl FitnessFlags {
@@ -547,7 +561,7 @@ impl FitnessFlags {
         self.list().iter().any(|(_, v)| v.is_some())
     }
 
-    fn list(&self) -> [(&'static str, Option<f64>); 9] {
+    fn list(&self) -> [(&'static str, Option<f64>); 11] {
         [
             ("--vibration-weight", self.vibration_weight),
             ("--velocity-weight", self.velocity_weight),
@@ -558,6 +572,8 @@ impl FitnessFlags {
             ("--fall-penalty", self.fall_penalty),
             ("--min-static-margin", self.min_static_margin),
             ("--static-margin-penalty", self.static_margin_penalty),
+            ("--target-speed", self.target_speed),
+            ("--target-speed-weight", self.target_speed_weight),
         ]
     }
 
@@ -565,7 +581,7 @@ impl FitnessFlags {
     pub fn fitness(&self) -> Result<Fitness> {
         for (flag, v) in self.list() {
             if let Some(v) = v {
-                let positive = matches!(flag, "--wsm-max" | "--velocity-floor");
+                let positive = matches!(flag, "--wsm-max" | "--velocity-floor" | "--target-speed");
                 // A minimum margin may be negative (a tolerated overhang).
                 let signed = flag == "--min-static-margin";
                 if !v.is_finite() || (!signed && v < 0.0) || (positive && v == 0.0) {
@@ -589,6 +605,12 @@ impl FitnessFlags {
             static_margin_penalty: self
                 .static_margin_penalty
                 .unwrap_or(d.static_margin_penalty),
+            target_speed: self.target_speed.map(|speed| SpeedTarget {
+                speed,
+                weight: self
+                    .target_speed_weight
+                    .unwrap_or(SpeedTarget::DEFAULT_WEIGHT),
+            }),
         })
     }
 }

@@ -127,3 +127,150 @@ fn commands_that_cannot_be_simulated_are_refused_with_what_to_do() {
         assert!(err.contains(words), "{args:?}: {err}");
     }
 }
+
+/// The JSON file `name` of a session folder.
+fn json(dir: &std::path::Path, name: &str) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join(name)).unwrap()).unwrap()
+}
+
+/// A small session (4 x 3 generations of 2 s, seed gait, tree engine) into `dir` with `extra` options,
+/// halted after one generation and resumed to its end, as `--resume` must keep the options.
+fn small_session(dir: &std::path::Path, extra: &[&str]) {
+    let fmu = cpg_fmu();
+    let d = dir.to_str().unwrap();
+    let mut args = vec![
+        "--fmu",
+        fmu.to_str().unwrap(),
+        "--engine",
+        "tree",
+        "--population",
+        "4",
+        "--generations",
+        "3",
+        "--duration",
+        "2",
+        "--seed-gait",
+        "--no-engine-check",
+        "--threads",
+        "1",
+        "--out",
+        d,
+        "--halt-after",
+        "1",
+    ];
+    args.extend(extra);
+    run_ok(&args);
+    run_ok(&["--resume", d]);
+    assert!(
+        dir.join("best.json").is_file(),
+        "the resumed session finished"
+    );
+}
+
+#[test]
+fn the_optimizer_tunes_the_gait_it_is_given_to_the_speed_asked() {
+    let trot = common::scratch("cli_gaits", "trot");
+    small_session(&trot, &["--gait", "trot", "--target-speed", "0.1"]);
+    let walk = common::scratch("cli_gaits", "walk");
+    small_session(&walk, &["--gait", "walk", "--target-speed", "0.1"]);
+    let ck = json(&trot, "checkpoint.json");
+    assert_eq!(ck["settings"]["gait"]["name"], "trot");
+    assert_eq!(ck["settings"]["fitness"]["target_speed"]["speed"], 0.1);
+    let best = json(&trot, "best.json");
+    assert_eq!(best["gait"]["value"], 2);
+    let summary = std::fs::read_to_string(trot.join("summary.md")).unwrap();
+    assert!(summary.contains("gait trot (--gait)"), "{summary}");
+    assert!(summary.contains("1 x |v - 0.1 m/s| / 0.1 m/s"), "{summary}");
+    // The fitness is the target's: vibration and stability terms as the paper's, the speed error instead of
+    // the velocity term.
+    let m = &best["metrics"];
+    let f = |k: &str| m[k].as_f64().unwrap();
+    let expected =
+        0.63 * f("vibration") + (f("velocity") - 0.1).abs() / 0.1 + 0.1 * (-f("wsm") / 25.0).exp();
+    assert!(
+        (best["fitness"].as_f64().unwrap() - expected).abs() < 1e-12,
+        "{best}"
+    );
+    // The trot is what was simulated: another gait, other metrics from the same seed.
+    assert_ne!(best["metrics"], json(&walk, "best.json")["metrics"]);
+    // best.json and best.fmu both reproduce it.
+    let params = trot.join("best.json");
+    let again = simulate(
+        "2",
+        &[
+            "--params",
+            params.to_str().unwrap(),
+            "--target-speed",
+            "0.1",
+        ],
+    );
+    assert!(
+        line(&again, "fitness, lower is better")
+            .contains(&format!("{:?}", best["fitness"].as_f64().unwrap())),
+        "{again}"
+    );
+    assert_eq!(line(&again, "gaits  "), "trot 0.00-2.00 s");
+    let best_fmu = trot.join("best.fmu");
+    let from_fmu = text(
+        &run_ok(&[
+            "simulate",
+            "--fmu",
+            best_fmu.to_str().unwrap(),
+            "--engine",
+            "tree",
+            "--duration",
+            "2",
+        ])
+        .stdout,
+    );
+    assert_eq!(line(&from_fmu, "exact"), line(&again, "exact"));
+}
+
+#[test]
+fn gait_options_that_do_not_apply_are_refused() {
+    let fmu = cpg_fmu();
+    let fmu = fmu.to_str().unwrap();
+    let dir = common::scratch("cli_gaits", "refused");
+    let d = dir.to_str().unwrap();
+    for (args, words) in [
+        (
+            vec![
+                "--fmu",
+                fmu,
+                "--gait",
+                "trot",
+                "--min-static-margin",
+                "0",
+                "--out",
+                d,
+            ],
+            "two paws",
+        ),
+        (
+            vec!["--fmu", fmu, "--gait", "gallop", "--out", d],
+            "trot (2)",
+        ),
+        (
+            vec!["--fmu", fmu, "--target-speed", "0", "--out", d],
+            "--target-speed 0",
+        ),
+        (
+            vec!["--fmu", fmu, "--target-speed-weight", "2", "--out", d],
+            "--target-speed",
+        ),
+    ] {
+        let out = run(&args);
+        assert!(!out.status.success(), "{args:?} ran");
+        let err = text(&out.stderr);
+        assert!(err.contains(words), "{args:?}: {err}");
+    }
+    let trot = common::scratch("cli_gaits", "resume-refused");
+    small_session(&trot, &["--gait", "trot"]);
+    let out = run(&["--resume", trot.to_str().unwrap(), "--gait", "walk"]);
+    assert!(!out.status.success());
+    assert!(
+        text(&out.stderr).contains("--gait"),
+        "{}",
+        text(&out.stderr)
+    );
+}

@@ -44,6 +44,10 @@ pub struct BestGait {
     /// Its metrics re-simulated on the other engine, if the session checked them.
     #[serde(default)]
     pub check: Option<EngineMetrics>,
+    /// The gait the CPG ran (`optimizer --gait`; `simulate --params` starts the CPG in it); absent: the
+    /// FMU's start value, the crawl.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gait: Option<crate::gait::SessionGait>,
 }
 
 /// Metrics of a gait on a named engine.

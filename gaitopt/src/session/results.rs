@@ -75,7 +75,12 @@ pub fn write_results(
         best.fitness,
         best.seed
     );
-    report::best_files::write_best_files(dir, &ev.model(), &params, &note)?;
+    // best.fmu starts in the session's gait too (its Enumeration start value).
+    let mut starts = params;
+    if let Some(g) = &ck.settings.gait {
+        starts.push((crate::gait::GAIT_PARAMETER.to_string(), f64::from(g.value)));
+    }
+    report::best_files::write_best_files(dir, &ev.model(), &starts, &note)?;
     let replays =
         write_replays(dir, ck, ev).context("writing the replay of the best gait (best.html)")?;
     write_index(dir, &replays)?;
@@ -112,6 +117,7 @@ fn best_gait(ck: &Checkpoint, check: Option<&Check>) -> Option<(BestGait, Vec<(S
             }),
             _ => None,
         },
+        gait: ck.settings.gait.clone(),
     };
     Some((best, params))
 }
@@ -233,10 +239,12 @@ pub fn write_pages(dir: &Path, ck: &Checkpoint, ev: &dyn GaitEvaluator) -> Resul
 /// The fitness weights as `summary.md` shows them.
 pub fn fitness_text(f: &Fitness) -> String {
     format!(
-        "fitness (lower is better) = {} x vibration (g) + {} / max(v, {} m/s) + {} x (m/s below {} m/s) + {} x exp(-WSM / {} mm), plus {} x (1 + share of time missed) for a fall",
+        "fitness (lower is better) = {} x vibration (g) + {} + {} x (m/s below {} m/s) + {} x exp(-WSM / {} mm), plus {} x (1 + share of time missed) for a fall",
         f.vibration_weight,
-        f.velocity_weight,
-        f.velocity_floor,
+        match f.target_speed {
+            None => format!("{} / max(v, {} m/s)", f.velocity_weight, f.velocity_floor),
+            Some(t) => format!("{} x |v - {} m/s| / {} m/s", t.weight, t.speed, t.speed),
+        },
         f.backward_slope,
         f.velocity_floor,
         f.wsm_weight,
@@ -283,6 +291,9 @@ fn summary_header(s: &Settings, workers: &str) -> String {
         String::new()
     } else {
         format!("; metric definitions {:?}", s.metrics)
+    } + &match &s.gait {
+        None => String::new(),
+        Some(g) => format!("; gait {} (--gait)", g.name),
     };
     format!(
         "{} `{}`; robot {robot}; methods {}; {} run(s) of population {} x {} generations; {} s evaluations; seed {}; \

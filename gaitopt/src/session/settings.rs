@@ -9,7 +9,7 @@ use plant::Engine;
 use serde::{Deserialize, Serialize};
 
 use crate::evaluate::EvalSetup;
-use crate::gait::{Fitness, MetricChoice};
+use crate::gait::{Fitness, MetricChoice, SessionGait};
 use crate::robot::UrdfFile;
 
 /// What defines an experiment (stored in the checkpoint; a resumed session uses these).
@@ -56,6 +56,10 @@ pub struct Settings {
     /// defaults).
     #[serde(default)]
     pub fitness: Fitness,
+    /// The gait optimized (`--gait NAME`); `None`: the FMU's start value, the crawl (sessions from before
+    /// the gait family).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gait: Option<SessionGait>,
 }
 
 impl Settings {
@@ -81,7 +85,7 @@ impl Settings {
             urdf: self.urdf.clone(),
             metrics: self.metrics,
             isolate,
-            gait: None,
+            gait: self.gait.as_ref().map(|g| g.name.clone()),
             inputs: vec![],
         }
     }

@@ -63,6 +63,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
             urdf: urdf.clone(),
             metrics: Default::default(),
             fitness,
+            gait: None,
             bounds: ev
                 .parameter_specs()
                 .iter()

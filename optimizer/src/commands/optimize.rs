@@ -11,7 +11,7 @@ use anyhow::{Context, Result, bail};
 
 use evo::ga::{GaConfig, Survival};
 use gaitopt::evaluate::{CoSimEvaluator, GaitEvaluator};
-use gaitopt::gait::PARAMETERS;
+use gaitopt::gait::{GAIT_PARAMETER, PARAMETERS, SessionGait};
 use gaitopt::session::{self, Check, Checkpoint, RunControl, Settings};
 
 use super::read_urdf;
@@ -181,9 +181,9 @@ fn prepare(a: &OptimizeArgs) -> Result<Prepared> {
 
 /// The checkpoint of `--resume DIR`, with the options a resume may change (`--fmu`, `--ssp`, `--runs`).
 fn resumed_session(a: &OptimizeArgs, dir: &Path) -> Result<Checkpoint> {
-    if a.plant.urdf.is_some() || a.fitness.any() {
+    if a.plant.urdf.is_some() || a.fitness.any() || a.gait.is_some() {
         bail!(
-            "a session keeps the robot and the fitness weights it started with: --resume cannot take --urdf or a fitness option (start a new session with --out for other ones)"
+            "a session keeps the robot, the gait and the fitness weights it started with: --resume cannot take --urdf, --gait or a fitness option (start a new session with --out for other ones)"
         );
     }
     let mut ck = Checkpoint::load(dir)?;
@@ -227,6 +227,7 @@ fn new_session(a: &OptimizeArgs) -> Result<(PathBuf, Checkpoint)> {
             dir.display()
         );
     }
+    let gait = session_gait(a, &fmu, &fitness)?;
     let settings = Settings {
         fmu,
         methods: a.method.methods(),
@@ -241,10 +242,46 @@ fn new_session(a: &OptimizeArgs) -> Result<(PathBuf, Checkpoint)> {
         engine: a.plant.engine.unwrap_or(DEFAULT_ENGINE),
         metrics: a.metrics.choice()?,
         urdf,
+        gait,
         fitness,
         ssp: a.ssp.clone(),
     };
     Ok((dir, Checkpoint::new(settings)))
+}
+
+/// The gait of a new session (`--gait NAME`), resolved against the FMU's `gait` parameter, and checked
+/// against the fitness: a static-margin floor only for a gait that keeps three paws down.
+fn session_gait(
+    a: &OptimizeArgs,
+    fmu: &Path,
+    fitness: &gaitopt::gait::Fitness,
+) -> Result<Option<SessionGait>> {
+    let Some(name) = &a.gait else {
+        return Ok(None);
+    };
+    if a.ssp.is_some() {
+        bail!(
+            "--gait works with --fmu: in an SSP system set the CPG component's gait with --set COMPONENT.gait=NUMBER"
+        );
+    }
+    let opened =
+        fmi_import::Fmu::open(fmu).with_context(|| format!("opening {}", fmu.display()))?;
+    let md = opened.model_description();
+    let (_, value) = cosim::resolve_enumeration(md, GAIT_PARAMETER, name)
+        .with_context(|| format!("--gait {name}"))?;
+    let item = md
+        .variable(GAIT_PARAMETER)
+        .and_then(|v| md.enumeration_items(v).iter().find(|i| i.value == value))
+        .map_or_else(|| name.clone(), |i| i.name.clone());
+    let gait = SessionGait { name: item, value };
+    if fitness.min_static_margin.is_some() && !gait.statically_stable() {
+        bail!(
+            "--min-static-margin with --gait {}: this gait stands on two paws at a time, so its static margin is \
+             never positive; drop --min-static-margin (the WSM term still rewards a wide stance)",
+            gait.name
+        );
+    }
+    Ok(Some(gait))
 }
 
 /// The GA settings of the arguments (method, run and seed's stream are set per run).

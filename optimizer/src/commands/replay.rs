@@ -245,6 +245,7 @@ fn settings_of_summary(
         fitness: Default::default(),
         metrics: Default::default(),
         ssp: None,
+        gait: best.gait.clone(),
     }
 }
 

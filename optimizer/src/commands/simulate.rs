@@ -35,6 +35,8 @@ struct FromBest {
     rigid_abductors: bool,
     /// `--per-leg-multibodies`, or best.json's.
     per_leg_multibodies: bool,
+    /// `--gait`, or best.json's.
+    gait: Option<String>,
 }
 
 /// The `parameters` and plant of a `--params` best.json (see [`FromBest`]).
@@ -44,6 +46,7 @@ fn best_json_parameters(a: &SimulateArgs) -> Result<FromBest> {
         engine: a.plant.engine,
         rigid_abductors: a.plant.rigid_abductors,
         per_leg_multibodies: a.plant.per_leg_multibodies,
+        gait: a.commands.gait.clone(),
     };
     if let Some(p) = &a.params {
         let best = BestGait::read(p)?;
@@ -55,6 +58,9 @@ fn best_json_parameters(a: &SimulateArgs) -> Result<FromBest> {
         from.engine.get_or_insert(best.engine);
         from.rigid_abductors |= best.rigid_abductors;
         from.per_leg_multibodies |= best.per_leg_multibodies;
+        if from.gait.is_none() {
+            from.gait = best.gait.map(|g| g.name);
+        }
     }
     Ok(from)
 }
@@ -162,7 +168,7 @@ fn fmu_setup(a: &SimulateArgs, fmu: &Path) -> Result<(EvalSetup, Vec<(String, f6
         urdf,
         metrics: a.metrics.choice()?,
         isolate: a.isolate,
-        gait: a.commands.gait.clone(),
+        gait: best.gait,
         inputs: a.commands.inputs(),
     };
     Ok((setup, values))
