@@ -16,16 +16,7 @@ import { chromium } from "playwright-core";
 const ROOT = resolve(dirname(fileURLToPath(import.meta.url)), "../..");
 const OPTIMIZER = process.env.OPTIMIZER || join(ROOT, "target/debug/optimizer");
 const FMU = process.env.FMU || join(ROOT, "target/fmu/cpg.fmu");
-const CHROMIUM = process.env.CHROMIUM || "/usr/bin/chromium";
-export const CHROMIUM_ARGS = [
-  "--no-sandbox",
-  "--use-angle=swiftshader",
-  "--enable-unsafe-swiftshader",
-  "--disable-background-networking",
-  "--disable-component-update",
-  "--disable-sync",
-  "--no-first-run",
-];
+import { CHROMIUM, CHROMIUM_ARGS } from "./chromium.mjs";
 
 let dir, page_url, stdout, csvRows, browser, context;
 const requests = [];

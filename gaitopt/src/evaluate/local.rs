@@ -254,6 +254,7 @@ impl GaitEvaluator for CoSimEvaluator {
             robot: self.robot_spec().ok()?,
             dt: self.plant.dt,
             units,
+            gait_names: crate::report::gait_timeline::GaitNames::of(md),
         })
     }
 

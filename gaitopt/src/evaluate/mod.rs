@@ -103,6 +103,8 @@ pub struct Scene {
     pub dt: f64,
     /// The FMU's unit of each parameter, in chromosome order ("" where it declares none).
     pub units: Vec<String>,
+    /// The names of the gaits the CPG reports in its `gait_active` output (none if it has no such output).
+    pub gait_names: crate::report::gait_timeline::GaitNames,
 }
 
 /// The files a back end's chromosomes are parameters of.

@@ -25,6 +25,7 @@ use urdf::Geometry;
 
 use crate::evaluate::{GaitEvaluator, Scene};
 use crate::gait::Fitness;
+use crate::report::gait_timeline::{GaitNames, GaitTimeline};
 
 use plant::model::urdf_rs as urdf;
 
@@ -51,6 +52,8 @@ pub struct ReplayHeader {
     pub metrics: GaitMetrics,
     /// Its fitness.
     pub fitness: f64,
+    /// The names of the gaits the CPG reports (for the active-gait row).
+    pub gait_names: GaitNames,
 }
 
 /// Records frames every [`FRAME_INTERVAL`] from the master's observer (see [`ReplayRecorder::observe`]).
@@ -69,6 +72,8 @@ pub struct ReplayRecorder {
     trunk: Vec<f32>,
     com: Vec<f32>,
     paws: Vec<f32>,
+    /// The gaits the CPG reported, from every frame (not only the recorded ones).
+    gaits: GaitTimeline,
     error: Option<PlantError>,
 }
 
@@ -93,12 +98,14 @@ impl ReplayRecorder {
             trunk: Vec::with_capacity(frames * 6),
             com: Vec::with_capacity(frames * 3),
             paws: Vec::with_capacity(frames * 12),
+            gaits: GaitTimeline::default(),
             error: None,
         }
     }
 
     /// The observer: call it with every frame of the co-simulation; it keeps one every 10 ms.
     pub fn observe(&mut self, f: &Frame) {
+        self.gaits.observe(f);
         let k = (f.time / self.dt).round() as u64;
         if !k.is_multiple_of(self.stride) || self.error.is_some() {
             return;
@@ -170,6 +177,7 @@ impl ReplayRecorder {
                     "fall": m.fall.map(|f| json!({"time": f.time, "reason": format!("{:?}", f.reason)})),
                 },
             },
+            "gaits": self.gaits_json(&header.gait_names),
             "links": self.geometry,
             "frames": {
                 "count": self.time.len(),
@@ -212,6 +220,22 @@ impl ReplayRecorder {
         }
         out.push_str(rest);
         Ok(out)
+    }
+
+    /// The active gait over time for the page: its segments and its switches, by name (`null` if the CPG
+    /// reported no gait).
+    fn gaits_json(&self, names: &GaitNames) -> Value {
+        if self.gaits.is_empty() {
+            return Value::Null;
+        }
+        json!({
+            "segments": self.gaits.segments().iter().map(|&(start, end, g)| {
+                json!({"start": start, "end": end, "gait": names.name(g)})
+            }).collect::<Vec<_>>(),
+            "transitions": self.gaits.transitions().iter().map(|&(time, from, to)| {
+                json!({"time": time, "from": names.name(from), "to": names.name(to)})
+            }).collect::<Vec<_>>(),
+        })
     }
 
     /// Writes the page to `path`.
@@ -321,5 +345,6 @@ pub fn replay_header(
             .collect(),
         metrics: *metrics,
         fitness,
+        gait_names: scene.gait_names.clone(),
     }
 }

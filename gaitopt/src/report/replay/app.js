@@ -313,6 +313,31 @@
     });
   }
 
+  // Active gait: the CPG's gait_active over time as coloured segments above the gait diagram, and the
+  // transition moments (the commanded switches) as dashed lines through both.
+  const gaits = D.gaits || { segments: [], transitions: [] };
+  const GAIT_COLORS = { walk: "#4c78a8", trot: "#f58518", pace: "#54a24b", bound: "#b279a2" };
+  (function gaitTimeline() {
+    if (!gaits.segments.length) return;
+    const box = document.getElementById("gait");
+    const W = 860, L = 46, R = 8, H = 44;
+    const svg = el("svg", { viewBox: `0 0 ${W} ${H}`, class: "plot", width: W, height: H, id: "gait-timeline" }, box);
+    const X = (t) => L + (W - L - R) * (Math.min(t, tEnd) / Math.max(tEnd, 1e-9));
+    el("text", { x: L, y: 14, class: "ptitle" }, svg).textContent =
+      "Active gait (the CPG's gait_active)" + (gaits.transitions.length ? "; dashed lines: transitions" : "");
+    for (const s of gaits.segments) {
+      const end = s === gaits.segments[gaits.segments.length - 1] ? tEnd + dtFrame : s.end;
+      const g = el("g", { class: "gait-seg", "data-gait": s.gait, "data-start": s.start, "data-end": s.end }, svg);
+      el("rect", { x: X(s.start), y: 22, width: Math.max(0, X(end) - X(s.start)), height: 16, fill: GAIT_COLORS[s.gait] || "#888" }, g);
+      el("text", { x: X(s.start) + 4, y: 34, class: "gait-name" }, g).textContent = s.gait;
+    }
+    for (const tr of gaits.transitions) {
+      const line = el("line", { x1: X(tr.time), x2: X(tr.time), y1: 18, y2: H, class: "gait-transition", "data-time": tr.time }, svg);
+      el("title", {}, line).textContent = `${tr.time.toFixed(2)} s: ${tr.from} -> ${tr.to}`;
+    }
+    addCursor(svg, X, 18, H);
+  })();
+
   // Gait diagram: per leg a row of stance bars from the measured paw contacts, and under it a thin row of
   // the CPG's commanded stance (the FMU's stance_XX outputs).
   (function gaitDiagram() {
@@ -334,6 +359,9 @@
         bars(cmd, (i) => stance[4 * i + k], y0 + 19, 4, "stance commanded", X);
       }
     });
+    for (const tr of gaits.transitions) {
+      el("line", { x1: X(tr.time), x2: X(tr.time), y1: Tp, y2: Tp + 4 * rowH, class: "gait-transition", "data-time": tr.time }, svg);
+    }
     addCursor(svg, X, Tp, Tp + 4 * rowH);
   })();
   // Bars over the frames where on(i) holds; frame i covers [t_i, t_i + dt).
