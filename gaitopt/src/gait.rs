@@ -37,22 +37,16 @@ pub const GAIT_PARAMETER: &str = "gait";
 ///   (the crawl's 12.6-1.05 s); faster strides come from the `drive` input, not from the tuned parameters;
 /// - **the same 8 posture constraints**: they bound the hip height of a leg standing on its paw at both ends of
 ///   its sweep, geometry that holds whatever the phase relations between the legs;
-/// - **no static-margin floor**: a trot, pace or bound stands on two paws (a line), so its static margin
-///   is never positive and `--min-static-margin` is refused for it ([`SessionGait::statically_stable`]); the
-///   WSM term of the fitness (all four paws) is kept as the paper defines it.
+/// - **the same fitness terms**, `--min-static-margin` included: the CPG commands two legs in stance at a time
+///   in a trot, but the paws do not follow that exactly (measured on the tree engine, the best trot of the
+///   30 x 15 study in the README, "Gaits in the optimizer": paw duty factors 0.62-0.81, a mean static margin
+///   of 22 mm), so a static-margin floor is not impossible for a two-beat gait and is left to the user.
 #[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct SessionGait {
     /// The item name (`trot`).
     pub name: String,
     /// Its value in the FMU's Enumeration (2).
     pub value: i32,
-}
-
-impl SessionGait {
-    /// Whether the gait keeps three paws down (the crawl, `walk`), so a static margin can be demanded.
-    pub fn statically_stable(&self) -> bool {
-        self.name == "walk"
-    }
 }
 
 /// Names of the 7 optimised parameters, in chromosome order (the FMU's variable names).

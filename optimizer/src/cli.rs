@@ -177,8 +177,8 @@ pub struct OptimizeArgs {
     pub metrics: MetricFlags,
     /// The gait to optimize: walk (the paper's crawl, the default), trot, pace or bound (the items of the FMU's
     /// `gait` parameter): the CPG starts every evaluation in it. Kept in the session; best.json and best.fmu
-    /// carry it. The same bounds and posture constraints as the crawl's; --min-static-margin is refused for
-    /// the two-beat gaits (two paws down: no positive static margin). See the README's gait section.
+    /// carry it. The same bounds, posture constraints and fitness terms as the crawl's (see the README,
+    /// "Gaits in the optimizer").
     #[arg(long, value_name = "NAME")]
     pub gait: Option<String>,
     /// Do not re-simulate each run's best gait (and the hand-tuned gait) on the other engine for summary.md.

@@ -7,18 +7,9 @@ use common::{cpg_fmu, crawl_ssp, run, run_ok, text};
 
 /// Runs `simulate` on the tree engine for `duration` seconds with `extra` arguments: its stdout.
 fn simulate(duration: &str, extra: &[&str]) -> String {
-    let fmu = cpg_fmu();
-    let mut args = vec![
-        "simulate",
-        "--fmu",
-        fmu.to_str().unwrap(),
-        "--engine",
-        "tree",
-        "--duration",
-        duration,
-    ];
+    let mut args = vec!["--duration", duration];
     args.extend(extra);
-    text(&run_ok(&args).stdout)
+    text(&run_ok(&common::simulate_args(&args)).stdout)
 }
 
 /// The text after `key` on the summary line that starts with it (trimmed).
@@ -233,19 +224,6 @@ fn gait_options_that_do_not_apply_are_refused() {
     let dir = common::scratch("cli_gaits", "refused");
     let d = dir.to_str().unwrap();
     for (args, words) in [
-        (
-            vec![
-                "--fmu",
-                fmu,
-                "--gait",
-                "trot",
-                "--min-static-margin",
-                "0",
-                "--out",
-                d,
-            ],
-            "two paws",
-        ),
         (
             vec!["--fmu", fmu, "--gait", "gallop", "--out", d],
             "trot (2)",

@@ -36,16 +36,7 @@ fn refused(args: &[&str]) -> String {
 
 /// `simulate` on the tree engine with extra arguments.
 fn simulate(extra: &[&str]) -> Output {
-    let fmu = cpg_fmu();
-    let mut args = vec![
-        "simulate",
-        "--fmu",
-        fmu.to_str().unwrap(),
-        "--engine",
-        "tree",
-    ];
-    args.extend(extra);
-    ok(&args)
+    ok(&common::simulate_args(extra))
 }
 
 /// The text after `key` on the first line of `out` that starts with it (after indentation).

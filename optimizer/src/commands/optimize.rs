@@ -183,7 +183,7 @@ fn prepare(a: &OptimizeArgs) -> Result<Prepared> {
 fn resumed_session(a: &OptimizeArgs, dir: &Path) -> Result<Checkpoint> {
     if a.plant.urdf.is_some() || a.fitness.any() || a.gait.is_some() {
         bail!(
-            "a session keeps the robot, the gait and the fitness weights it started with: --resume cannot take --urdf, --gait or a fitness option (start a new session with --out for other ones)"
+            "a session keeps the robot and the fitness weights it started with, and its gait: --resume cannot take --urdf, --gait or a fitness option (start a new session with --out for other ones)"
         );
     }
     let mut ck = Checkpoint::load(dir)?;
@@ -227,7 +227,7 @@ fn new_session(a: &OptimizeArgs) -> Result<(PathBuf, Checkpoint)> {
             dir.display()
         );
     }
-    let gait = session_gait(a, &fmu, &fitness)?;
+    let gait = session_gait(a, &fmu)?;
     let settings = Settings {
         fmu,
         methods: a.method.methods(),
@@ -249,13 +249,8 @@ fn new_session(a: &OptimizeArgs) -> Result<(PathBuf, Checkpoint)> {
     Ok((dir, Checkpoint::new(settings)))
 }
 
-/// The gait of a new session (`--gait NAME`), resolved against the FMU's `gait` parameter, and checked
-/// against the fitness: a static-margin floor only for a gait that keeps three paws down.
-fn session_gait(
-    a: &OptimizeArgs,
-    fmu: &Path,
-    fitness: &gaitopt::gait::Fitness,
-) -> Result<Option<SessionGait>> {
+/// The gait of a new session (`--gait NAME`), resolved against the FMU's `gait` parameter.
+fn session_gait(a: &OptimizeArgs, fmu: &Path) -> Result<Option<SessionGait>> {
     let Some(name) = &a.gait else {
         return Ok(None);
     };
@@ -273,15 +268,7 @@ fn session_gait(
         .variable(GAIT_PARAMETER)
         .and_then(|v| md.enumeration_items(v).iter().find(|i| i.value == value))
         .map_or_else(|| name.clone(), |i| i.name.clone());
-    let gait = SessionGait { name: item, value };
-    if fitness.min_static_margin.is_some() && !gait.statically_stable() {
-        bail!(
-            "--min-static-margin with --gait {}: this gait stands on two paws at a time, so its static margin is \
-             never positive; drop --min-static-margin (the WSM term still rewards a wide stance)",
-            gait.name
-        );
-    }
-    Ok(Some(gait))
+    Ok(Some(SessionGait { name: item, value }))
 }
 
 /// The GA settings of the arguments (method, run and seed's stream are set per run).

@@ -65,6 +65,15 @@ pub fn succeeded(out: Output, what: &str) -> Output {
     out
 }
 
+/// The arguments of `simulate` of the CPG FMU on the tree engine, followed by `extra`.
+pub fn simulate_args(extra: &[&str]) -> Vec<String> {
+    let mut args: Vec<String> = ["simulate", "--fmu"].map(String::from).to_vec();
+    args.push(cpg_fmu().display().to_string());
+    args.extend(["--engine", "tree"].map(String::from));
+    args.extend(extra.iter().map(|s| s.to_string()));
+    args
+}
+
 /// Runs the optimizer binary and asserts success.
 pub fn run_ok<S: AsRef<OsStr> + std::fmt::Debug>(args: &[S]) -> Output {
     succeeded(run(args), &format!("optimizer {args:?}"))
