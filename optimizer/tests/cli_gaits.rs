@@ -184,6 +184,13 @@ fn the_optimizer_tunes_the_gait_it_is_given_to_the_speed_asked() {
     );
     // The trot is what was simulated: another gait, other metrics from the same seed.
     assert_ne!(best["metrics"], json(&walk, "best.json")["metrics"]);
+    // The same gait in the worker processes of --isolate (they get it with the evaluation settings).
+    let isolated = common::scratch("cli_gaits", "trot-isolated");
+    small_session(
+        &isolated,
+        &["--gait", "trot", "--target-speed", "0.1", "--isolate"],
+    );
+    assert_eq!(json(&isolated, "best.json")["metrics"], best["metrics"]);
     // best.json and best.fmu both reproduce it.
     let params = trot.join("best.json");
     let again = simulate(
