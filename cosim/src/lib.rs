@@ -186,16 +186,8 @@ impl CpgPorts {
                 _ => has_stance = false,
             }
         }
-        let gait_vr = md
-            .variable(GAIT_OUTPUT)
-            .filter(|v| {
-                v.causality == Causality::Output
-                    && matches!(
-                        v.var_type,
-                        VariableType::Integer | VariableType::Enumeration
-                    )
-            })
-            .map(|v| v.value_reference);
+        let gait_vr =
+            integer_variable(md, GAIT_OUTPUT, Causality::Output).map(|v| v.value_reference);
         Ok(CpgPorts {
             vrs,
             to_rad,
@@ -278,6 +270,21 @@ pub fn resolve_parameters(
     Ok(out)
 }
 
+/// Variable `name` of `md` if it is an Integer or Enumeration of this causality.
+fn integer_variable<'a>(
+    md: &'a ModelDescription,
+    name: &str,
+    causality: Causality,
+) -> Option<&'a fmi_import::ScalarVariable> {
+    md.variable(name).filter(|v| {
+        v.causality == causality
+            && matches!(
+                v.var_type,
+                VariableType::Integer | VariableType::Enumeration
+            )
+    })
+}
+
 /// The value reference and value of Integer or Enumeration parameter `name` set to `value`: an item name of
 /// its Enumeration type (`trot`) or a whole number, within the range the FMU declares.
 pub fn resolve_enumeration(
@@ -285,20 +292,11 @@ pub fn resolve_enumeration(
     name: &str,
     value: &str,
 ) -> Result<(u32, i32), MasterError> {
-    let var = md
-        .variable(name)
-        .filter(|v| {
-            v.causality == Causality::Parameter
-                && matches!(
-                    v.var_type,
-                    VariableType::Integer | VariableType::Enumeration
-                )
-        })
-        .ok_or_else(|| {
-            MasterError::Config(format!(
-                "this FMU has no Integer or Enumeration parameter '{name}'"
-            ))
-        })?;
+    let var = integer_variable(md, name, Causality::Parameter).ok_or_else(|| {
+        MasterError::Config(format!(
+            "this FMU has no Integer or Enumeration parameter '{name}'"
+        ))
+    })?;
     let items = md.enumeration_items(var);
     let number = items
         .iter()
