@@ -12,6 +12,7 @@
 //! Without either (some hosts pass a location that does not exist) the compiled defaults hold. Generic FMI
 //! knowledge: nothing here knows the CPG.
 
+use crate::variables::VarType;
 use quick_xml::Reader;
 use quick_xml::events::Event;
 use std::io::Read;
@@ -101,10 +102,20 @@ fn percent_decode(s: &str) -> Option<String> {
     String::from_utf8(out).ok()
 }
 
-/// `(value reference, start)` of every Real parameter with a start value, in document order, after the
-/// bounds of [`xml_bounds::check`] (nesting depth, attributes per element: this reader looks up attributes
-/// with quick-xml's duplicate check, quadratic in their number).
+/// `(value reference, start)` of every Real parameter with a start value, in document order.
 pub fn real_parameter_starts(xml: &str) -> Result<Vec<(u32, f64)>, String> {
+    Ok(parameter_starts(xml)?
+        .into_iter()
+        .filter(|(_, family, _)| *family == VarType::Real)
+        .map(|(vr, _, v)| (vr, v))
+        .collect())
+}
+
+/// `(value reference, type family, start)` of every Real, Integer and Enumeration parameter with a start
+/// value, in document order; the family is [`VarType::Real`] or [`VarType::Integer`] (Enumerations are read and
+/// written as Integers). The XML is read after the bounds of [`xml_bounds::check`] (nesting depth, attributes
+/// per element: this reader looks up attributes with quick-xml's duplicate check, quadratic in their number).
+pub fn parameter_starts(xml: &str) -> Result<Vec<(u32, VarType, f64)>, String> {
     xml_bounds::check(xml).map_err(|e| {
         let (line, column) = e.position();
         format!("modelDescription.xml is refused at line {line}, column {column}: {e}")
@@ -136,12 +147,21 @@ pub fn real_parameter_starts(xml: &str) -> Result<Vec<(u32, f64)>, String> {
                         let param = attr(b"causality").as_deref() == Some("parameter");
                         current = Some((name, vr, param));
                     }
-                    b"Real" => {
+                    tag @ (b"Real" | b"Integer" | b"Enumeration") => {
                         if let (Some((name, vr, true)), Some(start)) = (&current, attr(b"start")) {
-                            let v: f64 = start.trim().parse().map_err(|_| {
-                                format!("{name}: start=\"{start}\" is not a number")
+                            let family = if tag == b"Real" {
+                                VarType::Real
+                            } else {
+                                VarType::Integer
+                            };
+                            let v: f64 = match family {
+                                VarType::Real => start.trim().parse().ok(),
+                                _ => start.trim().parse::<i32>().ok().map(f64::from),
+                            }
+                            .ok_or_else(|| {
+                                format!("{name}: start=\"{start}\" is not a number of its type")
                             })?;
-                            out.push((*vr, v));
+                            out.push((*vr, family, v));
                         }
                     }
                     _ => {}

@@ -47,7 +47,7 @@ pub use duration::{
     DEFAULT_DURATION, DurationSource, check_duration, choose_duration, system_duration,
 };
 pub use isolate::IsolatedEvaluator;
-pub use local::CoSimEvaluator;
+pub use local::{CoSimEvaluator, GaitCommands, Locomotion};
 pub use pool::{SimulationCounts, Tally, simulate_caught, simulated_time};
 pub use setup::EvalSetup;
 pub use ssp::{SspEvaluator, SspSetup};
@@ -107,6 +107,8 @@ pub struct Scene {
     pub dt: f64,
     /// The FMU's unit of each parameter, in chromosome order ("" where it declares none).
     pub units: Vec<String>,
+    /// The names of the gaits the CPG reports in its `gait_active` output (none if it has no such output).
+    pub gait_names: crate::report::gait_timeline::GaitNames,
 }
 
 /// The files a back end's chromosomes are parameters of.

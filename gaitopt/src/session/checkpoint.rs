@@ -339,6 +339,7 @@ mod tests {
             urdf: None,
             fitness: Default::default(),
             engine_check: true,
+            gait: None,
         }
     }
 

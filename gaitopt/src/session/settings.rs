@@ -10,7 +10,7 @@ use plant::Engine;
 use serde::{Deserialize, Serialize};
 
 use crate::evaluate::{DurationSource, EvalSetup, check_duration};
-use crate::gait::{Fitness, MetricChoice};
+use crate::gait::{Fitness, MetricChoice, SessionGait};
 use crate::robot::UrdfFile;
 
 /// What defines an experiment (stored in the checkpoint; a resumed session uses these).
@@ -64,6 +64,10 @@ pub struct Settings {
     /// best.json's `check` (off with `--no-engine-check`; sessions from before it was recorded checked).
     #[serde(default = "checked_before_it_was_recorded")]
     pub engine_check: bool,
+    /// The gait optimized (`--gait NAME`); `None`: the FMU's start value, the crawl (sessions from before
+    /// the gait family).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gait: Option<SessionGait>,
 }
 
 /// `engine_check` of a session from before it was recorded: a resume then checked (whatever the session
@@ -136,6 +140,8 @@ impl Settings {
             urdf: self.urdf.clone(),
             metrics: self.metrics,
             isolate,
+            gait: self.gait.as_ref().map(|g| g.name.clone()),
+            inputs: vec![],
         }
     }
 }

@@ -31,6 +31,8 @@ pub fn run(a: BenchArgs) -> Result<()> {
         urdf: urdf.clone(),
         metrics: Default::default(),
         isolate: a.isolate,
+        gait: None,
+        inputs: vec![],
     }
     .build(a.threads)?;
     println!(
@@ -62,6 +64,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
             urdf: urdf.clone(),
             metrics: Default::default(),
             fitness,
+            gait: None,
             bounds: ev
                 .parameter_specs()
                 .iter()

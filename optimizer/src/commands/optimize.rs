@@ -11,7 +11,7 @@ use anyhow::{Context, Result, bail};
 
 use evo::ga::{GaConfig, Survival};
 use gaitopt::evaluate::{CoSimEvaluator, GaitEvaluator, choose_duration};
-use gaitopt::gait::PARAMETERS;
+use gaitopt::gait::{GAIT_PARAMETER, PARAMETERS, SessionGait};
 use gaitopt::session::{self, CHECKPOINT, Check, Checkpoint, RunControl, Settings};
 
 use super::read_urdf;
@@ -268,6 +268,7 @@ fn new_session(a: &OptimizeArgs) -> Result<(PathBuf, Checkpoint)> {
             dir.display()
         );
     }
+    let gait = session_gait(a, &fmu)?;
     let settings = Settings {
         fmu,
         methods: a.method.methods(),
@@ -283,11 +284,34 @@ fn new_session(a: &OptimizeArgs) -> Result<(PathBuf, Checkpoint)> {
         engine: a.plant.engine.unwrap_or(DEFAULT_ENGINE),
         metrics: a.metrics.choice()?,
         urdf,
+        gait,
         fitness,
         ssp: a.ssp.clone(),
         engine_check: !a.no_engine_check,
     };
     Ok((dir, Checkpoint::new(settings)))
+}
+
+/// The gait of a new session (`--gait NAME`), resolved against the FMU's `gait` parameter.
+fn session_gait(a: &OptimizeArgs, fmu: &Path) -> Result<Option<SessionGait>> {
+    let Some(name) = &a.gait else {
+        return Ok(None);
+    };
+    if a.ssp.is_some() {
+        bail!(
+            "--gait works with --fmu: in an SSP system set the CPG component's gait with --set COMPONENT.gait=NUMBER"
+        );
+    }
+    let opened =
+        fmi_import::Fmu::open(fmu).with_context(|| format!("opening {}", fmu.display()))?;
+    let md = opened.model_description();
+    let (_, value) = cosim::resolve_enumeration(md, GAIT_PARAMETER, name)
+        .with_context(|| format!("--gait {name}"))?;
+    let item = md
+        .variable(GAIT_PARAMETER)
+        .and_then(|v| md.enumeration_items(v).iter().find(|i| i.value == value))
+        .map_or_else(|| name.clone(), |i| i.name.clone());
+    Ok(Some(SessionGait { name: item, value }))
 }
 
 /// The GA settings of the arguments (method, run and seed's stream are set per run).
@@ -475,6 +499,10 @@ mod tests {
             "fall_penalty" => &["--fall-penalty", "10"],
             "min_static_margin" => &["--min-static-margin", "5"],
             "static_margin_penalty" => &["--static-margin-penalty", "0.02"],
+            "gait" => &["--gait", "trot"],
+            "target_speed" => &["--target-speed", "0.2"],
+            // The weight of a target speed (it requires one).
+            "target_speed_weight" => &["--target-speed-weight", "2", "--target-speed", "0.2"],
             _ => return None,
         };
         Some(words.iter().map(|w| w.to_string()).collect())
@@ -530,10 +558,16 @@ mod tests {
             first.extend(value.iter().cloned());
             let (ck, check) = prepared(&first).unwrap_or_else(|e| panic!("{value:?}: {e:#}"));
             // The session without the option: a sample of more options than one (per-leg multibodies need
-            // Rapier) is compared with the session of the others.
-            let (without, without_check) = if value.len() > 2 {
+            // Rapier, a target speed's weight a target speed) is compared with the session of the others.
+            let others: Vec<String> = value
+                .iter()
+                .skip(1)
+                .skip_while(|w| !w.starts_with("--"))
+                .cloned()
+                .collect();
+            let (without, without_check) = if !others.is_empty() {
                 let mut w = words(&["--fmu", &fmu, "--out", &out("without")]);
-                w.extend(value[1..].iter().cloned());
+                w.extend(others);
                 prepared(&w).unwrap()
             } else {
                 (plain.clone(), plain_check)
@@ -554,7 +588,7 @@ mod tests {
             again.extend(value.iter().cloned());
             let e = format!("{:#}", prepared(&again).expect_err("refused"));
             assert!(
-                e.contains(&format!("--resume cannot take {}", option_name(id))),
+                e.contains("--resume cannot take") && e.contains(&option_name(id)),
                 "{value:?} with --resume: {e}"
             );
             walked += 1;

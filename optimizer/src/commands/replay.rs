@@ -261,6 +261,7 @@ fn settings_of_summary(
         metrics: Default::default(),
         ssp: None,
         engine_check: best.check.is_some(),
+        gait: best.gait.clone(),
     }
 }
 
