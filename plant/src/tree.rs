@@ -35,6 +35,9 @@
 use nalgebra::{Matrix3, Matrix6, Rotation3, Unit, UnitQuaternion, Vector3, Vector6};
 use rapier3d_urdf::urdf_rs::{self, Geometry, JointType, Robot};
 
+mod ltl;
+use ltl::{Ancestors, NONE, ltl_factor, ltl_solve_l, ltl_solve_lt};
+
 type V = Vector3<f64>;
 type M = Matrix3<f64>;
 type M6 = Matrix6<f64>;
@@ -165,9 +168,9 @@ pub struct TreeSim {
     nb: usize,
     /// Size of `u`.
     n: usize,
-    /// For each column of `u`, the column it hangs from in the tree (`NONE` for the first):
-    /// the trunk's six form a chain, a joint hangs from the joint above it or the trunk's last.
-    dof_parent: Vec<usize>,
+    /// For each column of `u`, the columns it hangs from in the tree, nearest first: the
+    /// trunk's six form a chain, a joint hangs from the joint above it or the trunk's last.
+    ancestors: Ancestors,
     dt: f64,
     gravity: V,
     friction: f64,
@@ -213,6 +216,9 @@ struct Constraints {
     jrows: Vec<f64>,
     /// `z_r = L^-T J_r'` per row, `n` entries each, so that `W = Z' Z`.
     y: Vec<f64>,
+    /// The same transposed: `z_rc` at `c * rows + r`, so that a column `c` of all rows is
+    /// contiguous.
+    yt: Vec<f64>,
     /// Per row, the indices of the non-zeros of its `y` (`zlen` of them).
     zpat: Vec<usize>,
     zlen: Vec<usize>,
@@ -230,68 +236,6 @@ struct Constraints {
     /// joint's limits (lower, upper), from the previous step.
     warm_contact: Vec<[f64; 3]>,
     warm_limit: Vec<[f64; 2]>,
-}
-
-/// No parent (`dof_parent` of a root degree of freedom).
-const NONE: usize = usize::MAX;
-
-/// Featherstone's LTL factorization `H = L' L` in place (RBDA, table 6.3): `L` lower triangular
-/// with the sparsity of the tree, no fill-in. `parent[k] < k` is the degree of freedom that
-/// `k` hangs from (`NONE` for the first). Reads only the entries of `H` between a degree of
-/// freedom and its ancestors; returns false if `H` is not positive definite.
-fn ltl_factor(h: &mut [f64], n: usize, parent: &[usize]) -> bool {
-    for k in (0..n).rev() {
-        let d = h[k * n + k];
-        if d.is_nan() || d <= 0.0 {
-            return false;
-        }
-        let a = d.sqrt();
-        h[k * n + k] = a;
-        let mut i = parent[k];
-        while i != NONE {
-            h[k * n + i] /= a;
-            i = parent[i];
-        }
-        let mut i = parent[k];
-        while i != NONE {
-            let hki = h[k * n + i];
-            let mut j = i;
-            while j != NONE {
-                h[i * n + j] -= hki * h[k * n + j];
-                j = parent[j];
-            }
-            i = parent[i];
-        }
-    }
-    true
-}
-
-/// Solves `L' z = b` in place (`b` becomes `z`).
-fn ltl_solve_lt(l: &[f64], n: usize, parent: &[usize], x: &mut [f64]) {
-    for k in (0..n).rev() {
-        x[k] /= l[k * n + k];
-        let xk = x[k];
-        if xk != 0.0 {
-            let mut i = parent[k];
-            while i != NONE {
-                x[i] -= l[k * n + i] * xk;
-                i = parent[i];
-            }
-        }
-    }
-}
-
-/// Solves `L x = y` in place (`y` becomes `x`).
-fn ltl_solve_l(l: &[f64], n: usize, parent: &[usize], x: &mut [f64]) {
-    for k in 0..n {
-        let mut s = x[k];
-        let mut i = parent[k];
-        while i != NONE {
-            s -= l[k * n + i] * x[i];
-            i = parent[i];
-        }
-        x[k] = s / l[k * n + k];
-    }
 }
 
 fn rpy(r: [f64; 3]) -> M {
@@ -585,6 +529,7 @@ impl Constraints {
         Constraints {
             jrows: vec![0.0; max_rows * n],
             y: vec![0.0; max_rows * n],
+            yt: vec![0.0; max_rows * n],
             zpat: vec![0; max_rows * n],
             zlen: vec![0; max_rows],
             w: vec![0.0; max_rows * max_rows],
@@ -659,16 +604,17 @@ impl Constraints {
     }
 
     /// `z_r = L^-T J_r'` of every row (into `y`, with the indices of its non-zeros), for the
-    /// factor `chol` (`L' L`) of the `n x n` matrix `A = M + h D` over the tree `dof_parent`.
+    /// factor `chol` (`L' L`) of the `n x n` matrix `A = M + h D` over the tree `ancestors`.
     /// `z_r` is non-zero only on the trunk's columns and the row's own chain of joints.
-    fn project_rows(&mut self, rows: usize, n: usize, chol: &[f64], dof_parent: &[usize]) {
+    fn project_rows(&mut self, rows: usize, n: usize, chol: &[f64], ancestors: &Ancestors) {
         for r in 0..rows {
             let y = &mut self.y[r * n..(r + 1) * n];
             y.copy_from_slice(&self.jrows[r * n..(r + 1) * n]);
-            ltl_solve_lt(chol, n, dof_parent, y);
+            ltl_solve_lt(chol, ancestors, y);
             let pat = &mut self.zpat[r * n..(r + 1) * n];
             let mut len = 0;
             for c in 0..n {
+                self.yt[c * rows + r] = y[c];
                 if y[c] != 0.0 {
                     pat[len] = c;
                     len += 1;
@@ -688,36 +634,38 @@ impl Constraints {
             for c in 0..n {
                 vf += jr[c] * u_free[c];
             }
-            let yr = &self.y[r * n..(r + 1) * n];
-            let pat = &self.zpat[r * n..r * n + self.zlen[r]];
-            for s in 0..=r {
-                let ys = &self.y[s * n..(s + 1) * n];
-                let mut e = 0.0;
-                for &c in pat {
-                    e += yr[c] * ys[c];
-                }
-                self.w[r * rows + s] = e;
-                self.w[s * rows + r] = e;
-            }
             self.vrow[r] = vf;
-        }
-    }
-
-    /// Starts from the warm impulses: `v = v_free + W lambda`.
-    fn warm_start(&mut self, rows: usize) {
-        for r in 0..rows {
-            let mut s = self.vrow[r];
-            for c in 0..rows {
-                s += self.w[r * rows + c] * self.lambda[c];
+            // Row r up to the diagonal, `W_rs = sum over the non-zeros c of z_r of z_rc z_sc`,
+            // all s at once, each sum in the order of c.
+            let wr = &mut self.w[r * rows..r * rows + r + 1];
+            wr.iter_mut().for_each(|e| *e = 0.0);
+            for &c in &self.zpat[r * n..r * n + self.zlen[r]] {
+                let yrc = self.y[r * n + c];
+                let ysc = &self.yt[c * rows..c * rows + r + 1];
+                for (e, y) in wr.iter_mut().zip(ysc) {
+                    *e += yrc * y;
+                }
             }
-            self.vrow[r] = s;
+            for s in 0..r {
+                self.w[s * rows + r] = self.w[r * rows + s];
+            }
         }
     }
 
-    /// Adds the effect of a change `d` of row `col`'s impulse to every row's velocity.
+    /// Starts from the warm impulses: `v = v_free + W lambda`, one column of `W` at a time (each
+    /// row's sum keeps its order, `c = 0, 1, ...`).
+    fn warm_start(&mut self, rows: usize) {
+        for c in 0..rows {
+            self.apply(rows, c, self.lambda[c]);
+        }
+    }
+
+    /// Adds the effect of a change `d` of row `col`'s impulse to every row's velocity. Reads
+    /// column `col` of `W` as its row `col` (contiguous; `W` is stored exactly symmetric).
     fn apply(&mut self, rows: usize, col: usize, d: f64) {
-        for s in 0..rows {
-            self.vrow[s] += self.w[s * rows + col] * d;
+        let w_col = &self.w[col * rows..(col + 1) * rows];
+        for (v, w) in self.vrow[..rows].iter_mut().zip(w_col) {
+            *v += w * d;
         }
     }
 
@@ -846,7 +794,7 @@ impl TreeSim {
             limits,
             nb,
             n,
-            dof_parent: parent,
+            ancestors: Ancestors::of_parents(&parent),
             dt,
             gravity: V::new(0.0, 0.0, -super::STANDARD_GRAVITY),
             friction: ground.friction,
@@ -1059,8 +1007,8 @@ impl TreeSim {
         }
     }
 
-    /// Mass matrix entries between each column and its ancestors (all the LTL factorization
-    /// reads), into `chol`: `M_jk = S_k' IC_j S_j`, `IC_j` the composite inertia below column
+    /// Mass matrix entries between each column and its ancestors (the lower triangle, all the
+    /// LTL factorization reads), into `chol`: `M_jk = S_k' IC_j S_j`, `IC_j` the composite inertia below column
     /// `j`; bias forces `b_j = S_j' (composite bias wrench)`, into `bias`.
     fn mass_matrix(&mut self) {
         let n = self.n;
@@ -1068,12 +1016,9 @@ impl TreeSim {
             let li = self.dof_link[j];
             let f = self.ic[li] * self.motion[j];
             self.bias[j] = self.motion[j].dot(&self.wc[li]);
-            let mut k = j;
-            while k != NONE {
-                let e = self.motion[k].dot(&f);
-                self.chol[j * n + k] = e;
-                self.chol[k * n + j] = e;
-                k = self.dof_parent[k];
+            self.chol[j * n + j] = self.motion[j].dot(&f);
+            for &k in self.ancestors.of(j) {
+                self.chol[j * n + k] = self.motion[k].dot(&f);
             }
         }
     }
@@ -1093,11 +1038,11 @@ impl TreeSim {
         for k in 0..self.q.len() {
             self.chol[(nb + k) * n + nb + k] += h * damp[k];
         }
-        if !ltl_factor(&mut self.chol, n, &self.dof_parent) {
+        if !ltl_factor(&mut self.chol, &self.ancestors) {
             return false;
         }
-        ltl_solve_lt(&self.chol, n, &self.dof_parent, &mut self.rhs);
-        ltl_solve_l(&self.chol, n, &self.dof_parent, &mut self.rhs);
+        ltl_solve_lt(&self.chol, &self.ancestors, &mut self.rhs);
+        ltl_solve_l(&self.chol, &self.ancestors, &mut self.rhs);
         for c in 0..n {
             self.u_free[c] = self.u[c] + self.rhs[c];
         }
@@ -1118,7 +1063,7 @@ impl TreeSim {
                 }
             }
         }
-        ltl_solve_l(&self.chol, n, &self.dof_parent, &mut self.rhs);
+        ltl_solve_l(&self.chol, &self.ancestors, &mut self.rhs);
         for col in 0..n {
             self.u[col] = self.u_free[col] + self.rhs[col];
         }
@@ -1206,7 +1151,7 @@ impl TreeSim {
             return;
         }
         let c = &mut self.constraints;
-        c.project_rows(rows, self.n, &self.chol, &self.dof_parent);
+        c.project_rows(rows, self.n, &self.chol, &self.ancestors);
         c.delassus(rows, self.n, &self.u_free);
         c.warm_start(rows);
         for _ in 0..self.cfg.pgs_iterations {
