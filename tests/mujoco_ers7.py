@@ -59,7 +59,12 @@ def _urdf_limits():
 class Ers7:
     """The ERS-7 on a flat ground in MuJoCo, with the project's servos and sensors."""
 
-    def __init__(self):
+    def __init__(self, servo_actuators=False):
+        """With `servo_actuators`, the servo's spring is a MuJoCo actuator on every joint instead of
+        `qfrc_applied`: force kp (ctrl - q) within +-kp span, `ctrl` the servo's ref + kd / kp vref (`servo_ctrl`).
+        That is the same law, and it lets a whole run go through `mujoco.rollout` with no Python in the loop (the
+        speed benchmark, plant/benches/mujoco_step.py)."""
+        self.servo_actuators = servo_actuators
         spec = mujoco.MjSpec.from_file(str(URDF))
         spec.option.timestep = DT
         spec.option.gravity = [0.0, 0.0, -G]
@@ -85,11 +90,21 @@ class Ers7:
             solref=SOLREF,
             solimp=SOLIMP,
         )
+        limits = _urdf_limits()
+        self.joint_names = [f"{leg}_J{j}" for leg in LEGS for j in (1, 2, 3)]
+        if servo_actuators:
+            for name in self.joint_names:
+                span = min(limits[name][2], MAX_TORQUE) / KP
+                a = spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+                a.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+                a.gainprm[0] = KP
+                a.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+                a.biasprm[1] = -KP
+                a.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+                a.forcerange = [-KP * span, KP * span]
         self.model = spec.compile()
         m = self.model
         self.data = mujoco.MjData(m)
-        limits = _urdf_limits()
-        self.joint_names = [f"{leg}_J{j}" for leg in LEGS for j in (1, 2, 3)]
         jid = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n) for n in self.joint_names]
         self.qadr = np.array([m.jnt_qposadr[i] for i in jid])
         self.dadr = np.array([m.jnt_dofadr[i] for i in jid])
@@ -151,18 +166,27 @@ class Ers7:
         mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, self.trunk, v, 0)
         return v[3:].copy()
 
-    def step(self, targets):
-        """One 1 ms step towards `targets` (12 joint angles, rad, FL_J1, FL_J2, FL_J3, FR_J1, ...)."""
-        m, d = self.model, self.data
+    def servo_ctrl(self, targets):
+        """Ramps the servo's reference one 1 ms step towards `targets` (12 joint angles, rad, FL_J1, FL_J2, FL_J3,
+        FR_J1, ...) and returns the point its spring pulls to, ref + kd / kp vref."""
         target = np.clip(targets, self.lower, self.upper)
         dmax = self.max_speed * DT
         new = self.ref + np.clip(target - self.ref, -dmax, dmax)
         self.vref = (new - self.ref) / DT
         self.ref = new
-        q = d.qpos[self.qadr]
-        e = np.clip(self.ref + KD / KP * self.vref - q, -self.span, self.span)
-        d.qfrc_applied[:] = 0.0
-        d.qfrc_applied[self.dadr] = KP * e
+        return self.ref + KD / KP * self.vref
+
+    def step(self, targets):
+        """One 1 ms step towards `targets` (12 joint angles, rad, FL_J1, FL_J2, FL_J3, FR_J1, ...)."""
+        m, d = self.model, self.data
+        ctrl = self.servo_ctrl(targets)
+        if self.servo_actuators:
+            d.ctrl[:] = ctrl
+        else:
+            q = d.qpos[self.qadr]
+            e = np.clip(ctrl - q, -self.span, self.span)
+            d.qfrc_applied[:] = 0.0
+            d.qfrc_applied[self.dadr] = KP * e
         mujoco.mj_step(m, d)
         self.step_count += 1
         self.vel_ring.append(self.trunk_com_velocity())
