@@ -230,6 +230,8 @@ struct Constraints {
     source: Vec<RowSource>,
     /// The impulse of each row.
     lambda: Vec<f64>,
+    /// The Gauss-Seidel step scale of each friction pair, at its first row.
+    top: Vec<f64>,
     /// The velocity of each row: its free velocity plus `W lambda`.
     vrow: Vec<f64>,
     /// Warm-start impulses of every contact point (normal, friction x, friction y) and of every
@@ -537,6 +539,7 @@ impl Constraints {
             kind: Vec::with_capacity(max_rows),
             source: Vec::with_capacity(max_rows),
             lambda: vec![0.0; max_rows],
+            top: vec![0.0; max_rows],
             vrow: vec![0.0; max_rows],
             warm_contact: vec![[0.0; 3]; n_points],
             warm_limit: vec![[0.0; 2]; n_joints],
@@ -669,6 +672,23 @@ impl Constraints {
         }
     }
 
+    /// The largest eigenvalue of every friction pair's 2x2 block of `W`, into `top` at the
+    /// pair's first row: the scale of its Gauss-Seidel step, the same in every sweep.
+    fn friction_steps(&mut self, rows: usize) {
+        for r in 0..rows {
+            if let RowKind::Friction { .. } = self.kind[r] {
+                let (a, b) = (r, r + 1);
+                let (w11, w12, w22) = (
+                    self.w[a * rows + a],
+                    self.w[a * rows + b],
+                    self.w[b * rows + b],
+                );
+                let half = 0.5 * (w11 + w22);
+                self.top[r] = half + (0.25 * (w11 - w22).powi(2) + w12 * w12).sqrt();
+            }
+        }
+    }
+
     /// One projected Gauss-Seidel sweep over the rows.
     fn pgs_sweep(&mut self, rows: usize) {
         for r in 0..rows {
@@ -699,17 +719,12 @@ impl Constraints {
     fn project_friction(&mut self, rows: usize, r: usize, normal: usize, mu: f64) {
         let (a, b) = (r, r + 1);
         let limit = mu * self.lambda[normal];
-        let (w11, w12, w22) = (
-            self.w[a * rows + a],
-            self.w[a * rows + b],
-            self.w[b * rows + b],
-        );
-        // One scalar step for both directions (1 / the largest eigenvalue of the 2x2 block),
-        // then the projection onto the friction disk: its fixed points are Coulomb's law, a
-        // sliding contact's impulse opposing its slip. (A 2x2 block solve before the projection
-        // would rotate the impulse away from the slip whenever the block is not isotropic.)
-        let half = 0.5 * (w11 + w22);
-        let top = half + (0.25 * (w11 - w22).powi(2) + w12 * w12).sqrt();
+        // One scalar step for both directions (1 / the largest eigenvalue of the 2x2 block,
+        // `top`), then the projection onto the friction disk: its fixed points are Coulomb's
+        // law, a sliding contact's impulse opposing its slip. (A 2x2 block solve before the
+        // projection would rotate the impulse away from the slip whenever the block is not
+        // isotropic.)
+        let top = self.top[r];
         if top <= 0.0 {
             return;
         }
@@ -1154,6 +1169,7 @@ impl TreeSim {
         c.project_rows(rows, self.n, &self.chol, &self.ancestors);
         c.delassus(rows, self.n, &self.u_free);
         c.warm_start(rows);
+        c.friction_steps(rows);
         for _ in 0..self.cfg.pgs_iterations {
             c.pgs_sweep(rows);
         }
