@@ -513,6 +513,15 @@ impl DofTree {
     }
 }
 
+/// The one question the tree engine asks about the ground's shape: for a sphere of `radius`
+/// centred at `center` (a corner: radius 0), its gap to the ground along the ground's normal and
+/// the point where it would touch. The ground is the plane z = 0 with normal +z; the contact
+/// rows ([`Constraints::contact_jacobian`]) take that frame (normal z, friction along x and y),
+/// so a ground of another shape answers here and gives its normal there.
+fn ground_contact(center: V, radius: f64) -> (f64, V) {
+    (center.z - radius, center - V::new(0.0, 0.0, radius))
+}
+
 /// The velocity a contact or limit row aims for at distance `gap` from its surface (negative:
 /// penetration): close no more than the gap within the step `h`, or push out the fraction `erp`
 /// of a penetration per step (Baumgarte).
@@ -1115,12 +1124,11 @@ impl TreeSim {
         for p in 0..self.points.len() {
             let cp = self.points[p];
             let center = self.pos[cp.link] + self.rot[cp.link] * cp.local;
-            let gap = center.z - cp.radius;
+            let (gap, x) = ground_contact(center, cp.radius);
             if gap > self.cfg.contact_margin {
                 self.constraints.warm_contact[p] = [0.0; 3];
                 continue;
             }
-            let x = center - V::new(0.0, 0.0, cp.radius);
             self.fill_cols(cp.link, x);
             let vn = self
                 .constraints
