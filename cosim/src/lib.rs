@@ -7,12 +7,20 @@
 //! parameters + initialization of the FMU, and `reset()` of the plant, so one [`CoSimulation`] serves any
 //! number of evaluations without reloading anything. The 1 ms loop does no file I/O and no allocation.
 //!
+//! An [`InputSchedule`] ([`schedule`]) drives the FMU's inputs over the evaluation (a drive ramp, a turn);
+//! without one the loop makes no input calls at all. After an evaluation, [`CoSimulation::path_metrics`] and
+//! [`CoSimulation::contact_phases`] say where the robot went and how its paws stepped.
+//!
 //! The plant does not know this module exists; the FMU is reached only through [`fmi_import`].
 
 use std::sync::Arc;
 
+pub mod schedule;
+
+pub use schedule::{InputSchedule, Profile, ProfileError};
+
 use fmi_import::{Causality, FmiError, Fmu, Instance, ModelDescription, VariableType};
-use plant::metrics::{GaitMetrics, MetricsConfig, MetricsRecorder};
+use plant::metrics::{ContactPhases, GaitMetrics, MetricsConfig, MetricsRecorder, PathMetrics};
 use plant::{JointTargets, LEGS, Plant, PlantError, Sensors};
 
 /// The eight outputs a CPG FMU must have: hips then knees, legs in [`LEGS`] order.
@@ -22,6 +30,9 @@ pub const JOINT_OUTPUTS: [&str; 8] = [
 
 /// The CPG's optional Boolean outputs saying which legs it commands in stance, legs in [`LEGS`] order.
 pub const STANCE_OUTPUTS: [&str; 4] = ["stance_FL", "stance_FR", "stance_HL", "stance_HR"];
+/// The Integer (Enumeration) output of the CPG naming the gait it is in or moving to, read for observers
+/// when the FMU has it (see [`Frame::gait`]).
+pub const GAIT_OUTPUT: &str = "gait_active";
 
 /// Everything that can stop an evaluation.
 #[derive(Debug, thiserror::Error)]
@@ -94,6 +105,22 @@ pub enum MasterError {
     /// The evaluation settings are unusable.
     #[error("invalid co-simulation settings: {0}")]
     Config(String),
+    /// A scheduled input the FMU does not have (or that is not an input).
+    #[error("'{name}' is not a Real or Integer input of this FMU; its inputs: {valid}")]
+    UnknownInput {
+        /// The name given.
+        name: String,
+        /// The FMU's Real and Integer inputs with their ranges.
+        valid: String,
+    },
+    /// A scheduled input's profile does not fit the input.
+    #[error("the profile for input '{name}' {problem}")]
+    InputProfile {
+        /// The input.
+        name: String,
+        /// What is wrong, as the end of a sentence.
+        problem: String,
+    },
 }
 
 /// How the master reaches the CPG: value references of the joint outputs and their conversion to rad.
@@ -105,6 +132,8 @@ pub struct CpgPorts {
     pub to_rad: [(f64, f64); 8],
     /// Value references of [`STANCE_OUTPUTS`] when the FMU has all four as Boolean outputs.
     pub stance_vrs: Option<[u32; 4]>,
+    /// Value reference of [`GAIT_OUTPUT`] when the FMU has it as an Integer or Enumeration output.
+    pub gait_vr: Option<u32>,
 }
 
 impl CpgPorts {
@@ -157,10 +186,13 @@ impl CpgPorts {
                 _ => has_stance = false,
             }
         }
+        let gait_vr =
+            integer_variable(md, GAIT_OUTPUT, Causality::Output).map(|v| v.value_reference);
         Ok(CpgPorts {
             vrs,
             to_rad,
             stance_vrs: has_stance.then_some(stance),
+            gait_vr,
         })
     }
 }
@@ -238,6 +270,62 @@ pub fn resolve_parameters(
     Ok(out)
 }
 
+/// Variable `name` of `md` if it is an Integer or Enumeration of this causality.
+fn integer_variable<'a>(
+    md: &'a ModelDescription,
+    name: &str,
+    causality: Causality,
+) -> Option<&'a fmi_import::ScalarVariable> {
+    md.variable(name).filter(|v| {
+        v.causality == causality
+            && matches!(
+                v.var_type,
+                VariableType::Integer | VariableType::Enumeration
+            )
+    })
+}
+
+/// The value reference and value of Integer or Enumeration parameter `name` set to `value`: an item name of
+/// its Enumeration type (`trot`) or a whole number, within the range the FMU declares.
+pub fn resolve_enumeration(
+    md: &ModelDescription,
+    name: &str,
+    value: &str,
+) -> Result<(u32, i32), MasterError> {
+    let var = integer_variable(md, name, Causality::Parameter).ok_or_else(|| {
+        MasterError::Config(format!(
+            "this FMU has no Integer or Enumeration parameter '{name}'"
+        ))
+    })?;
+    let items = md.enumeration_items(var);
+    let number = items
+        .iter()
+        .find(|i| i.name == value.trim())
+        .map(|i| i.value)
+        .or_else(|| value.trim().parse::<i32>().ok());
+    let (min, max) = (
+        var.min.unwrap_or(f64::from(i32::MIN)),
+        var.max.unwrap_or(f64::from(i32::MAX)),
+    );
+    match number {
+        Some(n) if f64::from(n) >= min && f64::from(n) <= max => Ok((var.value_reference, n)),
+        _ => {
+            let names: Vec<String> = items
+                .iter()
+                .map(|i| format!("{} ({})", i.name, i.value))
+                .collect();
+            Err(MasterError::Config(format!(
+                "'{value}' is not a value of the parameter '{name}': give {}",
+                if names.is_empty() {
+                    format!("a whole number from {min} to {max}")
+                } else {
+                    format!("one of {}", names.join(", "))
+                }
+            )))
+        }
+    }
+}
+
 /// Settings of one evaluation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MasterConfig {
@@ -270,6 +358,9 @@ pub struct Frame<'a> {
     /// The CPG's commanded stance per leg at this time (its Boolean outputs [`STANCE_OUTPUTS`]),
     /// `None` if the FMU has no such outputs.
     pub stance: Option<&'a [bool; 4]>,
+    /// The gait the CPG is in or moving to at this time (its output [`GAIT_OUTPUT`]), `None` if the FMU has
+    /// no such output.
+    pub gait: Option<i32>,
     /// The plant, for further read-outs (e.g. [`Plant::link_poses`]).
     pub plant: &'a Plant,
 }
@@ -282,8 +373,19 @@ impl std::fmt::Debug for Frame<'_> {
             .field("sensors", self.sensors)
             .field("angles", self.angles)
             .field("stance", &self.stance)
+            .field("gait", &self.gait)
             .finish_non_exhaustive()
     }
+}
+
+/// A scheduled input resolved against the FMU.
+#[derive(Debug, Clone)]
+struct ScheduledInput {
+    vr: u32,
+    integer: bool,
+    profile: Profile,
+    /// The value last set, to set it again only when it changes.
+    last: Option<f64>,
 }
 
 /// One CPG FMU instance and one plant, evaluated together.
@@ -295,6 +397,9 @@ pub struct CoSimulation {
     recorder: MetricsRecorder,
     outputs: [f64; 8],
     stance: [bool; 4],
+    schedule: Vec<ScheduledInput>,
+    /// Integer (Enumeration) parameters set before every evaluation, after the Real ones.
+    integer_parameters: Vec<(u32, i32)>,
 }
 
 impl CoSimulation {
@@ -321,6 +426,8 @@ impl CoSimulation {
             config,
             outputs: [0.0; 8],
             stance: [false; 4],
+            schedule: Vec::new(),
+            integer_parameters: Vec::new(),
         })
     }
 
@@ -338,6 +445,114 @@ impl CoSimulation {
     /// The plant.
     pub fn plant(&self) -> &Plant {
         &self.plant
+    }
+
+    /// Drives the FMU's inputs by `schedule` in the next evaluations (an empty one: the start values hold).
+    /// Every input is checked first: it must be a Real or Integer (Enumeration) input of the FMU, the profile
+    /// within its declared range, and whole numbers for an Integer.
+    pub fn set_schedule(&mut self, schedule: &InputSchedule) -> Result<(), MasterError> {
+        let md = self.instance.fmu().model_description();
+        let inputs: Vec<_> = md
+            .model_variables
+            .iter()
+            .filter(|v| v.causality == Causality::Input)
+            .filter(|v| {
+                matches!(
+                    v.var_type,
+                    VariableType::Real | VariableType::Integer | VariableType::Enumeration
+                )
+            })
+            .collect();
+        let mut resolved = Vec::with_capacity(schedule.entries().len());
+        for (name, profile) in schedule.entries() {
+            let Some(var) = inputs.iter().find(|v| &v.name == name) else {
+                let valid: Vec<String> = inputs
+                    .iter()
+                    .map(|v| {
+                        let (lo, hi) = (
+                            v.min.unwrap_or(f64::NEG_INFINITY),
+                            v.max.unwrap_or(f64::INFINITY),
+                        );
+                        format!("{} [{lo}, {hi}]", v.name)
+                    })
+                    .collect();
+                return Err(MasterError::UnknownInput {
+                    name: name.clone(),
+                    valid: if valid.is_empty() {
+                        "none".into()
+                    } else {
+                        valid.join(", ")
+                    },
+                });
+            };
+            let (lo, hi) = profile.range();
+            let (min, max) = (
+                var.min.unwrap_or(f64::NEG_INFINITY),
+                var.max.unwrap_or(f64::INFINITY),
+            );
+            if lo < min || hi > max {
+                return Err(MasterError::InputProfile {
+                    name: name.clone(),
+                    problem: format!(
+                        "takes values from {lo} to {hi}, outside the range [{min}, {max}] the FMU declares"
+                    ),
+                });
+            }
+            let integer = var.var_type != VariableType::Real;
+            if integer && !profile.is_integral() {
+                return Err(MasterError::InputProfile {
+                    name: name.clone(),
+                    problem: "has a value that is not a whole number, and the input is an Integer"
+                        .into(),
+                });
+            }
+            resolved.push(ScheduledInput {
+                vr: var.value_reference,
+                integer,
+                profile: profile.clone(),
+                last: None,
+            });
+        }
+        self.schedule = resolved;
+        Ok(())
+    }
+
+    /// Sets these Integer or Enumeration parameters (value reference, value; see [`resolve_enumeration`])
+    /// before every evaluation from now on, in initialization mode after the Real parameters (e.g. the
+    /// gait a CPG starts in).
+    pub fn set_integer_parameters(&mut self, values: Vec<(u32, i32)>) {
+        self.integer_parameters = values;
+    }
+
+    /// Sets the scheduled inputs whose value at `t` differs from the one set last (all of them when `fresh`).
+    fn apply_schedule(&mut self, t: f64, fresh: bool) -> Result<(), MasterError> {
+        for input in &mut self.schedule {
+            let v = if input.integer {
+                input.profile.held_at(t)
+            } else {
+                input.profile.value_at(t)
+            };
+            if !fresh && input.last == Some(v) {
+                continue;
+            }
+            if input.integer {
+                self.instance.set_integer(&[input.vr], &[v as i32])?;
+            } else {
+                self.instance.set_real(&[input.vr], &[v])?;
+            }
+            input.last = Some(v);
+        }
+        Ok(())
+    }
+
+    /// Heading, yaw rate, drift and turning radius of the last evaluation (up to its fall, if any).
+    pub fn path_metrics(&self) -> PathMetrics {
+        self.recorder.path()
+    }
+
+    /// Stride period and phase relations the paws made in the last evaluation.
+    pub fn contact_phases(&self) -> ContactPhases {
+        self.recorder.contact_phases()
     }
 
     /// Runs one evaluation with the given parameters (value reference, value; see [`resolve_parameters`]).
@@ -362,7 +577,12 @@ impl CoSimulation {
         for (vr, value) in params {
             inst.set_real(&[*vr], &[*value])?;
         }
-        inst.exit_initialization_mode()?;
+        for (vr, value) in &self.integer_parameters {
+            inst.set_integer(&[*vr], &[*value])?;
+        }
+        // The inputs' values at t = 0, before initialization ends: the FMU starts with them.
+        self.apply_schedule(0.0, true)?;
+        self.instance.exit_initialization_mode()?;
         Ok(())
     }
 
@@ -409,6 +629,9 @@ impl CoSimulation {
             if k == steps {
                 break;
             }
+            if !self.schedule.is_empty() {
+                self.apply_schedule(t, false)?;
+            }
             self.read_targets(t, &mut targets)?;
             if let Some(obs) = observer.as_deref_mut() {
                 // The stance outputs are read only for an observer: evaluations do not need them.
@@ -419,6 +642,14 @@ impl CoSimulation {
                     }
                     None => None,
                 };
+                let gait = match self.ports.gait_vr {
+                    Some(vr) => {
+                        let mut g = [0];
+                        self.instance.get_integer(&[vr], &mut g)?;
+                        Some(g[0])
+                    }
+                    None => None,
+                };
                 let (sensors, angles) = (self.plant.sense(), self.plant.joint_angles());
                 obs(&Frame {
                     time: t,
@@ -426,6 +657,7 @@ impl CoSimulation {
                     sensors: &sensors,
                     angles: &angles,
                     stance,
+                    gait,
                     plant: &self.plant,
                 });
             }

@@ -2,6 +2,7 @@
 //! `gaitopt`: the gait optimization of the ERS-7 CPG FMU on the generic optimizers of `evo`.
 //!
 //! The modules, each depending only on those listed before it:
+//! - [`files`]: reading the files a session is given or left, bounded in size, errors naming file and field;
 //! - [`gait`]: the gait problem (7 CPG parameters, 8 posture constraints, repair) and the fitness;
 //! - [`method`]: the methods a session runs (the GA's tournament and repair, CMA-ES);
 //! - [`robot`]: the robot optimized for (the built-in ERS-7 or a `--urdf` file) and its gait problem;
@@ -13,6 +14,7 @@
 //!   progress line, the result files of a session folder).
 
 pub mod evaluate;
+pub mod files;
 pub mod gait;
 pub mod method;
 pub mod report;

@@ -5,9 +5,10 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
-use clap::{Args, Parser, Subcommand, ValueEnum};
+use clap::parser::ValueSource;
+use clap::{Args, CommandFactory, FromArgMatches, Parser, Subcommand, ValueEnum};
 
-use gaitopt::gait::Fitness;
+use gaitopt::gait::{Fitness, MetricChoice, SpeedTarget};
 use gaitopt::method::Method;
 use plant::Engine;
 
@@ -48,6 +49,40 @@ pub struct Cli {
     pub command: Option<Command>,
     #[command(flatten)]
     pub optimize: OptimizeArgs,
+}
+
+/// The command line parsed, and the ids of the options of the top-level command (the optimization) given
+/// on it rather than defaulted: a `--resume` refuses those it would not apply.
+pub struct Parsed {
+    /// The arguments.
+    pub cli: Cli,
+    /// Ids (`no_engine_check`, `population`) of the optimization's options given on the command line.
+    pub given: Vec<String>,
+}
+
+/// Parses `args` (the program's name first); on a usage error clap's message (or `--help`) is returned.
+pub fn parse_from<I, T>(args: I) -> Result<Parsed, clap::Error>
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    let matches = Cli::command().try_get_matches_from(args)?;
+    let cli = Cli::from_arg_matches(&matches)?;
+    let given = Cli::command()
+        .get_arguments()
+        .map(|a| a.get_id().to_string())
+        .filter(|id| matches.value_source(id) == Some(ValueSource::CommandLine))
+        .collect();
+    Ok(Parsed { cli, given })
+}
+
+/// The command-line form of the optimization's option `id` (`--no-engine-check` for `no_engine_check`).
+pub fn option_name(id: &str) -> String {
+    Cli::command()
+        .get_arguments()
+        .find(|a| a.get_id() == id)
+        .and_then(|a| a.get_long().map(|l| format!("--{l}")))
+        .unwrap_or_else(|| id.to_string())
 }
 
 #[derive(Subcommand, Debug)]
@@ -176,9 +211,10 @@ pub struct OptimizeArgs {
     /// Random seed: the same seed gives the same result for any thread count.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Simulated seconds per evaluation.
-    #[arg(long, default_value_t = 12.0)]
-    pub duration: f64,
+    /// Simulated seconds per evaluation [default: 12; with --ssp the DefaultExperiment of the system's
+    /// SSD (stopTime - startTime) when it gives a stopTime]. summary.md says which was used.
+    #[arg(long, value_name = "SECONDS")]
+    pub duration: Option<f64>,
     /// Put the FMU's start values (the hand-tuned gait) into the first population, as the paper does.
     #[arg(long)]
     pub seed_gait: bool,
@@ -222,6 +258,12 @@ pub struct OptimizeArgs {
     pub plant: PlantFlags,
     #[command(flatten)]
     pub metrics: MetricFlags,
+    /// The gait to optimize: walk (the paper's crawl, the default), trot, pace or bound (the items of the FMU's
+    /// `gait` parameter): the CPG starts every evaluation in it. Kept in the session; best.json and best.fmu
+    /// carry it. The same bounds, posture constraints and fitness terms as the crawl's (see the README,
+    /// "Gaits in the optimizer").
+    #[arg(long, value_name = "NAME")]
+    pub gait: Option<String>,
     /// Do not re-simulate each run's best gait (and the hand-tuned gait) on the other engine for summary.md.
     #[arg(long)]
     pub no_engine_check: bool,
@@ -272,9 +314,10 @@ pub struct SimulateArgs {
     /// Take parameters from a best.json written by the optimizer (--set wins).
     #[arg(long, value_name = "FILE")]
     pub params: Option<PathBuf>,
-    /// Simulated seconds.
-    #[arg(long, default_value_t = 12.0)]
-    pub duration: f64,
+    /// Simulated seconds [default: 12; with --ssp the DefaultExperiment of the system's SSD (stopTime -
+    /// startTime) when it gives a stopTime]. The output says which was used.
+    #[arg(long, value_name = "SECONDS")]
+    pub duration: Option<f64>,
     /// Write the trajectory (every 1 ms step) to this CSV file: time, joint targets and angles (deg), trunk
     /// pose, centre of mass and paw positions (m), paw contacts; the columns are explained in the file's
     /// first lines (starting with #) and in the README.
@@ -299,8 +342,75 @@ pub struct SimulateArgs {
     pub metrics: MetricFlags,
     #[command(flatten)]
     pub fitness: FitnessFlags,
+    // Boxed: four more strings would make `simulate`'s arguments the one large variant of [`Command`].
+    #[command(flatten)]
+    pub commands: Box<CommandFlags>,
     #[arg(long, help = ISOLATE_HELP, conflicts_with_all = ["csv", "replay"])]
     pub isolate: bool,
+}
+
+/// Help of the input profiles.
+const PROFILE_FORMS: &str = "a constant 0.5, a step 0.2:0.8@6 (at 6 s), a ramp 0.2:0.8@2-8 (from 2 s to 8 s) \
+or breakpoints 0=0.2,6=0.8 (time=value, linear in between)";
+
+/// What `simulate` commands the CPG FMU besides its parameters: the gait it starts in and its inputs over
+/// time (the in-process co-simulation of `--fmu`). With any of them the summary says which gaits ran, when
+/// they switched, the phase lags the paws made and where the robot went.
+#[derive(Args, Debug, Clone, Default)]
+#[command(
+    next_help_heading = "Gaits and steering (the CPG's gait and inputs; --fmu without --isolate)"
+)]
+pub struct CommandFlags {
+    /// The gait the CPG starts in: walk (the paper's crawl, the default), trot, pace or bound (the items of
+    /// the FMU's `gait` parameter, or their numbers 1-4).
+    #[arg(long, value_name = "NAME")]
+    pub gait: Option<String>,
+    /// The `drive` input (0..1, the speed command; the CPG switches walk to trot at its thresholds) over
+    /// the simulation.
+    #[arg(long, value_name = "PROFILE", value_parser = profile_text, long_help = format!(
+        "The `drive` input (0..1, the speed command; the CPG switches walk to trot at its thresholds) over \
+         the simulation: {PROFILE_FORMS}"))]
+    pub drive: Option<String>,
+    /// The `turn` input (-1..1, positive left) over the simulation, in the forms of --drive.
+    #[arg(long, value_name = "PROFILE", value_parser = profile_text)]
+    pub turn: Option<String>,
+    /// The `gait_command` input (0: the drive chooses; 1-4: walk, trot, pace, bound) over the simulation,
+    /// held from breakpoint to breakpoint, e.g. 0=0,6=2 (trot from 6 s).
+    #[arg(long, value_name = "PROFILE", value_parser = profile_text)]
+    pub gait_command: Option<String>,
+}
+
+/// A profile given on the command line, checked and kept as text (what the evaluation settings hold).
+fn profile_text(s: &str) -> Result<String, String> {
+    s.parse::<cosim::Profile>()
+        .map(|_| s.trim().to_string())
+        .map_err(|e| e.to_string())
+}
+
+impl CommandFlags {
+    /// The driven inputs: `(input name, profile text)`.
+    pub fn inputs(&self) -> Vec<(String, String)> {
+        [
+            ("drive", &self.drive),
+            ("turn", &self.turn),
+            ("gait_command", &self.gait_command),
+        ]
+        .into_iter()
+        .filter_map(|(name, p)| p.as_ref().map(|p| (name.to_string(), p.clone())))
+        .collect()
+    }
+
+    /// The flags as given, for the summary: "--gait trot --drive 0.2:0.8@6".
+    pub fn describe(&self) -> String {
+        let mut parts = vec![];
+        if let Some(g) = &self.gait {
+            parts.push(format!("--gait {g}"));
+        }
+        for (name, p) in self.inputs() {
+            parts.push(format!("--{} {p}", name.replace('_', "-")));
+        }
+        parts.join(" ")
+    }
 }
 
 /// `--exchange` of `simulate --ssp`.
@@ -343,9 +453,10 @@ pub struct BenchArgs {
     /// Generations.
     #[arg(long, default_value_t = 50)]
     pub generations: usize,
-    /// Simulated seconds per evaluation.
-    #[arg(long, default_value_t = 12.0)]
-    pub duration: f64,
+    /// Simulated seconds per evaluation [default: 12; with --ssp the DefaultExperiment of the system's
+    /// SSD (stopTime - startTime) when it gives a stopTime].
+    #[arg(long, value_name = "SECONDS")]
+    pub duration: Option<f64>,
     /// Evaluation threads (0 = one per core).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
@@ -445,18 +556,19 @@ fn three(s: &str, what: &str) -> Result<[f64; 3]> {
 
 impl MetricFlags {
     /// The metric definitions these flags select.
-    pub fn choice(&self) -> Result<gaitopt::gait::MetricChoice> {
+    pub fn choice(&self) -> Result<MetricChoice> {
         use plant::metrics::{MetricDefinition, VibrationAxes, VibrationStatistic, WsmSupport};
         if self.accel_filter_steps == 0 {
             bail!("--accel-filter-steps must be at least 1 (1 = unfiltered)");
         }
-        if !self.com_shift.is_finite() || self.com_shift.abs() > 0.5 {
+        if !self.com_shift.is_finite() || self.com_shift.abs() > MetricChoice::MAX_COM_SHIFT {
             bail!(
-                "--com-shift {} m: give a shift within 0.5 m",
-                self.com_shift
+                "--com-shift {} m: give a shift within {} m",
+                self.com_shift,
+                MetricChoice::MAX_COM_SHIFT
             );
         }
-        Ok(gaitopt::gait::MetricChoice {
+        Ok(MetricChoice {
             definition: MetricDefinition {
                 vibration_statistic: match self.vibration {
                     VibrationStatArg::Sd => VibrationStatistic::StandardDeviation,
@@ -519,45 +631,21 @@ pub struct FitnessFlags {
     /// Fitness added per mm of mean static margin below --min-static-margin [default: 0.01].
     #[arg(long, value_name = "W")]
     pub static_margin_penalty: Option<f64>,
+    /// Reach this speed (m/s) instead of the fastest: the velocity term becomes --target-speed-weight x
+    /// |v - V| / V, so the calmest, most stable gait at that speed wins [default: none, the paper's term].
+    #[arg(long, value_name = "M_PER_S")]
+    pub target_speed: Option<f64>,
+    /// Fitness per relative speed error with --target-speed [default: 1: 10 % off costs 0.1, about 0.16 g
+    /// of vibration].
+    #[arg(long, value_name = "W", requires = "target_speed")]
+    pub target_speed_weight: Option<f64>,
 }
 
 impl FitnessFlags {
-    /// Whether any weight was given.
-    pub fn any(&self) -> bool {
-        self.list().iter().any(|(_, v)| v.is_some())
-    }
-
-    fn list(&self) -> [(&'static str, Option<f64>); 9] {
-        [
-            ("--vibration-weight", self.vibration_weight),
-            ("--velocity-weight", self.velocity_weight),
-            ("--wsm-weight", self.wsm_weight),
-            ("--wsm-max", self.wsm_max),
-            ("--velocity-floor", self.velocity_floor),
-            ("--backward-slope", self.backward_slope),
-            ("--fall-penalty", self.fall_penalty),
-            ("--min-static-margin", self.min_static_margin),
-            ("--static-margin-penalty", self.static_margin_penalty),
-        ]
-    }
-
-    /// The default fitness with the given weights, checked.
+    /// The default fitness with the given weights, checked (an error names the option).
     pub fn fitness(&self) -> Result<Fitness> {
-        for (flag, v) in self.list() {
-            if let Some(v) = v {
-                let positive = matches!(flag, "--wsm-max" | "--velocity-floor");
-                // A minimum margin may be negative (a tolerated overhang).
-                let signed = flag == "--min-static-margin";
-                if !v.is_finite() || (!signed && v < 0.0) || (positive && v == 0.0) {
-                    bail!(
-                        "{flag} {v}: must be a finite number {} (a negative weight would reward what the term penalises)",
-                        if positive { "above 0" } else { "of at least 0" }
-                    );
-                }
-            }
-        }
         let d = Fitness::default();
-        Ok(Fitness {
+        let f = Fitness {
             vibration_weight: self.vibration_weight.unwrap_or(d.vibration_weight),
             velocity_weight: self.velocity_weight.unwrap_or(d.velocity_weight),
             wsm_weight: self.wsm_weight.unwrap_or(d.wsm_weight),
@@ -569,26 +657,20 @@ impl FitnessFlags {
             static_margin_penalty: self
                 .static_margin_penalty
                 .unwrap_or(d.static_margin_penalty),
-        })
+            target_speed: self.target_speed.map(|speed| SpeedTarget {
+                speed,
+                weight: self
+                    .target_speed_weight
+                    .unwrap_or(SpeedTarget::DEFAULT_WEIGHT),
+            }),
+        };
+        f.check()
+            .map_err(|e| anyhow::anyhow!("{} {}: {}", e.flag(), e.value, e.requirement()))?;
+        Ok(f)
     }
 }
 
-/// Checks a `--duration`: a positive number of seconds, at least one sensor period (the metrics need two
-/// samples).
-pub fn check_duration(duration: f64) -> Result<()> {
-    let period = plant::metrics::MetricsConfig::default().sample_interval;
-    if !(duration.is_finite() && duration > 0.0) {
-        bail!("--duration must be a positive number of seconds, got {duration}");
-    }
-    if duration < period {
-        bail!(
-            "--duration {duration} s is shorter than one sensor period ({period} s): the metrics compare samples taken every {period} s, so give at least --duration {period}"
-        );
-    }
-    Ok(())
-}
-
-/// Parses `NAME=VALUE` items (`--set`).
+/// Parses `NAME=VALUE` items (`--set`); NaN and infinities are refused.
 pub fn parse_assignments(items: &[String]) -> Result<Vec<(String, f64)>> {
     items
         .iter()
@@ -600,6 +682,9 @@ pub fn parse_assignments(items: &[String]) -> Result<Vec<(String, f64)>> {
                 .trim()
                 .parse()
                 .with_context(|| format!("'{v}' in '{s}' is not a number"))?;
+            if !v.is_finite() {
+                bail!("'{s}': {v} is not a finite number (a parameter takes one)");
+            }
             Ok((k.trim().to_string(), v))
         })
         .collect()

@@ -36,16 +36,7 @@ fn refused(args: &[&str]) -> String {
 
 /// `simulate` on the tree engine with extra arguments.
 fn simulate(extra: &[&str]) -> Output {
-    let fmu = cpg_fmu();
-    let mut args = vec![
-        "simulate",
-        "--fmu",
-        fmu.to_str().unwrap(),
-        "--engine",
-        "tree",
-    ];
-    args.extend(extra);
-    ok(&args)
+    ok(&common::simulate_args(extra))
 }
 
 /// The text after `key` on the first line of `out` that starts with it (after indentation).
@@ -341,7 +332,7 @@ fn a_session_keeps_its_robot_and_fitness_weights_and_numbers_runs_from_one() {
     // The resume cannot change them.
     let err = refused(&["--resume", o, "--vibration-weight", "2"]);
     assert!(
-        err.contains("keeps the robot and the fitness weights"),
+        err.contains("keeps the robot, the fitness weights and every other option"),
         "{err}"
     );
     let resumed = ok(&["--resume", o]);

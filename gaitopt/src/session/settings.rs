@@ -4,14 +4,15 @@
 
 use std::path::PathBuf;
 
-use crate::method::Method;
+use anyhow::{Context, Result, bail};
 use evo::cmaes::{CmaesConfig, default_population};
 use evo::ga::GaConfig;
 use plant::Engine;
 use serde::{Deserialize, Serialize};
 
-use crate::evaluate::EvalSetup;
-use crate::gait::{Fitness, MetricChoice, PARAMETERS};
+use crate::evaluate::{DurationSource, EvalSetup, check_duration};
+use crate::gait::{Fitness, MetricChoice, PARAMETERS, SessionGait};
+use crate::method::Method;
 use crate::robot::UrdfFile;
 
 /// What defines an experiment (stored in the checkpoint; a resumed session uses these).
@@ -27,6 +28,9 @@ pub struct Settings {
     pub ga: GaConfig,
     /// Simulated seconds per evaluation.
     pub duration: f64,
+    /// Where [`Settings::duration`] came from (absent in sessions from before it was recorded).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub duration_source: Option<DurationSource>,
     /// Put the FMU's start values (the hand-tuned gait) into the first population.
     pub seed_gait: bool,
     /// Parameter bounds in [`PARAMETERS`](crate::gait::PARAMETERS) order.
@@ -63,9 +67,64 @@ pub struct Settings {
     /// the 7 parameters) and restart scheme (`--restarts`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cmaes: Option<CmaesConfig>,
+    /// Re-simulate each run's best gait (and the hand-tuned gait) on the other engine for summary.md and
+    /// best.json's `check` (off with `--no-engine-check`; sessions from before it was recorded checked).
+    #[serde(default = "checked_before_it_was_recorded")]
+    pub engine_check: bool,
+    /// The gait optimized (`--gait NAME`); `None`: the FMU's start value, the crawl (sessions from before
+    /// the gait family).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gait: Option<SessionGait>,
+}
+
+/// `engine_check` of a session from before it was recorded: a resume then checked (whatever the session
+/// had started with).
+fn checked_before_it_was_recorded() -> bool {
+    true
 }
 
 impl Settings {
+    /// Checks settings read from a checkpoint as a new session's are checked: an error names the field
+    /// (`settings.duration`, `settings.bounds[2]`, ...) and what is wrong with it.
+    pub fn check(&self) -> Result<()> {
+        if self.methods.is_empty() {
+            bail!("field settings.methods: no method (give tournament, repair, both or cmaes)");
+        }
+        for (i, m) in self.methods.iter().enumerate() {
+            if self.methods[..i].contains(m) {
+                bail!("field settings.methods: {} is listed twice", m.name());
+            }
+        }
+        if self.runs == 0 {
+            bail!("field settings.runs: 0 runs per method (give at least 1)");
+        }
+        check_duration(self.duration).context("field settings.duration")?;
+        self.ga.validate().context("field settings.ga")?;
+        let n = crate::gait::PARAMETERS.len();
+        if !(self.bounds.is_empty() || self.bounds.len() == n) {
+            bail!(
+                "field settings.bounds: {} bounds, expected one per gait parameter ({n})",
+                self.bounds.len()
+            );
+        }
+        for (i, (lo, hi)) in self.bounds.iter().enumerate() {
+            if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
+                bail!(
+                    "field settings.bounds[{i}] ({}): [{lo}, {hi}] is not a finite range with LO <= HI",
+                    crate::gait::PARAMETERS[i]
+                );
+            }
+        }
+        for (i, (name, v)) in self.fixed.iter().enumerate() {
+            if name.is_empty() || !v.is_finite() {
+                bail!("field settings.fixed[{i}]: '{name}' = {v} needs a name and a finite value");
+            }
+        }
+        self.metrics.check().context("field settings.metrics")?;
+        self.fitness.check().context("field settings.fitness")?;
+        Ok(())
+    }
+
     /// A run's budget in simulations, the same for every method so that they compare at equal cost: the
     /// GA's population x generations (at most what a GA run simulates; its tournament method simulates fewer,
     /// as it never simulates an infeasible chromosome). CMA-ES stops at it; NSGA-II runs the GA's population
@@ -118,6 +177,8 @@ impl Settings {
             urdf: self.urdf.clone(),
             metrics: self.metrics,
             isolate,
+            gait: self.gait.as_ref().map(|g| g.name.clone()),
+            inputs: vec![],
         }
     }
 }

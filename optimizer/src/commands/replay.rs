@@ -12,6 +12,8 @@ use std::path::Path;
 use anyhow::{Context, Result, bail};
 
 use evo::ga::GaConfig;
+use gaitopt::evaluate::{DEFAULT_DURATION, check_duration};
+use gaitopt::files;
 use gaitopt::method::Method;
 use gaitopt::report::{GaitSummary, GenerationRow, RunSummary};
 use gaitopt::session::{self, BestGait, Checkpoint, Settings};
@@ -66,18 +68,15 @@ pub fn run(a: ReplayArgs) -> Result<()> {
 
 /// A checkpoint rebuilt from best.json, summary.md and generations.csv.
 fn from_report_files(dir: &Path) -> Result<Checkpoint> {
-    let read = |name: &str| {
-        let p = dir.join(name);
-        std::fs::read_to_string(&p).with_context(|| {
-            format!(
-                "reading {} (a results folder without checkpoint.json needs best.json, summary.md and generations.csv)",
-                p.display()
-            )
-        })
-    };
-    let best: BestGait = serde_json::from_str(&read("best.json")?)
-        .with_context(|| format!("{} is not a best.json", dir.join("best.json").display()))?;
-    let summary = read("summary.md")?;
+    const NEEDS: &str =
+        "a results folder without checkpoint.json needs best.json, summary.md and generations.csv";
+    let best = BestGait::read(&dir.join("best.json")).context(NEEDS)?;
+    let summary = files::read_text(
+        &dir.join("summary.md"),
+        files::SESSION_FILE_LIMIT,
+        "summary.md",
+    )
+    .context(NEEDS)?;
     let mut runs = runs_of_csv(&dir.join("generations.csv"))?;
     let mut methods: Vec<Method> = vec![];
     for r in &runs {
@@ -117,11 +116,20 @@ fn from_report_files(dir: &Path) -> Result<Checkpoint> {
 
 /// The runs of a generations.csv, with their rows, in the file's order.
 fn runs_of_csv(path: &Path) -> Result<Vec<RunSummary>> {
-    let mut rdr =
-        csv::Reader::from_path(path).with_context(|| format!("reading {}", path.display()))?;
+    let bytes = files::read_bounded(path, files::SESSION_FILE_LIMIT, "generations.csv")?;
+    let mut rdr = csv::Reader::from_reader(bytes.as_slice());
     let mut runs: Vec<RunSummary> = vec![];
-    for row in rdr.deserialize::<GenerationRow>() {
-        let row = row.with_context(|| format!("{}: bad row", path.display()))?;
+    for (i, row) in rdr.deserialize::<GenerationRow>().enumerate() {
+        // Line 1 is the header.
+        let line = i + 2;
+        let row = row.with_context(|| {
+            format!(
+                "{} line {line}: not a row of generations.csv",
+                path.display()
+            )
+        })?;
+        row.check()
+            .with_context(|| format!("{} line {line}", path.display()))?;
         match runs
             .iter_mut()
             .find(|r| r.method == row.method && r.run == row.run)
@@ -226,7 +234,13 @@ fn settings_of_summary(
     let duration = header
         .split("; ")
         .find_map(|p| p.strip_suffix(" s evaluations")?.trim().parse::<f64>().ok())
-        .unwrap_or(12.0);
+        .filter(|d| check_duration(*d).is_ok())
+        .unwrap_or_else(|| {
+            eprintln!(
+                "note: summary.md names no usable duration (\"N s evaluations\" in its FMU line): replaying {DEFAULT_DURATION} s"
+            );
+            DEFAULT_DURATION
+        });
     Settings {
         fmu: best.fmu.clone(),
         methods,
@@ -236,6 +250,7 @@ fn settings_of_summary(
             ..GaConfig::default()
         },
         duration,
+        duration_source: None,
         seed_gait: header.contains("seed gait yes"),
         bounds: vec![],
         fixed: vec![],
@@ -247,6 +262,8 @@ fn settings_of_summary(
         metrics: Default::default(),
         ssp: None,
         cmaes: None,
+        engine_check: best.check.is_some(),
+        gait: best.gait.clone(),
     }
 }
 

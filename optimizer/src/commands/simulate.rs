@@ -1,23 +1,28 @@
 //! `optimizer simulate`: one gait on the plant, its metrics, optionally its trajectory as CSV and its replay
 //! page (`--replay FILE.html`), both from the same observed frames.
 
-use std::io::Write;
+use std::fs::File;
+use std::io::{BufWriter, Write};
 use std::path::Path;
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 
-use cosim::MasterConfig;
+use cosim::{Frame, MasterConfig};
 use fmi_import::ssp::Exchange;
-use gaitopt::evaluate::{EvalSetup, GaitEvaluator, Scene, Scored, SspEvaluator, simulated_time};
+use gaitopt::evaluate::{
+    CoSimEvaluator, DurationSource, EvalSetup, GaitEvaluator, Locomotion, Scene, Scored,
+    SspEvaluator, choose_duration, simulated_time,
+};
 use gaitopt::report::fall_text;
+use gaitopt::report::gait_timeline::{GaitNames, GaitTimeline};
 use gaitopt::report::replay::{ReplayRecorder, replay_header};
 use gaitopt::session::BestGait;
 use plant::Engine;
-use plant::metrics::{FallDetector, GaitMetrics};
+use plant::metrics::GaitMetrics;
 
 use super::read_urdf;
-use crate::cli::{DEFAULT_ENGINE, ExchangeArg, SimulateArgs, check_duration, parse_assignments};
+use crate::cli::{DEFAULT_ENGINE, ExchangeArg, SimulateArgs, parse_assignments};
 
 /// What a `--params` best.json gives (nothing without it): its `parameters`, and the plant it was optimized
 /// on where the command line does not say otherwise.
@@ -30,6 +35,8 @@ struct FromBest {
     rigid_abductors: bool,
     /// `--per-leg-multibodies`, or best.json's.
     per_leg_multibodies: bool,
+    /// `--gait`, or best.json's.
+    gait: Option<String>,
 }
 
 /// The `parameters` and plant of a `--params` best.json (see [`FromBest`]).
@@ -39,6 +46,7 @@ fn best_json_parameters(a: &SimulateArgs) -> Result<FromBest> {
         engine: a.plant.engine,
         rigid_abductors: a.plant.rigid_abductors,
         per_leg_multibodies: a.plant.per_leg_multibodies,
+        gait: a.commands.gait.clone(),
     };
     if let Some(p) = &a.params {
         let best = BestGait::read(p)?;
@@ -50,6 +58,9 @@ fn best_json_parameters(a: &SimulateArgs) -> Result<FromBest> {
         from.engine.get_or_insert(best.engine);
         from.rigid_abductors |= best.rigid_abductors;
         from.per_leg_multibodies |= best.per_leg_multibodies;
+        if from.gait.is_none() {
+            from.gait = best.gait.map(|g| g.name);
+        }
     }
     Ok(from)
 }
@@ -62,38 +73,75 @@ fn scene_of(ev: &dyn GaitEvaluator) -> Result<Scene> {
     )
 }
 
+/// The simulated time of a `simulate` and where it came from.
+#[derive(Debug, Clone, Copy)]
+struct Duration {
+    /// Seconds.
+    seconds: f64,
+    /// `--duration`, the SSD's DefaultExperiment or the default.
+    source: DurationSource,
+}
+
+impl Duration {
+    /// `--duration`, else with `--ssp` the SSD's DefaultExperiment, else the default.
+    fn of(a: &SimulateArgs) -> Result<Duration> {
+        let (seconds, source) = choose_duration(a.duration, a.ssp.as_deref())?;
+        Ok(Duration { seconds, source })
+    }
+}
+
 /// Simulates the gait the arguments describe and prints its metrics.
 pub fn run(a: SimulateArgs) -> Result<()> {
-    check_duration(a.duration)?;
+    if a.ssp.is_some() && a.isolate {
+        bail!("--isolate works with --fmu only: run the SSP system without --isolate");
+    }
+    let duration = Duration::of(&a)?;
     if let Some(ssp) = a.ssp.clone() {
-        if a.isolate {
-            bail!("--isolate works with --fmu only: run the SSP system without --isolate");
-        }
-        return run_ssp(&a, &ssp);
+        return run_ssp(&a, &ssp, duration);
     }
     let fmu = a
         .fmu
         .clone()
         .context("give the FMU with --fmu FILE or the system with --ssp FILE")?;
-    let (plant, values) = fmu_setup(&a, &fmu)?;
+    let (plant, values) = fmu_setup(&a, &fmu, duration.seconds)?;
     let fitness = a.fitness.fitness()?;
-    let ev = plant.build(1)?;
+    // A commanded CPG (a gait, a drive, a turn) is simulated on the in-process co-simulation itself: the
+    // summary needs where the robot went and the gaits the CPG reported.
+    let local = match (plant.commands_anything(), a.isolate) {
+        (false, _) => None,
+        (true, false) => Some(plant.build_co_simulation(1)?),
+        (true, true) => bail!(
+            "--gait, --drive, --turn and --gait-command are simulated in this process (the summary reads the \
+             path and the gaits from the co-simulation): run without --isolate"
+        ),
+    };
+    let built;
+    let ev: &dyn GaitEvaluator = match &local {
+        Some(l) => l,
+        None => {
+            built = plant.build(1)?;
+            built.as_ref()
+        }
+    };
     eprintln!("plant: {}", plant_text(&plant));
     let x = chromosome(ev.parameter_specs(), &values);
     check_replay_folder(&a)?;
     let scene = match (&a.csv, &a.replay) {
         (None, None) => None,
-        _ => Some(scene_of(ev.as_ref())?),
+        _ => Some(scene_of(ev)?),
     };
     let mut replay = match (&a.replay, &scene) {
-        (Some(_), Some(scene)) => Some(ReplayRecorder::new(&scene.robot, scene.dt, a.duration)),
+        (Some(_), Some(scene)) => Some(ReplayRecorder::new(
+            &scene.robot,
+            scene.dt,
+            duration.seconds,
+        )),
         _ => None,
     };
     let t0 = Instant::now();
-    let metrics = match (&a.csv, replay.as_mut()) {
-        (None, None) => ev.simulate(&x)?,
-        (Some(path), rec) => write_trajectory(ev.as_ref(), &x, path, rec)?,
-        (None, Some(rec)) => ev.simulate_observed(&x, &mut |f| rec.observe(f))?,
+    let (metrics, commanded) = match (&a.csv, &replay, &local) {
+        (None, None, None) => (ev.simulate(&x)?, None),
+        _ => simulate_observed(ev, local.as_ref(), &x, a.csv.as_deref(), replay.as_mut())?,
     };
     let wall = t0.elapsed().as_secs_f64();
     let names: Vec<&str> = ev
@@ -101,18 +149,20 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         .iter()
         .map(|p| p.name.as_str())
         .collect();
-    let fall = MasterConfig::default().metrics.fall;
-    let fitness_value = Scored::new(ev.as_ref(), fitness).score(&metrics);
-    report(&a, &names, &x, &metrics, fitness_value, &fall, wall);
+    let fitness_value = Scored::new(ev, fitness).score(&metrics);
+    report(&a, duration, &names, &x, &metrics, fitness_value, wall);
+    if let (Some(c), Some(l)) = (&commanded, &local) {
+        print_commanded(&a, c, &GaitNames::of(l.fmu().model_description()));
+    }
     if let (Some(rec), Some(path), Some(scene)) = (replay, &a.replay, &scene) {
         let header = replay_header(
-            ev.as_ref(),
+            ev,
             scene,
             &x,
             &metrics,
             fitness_value,
             &format!("Gait replay: {}", fmu.display()),
-            &replay_subtitle(&a, &plant),
+            &replay_subtitle(&a, &plant, duration.seconds),
         );
         rec.write_html(path, &header)?;
         eprintln!("replay page: {}", path.display());
@@ -122,7 +172,11 @@ pub fn run(a: SimulateArgs) -> Result<()> {
 
 /// The evaluation settings of `simulate --fmu` and the parameter values it sets (best.json's, then
 /// `--set`'s, which win).
-fn fmu_setup(a: &SimulateArgs, fmu: &Path) -> Result<(EvalSetup, Vec<(String, f64)>)> {
+fn fmu_setup(
+    a: &SimulateArgs,
+    fmu: &Path,
+    duration: f64,
+) -> Result<(EvalSetup, Vec<(String, f64)>)> {
     let best = best_json_parameters(a)?;
     let mut values = best.values;
     values.extend(parse_assignments(&a.set)?);
@@ -130,7 +184,7 @@ fn fmu_setup(a: &SimulateArgs, fmu: &Path) -> Result<(EvalSetup, Vec<(String, f6
     let setup = EvalSetup {
         fmu: fmu.to_path_buf(),
         ssp: None,
-        duration: a.duration,
+        duration,
         fixed: values.clone(),
         rigid_abductors: best.rigid_abductors,
         per_leg_multibodies: best.per_leg_multibodies,
@@ -138,6 +192,8 @@ fn fmu_setup(a: &SimulateArgs, fmu: &Path) -> Result<(EvalSetup, Vec<(String, f6
         urdf,
         metrics: a.metrics.choice()?,
         isolate: a.isolate,
+        gait: best.gait,
+        inputs: a.commands.inputs(),
     };
     Ok((setup, values))
 }
@@ -191,7 +247,7 @@ fn check_replay_folder(a: &SimulateArgs) -> Result<()> {
 }
 
 /// The replay page's subtitle: where the parameters come from, the engine, the duration.
-fn replay_subtitle(a: &SimulateArgs, plant: &EvalSetup) -> String {
+fn replay_subtitle(a: &SimulateArgs, plant: &EvalSetup, duration: f64) -> String {
     let source = match (&a.params, a.set.is_empty()) {
         (Some(p), _) => format!("parameters from {}", p.display()),
         (None, false) => "the FMU's start values with --set".to_string(),
@@ -200,24 +256,30 @@ fn replay_subtitle(a: &SimulateArgs, plant: &EvalSetup) -> String {
     format!(
         "{source}; {} engine; {} s at 1 ms, frames every 10 ms",
         plant.engine.name(),
-        a.duration
+        duration
     )
 }
 
 /// Prints the parameters and metrics (the same for `--fmu` and `--ssp`).
 fn report(
     a: &SimulateArgs,
+    duration: Duration,
     names: &[&str],
     x: &[f64],
     metrics: &GaitMetrics,
     fitness: f64,
-    fall: &FallDetector,
     wall: f64,
 ) {
+    let fall = MasterConfig::default().metrics.fall;
     println!("parameters:");
     for (p, v) in names.iter().zip(x) {
         println!("  {p:<9} {v}");
     }
+    println!(
+        "duration {} s (from {})",
+        duration.seconds,
+        duration.source.text()
+    );
     println!(
         "metrics over {:.2} s (sampled every 30 ms):",
         metrics.duration
@@ -245,7 +307,7 @@ fn report(
     }
     match metrics.fall {
         None => println!("  fall               no"),
-        Some(f) => println!("  fall               {}", fall_text(&f, fall)),
+        Some(f) => println!("  fall               {}", fall_text(&f, &fall)),
     }
     // The exact values too, so a best.json (and the --ssp path) can be checked against a re-simulation.
     println!("  fitness, lower is better  {fitness:.4}  (exactly {fitness:?})");
@@ -254,7 +316,7 @@ fn report(
         metrics.velocity, metrics.vibration, metrics.wsm_mean
     );
     // Real time: the simulated time actually run (a fall ends the simulation early).
-    let simulated = simulated_time(metrics, a.duration);
+    let simulated = simulated_time(metrics, duration.seconds);
     eprintln!(
         "simulated {simulated:.2} s{} in {wall:.2} s wall ({:.1}x real time)",
         if metrics.fall.is_some() {
@@ -272,7 +334,7 @@ fn report(
 /// `simulate --ssp`: the system's gait component gets the gait parameters (from `--params`, `--set
 /// COMPONENT.NAME=VALUE` or its start values), the other `--set` values go to their components, and the
 /// metrics are the plant component's outputs. The CSV has every output connector the SSD declares.
-fn run_ssp(a: &SimulateArgs, path: &Path) -> Result<()> {
+fn run_ssp(a: &SimulateArgs, path: &Path, duration: Duration) -> Result<()> {
     let json = best_json_parameters(a)?.values;
     let sets = component_assignments(&a.set)?;
     let exchange = match a.exchange {
@@ -283,7 +345,7 @@ fn run_ssp(a: &SimulateArgs, path: &Path) -> Result<()> {
     let plant = EvalSetup {
         fmu: path.to_path_buf(),
         ssp: Some(path.to_path_buf()),
-        duration: a.duration,
+        duration: duration.seconds,
         fixed: vec![],
         rigid_abductors: a.plant.rigid_abductors,
         per_leg_multibodies: a.plant.per_leg_multibodies,
@@ -291,6 +353,8 @@ fn run_ssp(a: &SimulateArgs, path: &Path) -> Result<()> {
         urdf,
         metrics: a.metrics.choice()?,
         isolate: false,
+        gait: a.commands.gait.clone(),
+        inputs: a.commands.inputs(),
     };
     let fitness = a.fitness.fitness()?;
     // Which component holds the gait parameters: open once without the --set values to find out.
@@ -322,9 +386,8 @@ fn run_ssp(a: &SimulateArgs, path: &Path) -> Result<()> {
     };
     let wall = t0.elapsed().as_secs_f64();
     let names: Vec<&str> = specs.iter().map(|p| p.name.as_str()).collect();
-    let fall = MasterConfig::default().metrics.fall;
     let fitness_value = Scored::new(&ev, fitness).score(&metrics);
-    report(a, &names, &x, &metrics, fitness_value, &fall, wall);
+    report(a, duration, &names, &x, &metrics, fitness_value, wall);
     Ok(())
 }
 
@@ -439,26 +502,83 @@ pub fn csv_header() -> Vec<String> {
     header
 }
 
-/// Simulates `x`, writing every step to the CSV file `path` (and handing every frame to `replay` too).
-fn write_trajectory(
+/// What a commanded simulation measured besides the metrics: where the robot went, how its paws stepped,
+/// and the gaits the CPG reported.
+struct Commanded {
+    locomotion: Locomotion,
+    timeline: GaitTimeline,
+}
+
+/// Simulates `x` with an observer: every frame goes to the trajectory file `csv` and the replay page
+/// `replay` when asked for; with `local` (a commanded CPG), where the robot went and the gaits it used too.
+fn simulate_observed(
     ev: &dyn GaitEvaluator,
+    local: Option<&CoSimEvaluator>,
     x: &[f64],
-    path: &Path,
+    csv: Option<&Path>,
     mut replay: Option<&mut ReplayRecorder>,
-) -> Result<GaitMetrics> {
-    let mut file =
-        std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
-    file.write_all(CSV_COMMENT.as_bytes())
-        .with_context(|| format!("writing {}", path.display()))?;
-    let mut w = csv::Writer::from_writer(std::io::BufWriter::new(file));
-    let header = csv_header();
-    w.write_record(&header)?;
-    let mut err = None;
-    let mut row: Vec<String> = Vec::with_capacity(header.len());
-    let m = ev.simulate_observed(x, &mut |f| {
+) -> Result<(GaitMetrics, Option<Commanded>)> {
+    let mut csv = csv.map(TrajectoryWriter::create).transpose()?;
+    let mut timeline = GaitTimeline::default();
+    let mut observer = |f: &Frame| {
+        if let Some(w) = csv.as_mut() {
+            w.row(f);
+        }
         if let Some(r) = replay.as_deref_mut() {
             r.observe(f);
         }
+        timeline.observe(f);
+    };
+    let (metrics, locomotion) = match local {
+        Some(l) => {
+            let (m, loc) = l.simulate_locomotion(x, &mut observer)?;
+            (m, Some(loc))
+        }
+        None => (ev.simulate_observed(x, &mut observer)?, None),
+    };
+    if let Some(w) = csv {
+        w.finish()?;
+    }
+    Ok((
+        metrics,
+        locomotion.map(|locomotion| Commanded {
+            locomotion,
+            timeline,
+        }),
+    ))
+}
+
+/// The trajectory file (`--csv`): the comment lines, the header, then one row per frame.
+struct TrajectoryWriter {
+    path: std::path::PathBuf,
+    w: csv::Writer<BufWriter<File>>,
+    /// The row being written (reused).
+    row: Vec<String>,
+    /// The first write that failed.
+    err: Option<csv::Error>,
+}
+
+impl TrajectoryWriter {
+    /// Creates the file and writes its comment lines and header.
+    fn create(path: &Path) -> Result<TrajectoryWriter> {
+        let mut file =
+            File::create(path).with_context(|| format!("creating {}", path.display()))?;
+        file.write_all(CSV_COMMENT.as_bytes())
+            .with_context(|| format!("writing {}", path.display()))?;
+        let mut w = csv::Writer::from_writer(BufWriter::new(file));
+        let header = csv_header();
+        w.write_record(&header)?;
+        Ok(TrajectoryWriter {
+            path: path.to_path_buf(),
+            w,
+            row: Vec::with_capacity(header.len()),
+            err: None,
+        })
+    }
+
+    /// Writes the row of frame `f` (a failure is kept for [`TrajectoryWriter::finish`]).
+    fn row(&mut self, f: &Frame) {
+        let row = &mut self.row;
         row.clear();
         row.push(format!("{:.3}", f.time));
         for j in [f.targets, f.angles] {
@@ -479,14 +599,98 @@ fn write_trajectory(
         for c in s.paw_contact {
             row.push(if c { "1".into() } else { "0".into() });
         }
-        if let Err(e) = w.write_record(&row) {
-            err.get_or_insert(e);
+        if let Err(e) = self.w.write_record(&*row) {
+            self.err.get_or_insert(e);
         }
-    })?;
-    if let Some(e) = err {
-        return Err(e).with_context(|| format!("writing {}", path.display()));
     }
-    w.flush()
-        .with_context(|| format!("writing {}", path.display()))?;
-    Ok(m)
+
+    /// Flushes the file, or says which write failed.
+    fn finish(mut self) -> Result<()> {
+        let path = self.path.display().to_string();
+        if let Some(e) = self.err {
+            return Err(e).with_context(|| format!("writing {path}"));
+        }
+        self.w.flush().with_context(|| format!("writing {path}"))
+    }
+}
+
+/// A path's turn as people read it: "0.56 m, to the left", or why there is none.
+fn radius_text(curvature: f64, radius: f64) -> String {
+    /// Beyond this radius (m) a 12 s walk of a few decimetres is straight ahead.
+    const STRAIGHT: f64 = 100.0;
+    if curvature == 0.0 {
+        "none measured: fewer than three strides to fit a circle to".to_string()
+    } else if radius > STRAIGHT {
+        format!("none: straight ahead (the fitted circle's radius is {radius:.0} m)")
+    } else {
+        let side = if curvature > 0.0 { "left" } else { "right" };
+        format!("{radius:.3} m, to the {side} (the circle fitted to the stride-averaged path)")
+    }
+}
+
+/// Prints what a commanded simulation did: the gaits and their switches (the CPG's `gait_active`), the
+/// phase lags the paws made, heading, yaw rate, drift and the path's turning radius.
+fn print_commanded(a: &SimulateArgs, c: &Commanded, names: &GaitNames) {
+    println!("gaits and path ({}):", a.commands.describe());
+    let segments: Vec<String> = c
+        .timeline
+        .segments()
+        .iter()
+        .map(|&(start, end, g)| format!("{} {start:.2}-{end:.2} s", names.name(g)))
+        .collect();
+    if segments.is_empty() {
+        println!("  gaits              n/a (the FMU has no gait_active output)");
+    } else {
+        println!("  gaits              {}", segments.join(", "));
+    }
+    let switches: Vec<String> = c
+        .timeline
+        .transitions()
+        .iter()
+        .map(|&(t, from, to)| format!("{t:.2} s {} -> {}", names.name(from), names.name(to)))
+        .collect();
+    println!(
+        "  transitions        {}",
+        if switches.is_empty() {
+            "none".to_string()
+        } else {
+            switches.join(", ")
+        }
+    );
+    let ph = &c.locomotion.phases;
+    if ph.strides == 0 {
+        println!("  phase lags         n/a (no complete stride of FL)");
+    } else {
+        println!(
+            "  phase lags         FR {:.3}  HL {:.3}  HR {:.3} of the stride behind FL (coherence {:.2} / {:.2} / {:.2}; {} strides of {:.3} s)",
+            ph.lag[1],
+            ph.lag[2],
+            ph.lag[3],
+            ph.lag_coherence[1],
+            ph.lag_coherence[2],
+            ph.lag_coherence[3],
+            ph.strides,
+            ph.stride_period
+        );
+    }
+    let p = &c.locomotion.path;
+    println!(
+        "  heading            {:.2} deg, yaw rate {:.3} deg/s, lateral drift {:.4} m",
+        p.heading.to_degrees(),
+        p.yaw_rate.to_degrees(),
+        p.lateral_drift
+    );
+    println!(
+        "  turning radius     {}",
+        radius_text(p.curvature, p.turning_radius)
+    );
+    // The arc through the end points with the heading change, for a check of the fit: chord = 2 R sin(h / 2).
+    let chord = p.forward.hypot(p.lateral_drift);
+    let half = (p.heading / 2.0).sin().abs();
+    if half > 1e-9 {
+        println!(
+            "  arc radius         {:.3} m (the arc from start to end point turning by the heading change)",
+            chord / (2.0 * half)
+        );
+    }
 }
