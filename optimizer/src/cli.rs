@@ -251,9 +251,9 @@ pub struct OptimizeArgs {
     /// Survival scheme.
     #[arg(long, value_enum, default_value = "generational")]
     pub survival: SurvivalArg,
-    /// CMA-ES's restart scheme (with --method cmaes).
-    #[arg(long, value_enum, default_value = "bipop")]
-    pub restarts: RestartsArg,
+    /// CMA-ES's restart scheme (with --method cmaes; default bipop).
+    #[arg(long, value_enum)]
+    pub restarts: Option<RestartsArg>,
     #[command(flatten)]
     pub plant: PlantFlags,
     #[command(flatten)]

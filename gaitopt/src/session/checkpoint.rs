@@ -132,18 +132,39 @@ impl CurrentRun {
     /// parameter (an error names the field).
     pub fn check(&self) -> Result<()> {
         let n = PARAMETERS.len();
-        let s = &self.state;
-        if s.n_variables != n {
-            bail!(
-                "field state.n_variables: {} variables, the gait problem has {n}",
-                s.n_variables
-            );
+        let n_variables = match &self.state {
+            RunState::Ga(s) => s.n_variables,
+            RunState::Cmaes(s) => s.n_variables,
+        };
+        if n_variables != n {
+            bail!("field state.n_variables: {n_variables} variables, the gait problem has {n}");
         }
         let chromosome = |field: String, x: &[f64]| -> Result<()> {
             if x.len() != n || !x.iter().all(|v| v.is_finite()) {
                 bail!("field {field}: {x:?} is not {n} finite numbers");
             }
             Ok(())
+        };
+        let s = match &self.state {
+            RunState::Ga(s) => s,
+            RunState::Cmaes(s) => {
+                if let Some(b) = &s.best {
+                    chromosome("state.best.x".into(), &b.x)?;
+                }
+                if let Some(c) = &s.current {
+                    chromosome(
+                        "state.current.distribution.mean".into(),
+                        &c.distribution.mean,
+                    )?;
+                    let sigma = c.distribution.sigma;
+                    if !(sigma.is_finite() && sigma > 0.0) {
+                        bail!(
+                            "field state.current.distribution.sigma: {sigma} is not a positive number"
+                        );
+                    }
+                }
+                return Ok(());
+            }
         };
         for (i, x) in s.initial.iter().enumerate() {
             chromosome(format!("state.initial[{i}]"), x)?;
@@ -395,7 +416,7 @@ mod tests {
     fn settings() -> Settings {
         Settings {
             fmu: "cpg.fmu".into(),
-            methods: vec![ConstraintHandling::Tournament],
+            methods: vec![Method::Tournament],
             runs: 1,
             ga: GaConfig {
                 population: 4,
@@ -416,6 +437,7 @@ mod tests {
             fitness: Default::default(),
             engine_check: true,
             gait: None,
+            cmaes: None,
         }
     }
 
@@ -536,7 +558,7 @@ mod tests {
     fn a_run_in_progress_of_another_problem_is_refused_naming_the_field() {
         let dir = tempfile::tempdir().unwrap();
         Checkpoint::new(settings()).save(dir.path()).unwrap();
-        let file = run_file(dir.path(), ConstraintHandling::Tournament, 0);
+        let file = run_file(dir.path(), Method::Tournament, 0);
         let run = json!({
             "method": "Tournament",
             "run": 0,

@@ -18,8 +18,8 @@ use gaitopt::session::{self, CHECKPOINT, Check, Checkpoint, RunControl, Settings
 
 use super::read_urdf;
 use crate::cli::{
-    DEFAULT_ENGINE, DEFAULT_POPULATION, MethodArg, OptimizeArgs, SurvivalArg, option_name,
-    parse_assignments,
+    DEFAULT_ENGINE, DEFAULT_POPULATION, MethodArg, OptimizeArgs, RestartsArg, SurvivalArg,
+    option_name, parse_assignments,
 };
 
 /// Exit status of a session stopped by Ctrl-C (128 + SIGINT, as shells report it).
@@ -265,6 +265,11 @@ fn new_session(a: &OptimizeArgs) -> Result<(PathBuf, Checkpoint)> {
     ga.validate()?;
     let methods = MethodArg::methods(&a.method)?;
     let cmaes = methods.contains(&Method::Cmaes).then(|| cmaes_config(a));
+    if cmaes.is_none() && a.restarts.is_some() {
+        bail!(
+            "--restarts is CMA-ES's restart scheme: give it with --method cmaes (or a list with cmaes), or drop it"
+        );
+    }
     if let Some(c) = &cmaes {
         c.validate()?;
     }
@@ -349,7 +354,7 @@ fn ga_config(a: &OptimizeArgs) -> GaConfig {
 fn cmaes_config(a: &OptimizeArgs) -> CmaesConfig {
     CmaesConfig {
         population: a.population,
-        restarts: a.restarts.restarts(),
+        restarts: a.restarts.unwrap_or(RestartsArg::Bipop).restarts(),
         ..CmaesConfig::default()
     }
 }
@@ -492,6 +497,8 @@ mod tests {
         let words: &[&str] = match id {
             "method" => &["--method", "repair"],
             "population" => &["--population", "12"],
+            // CMA-ES's restart scheme (it needs the method).
+            "restarts" => &["--restarts", "ipop", "--method", "cmaes"],
             "generations" => &["--generations", "7"],
             "seed" => &["--seed", "5"],
             "duration" => &["--duration", "3"],
@@ -620,6 +627,34 @@ mod tests {
             walked += 1;
         }
         assert!(walked >= 30, "{walked} session options walked");
+    }
+
+    #[test]
+    fn restarts_without_cmaes_is_refused_not_ignored() {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("s").display().to_string();
+        let fmu = cpg_fmu();
+        let e = prepared(&words(&[
+            "--fmu",
+            &fmu,
+            "--out",
+            &dir,
+            "--restarts",
+            "ipop",
+        ]))
+        .expect_err("refused");
+        assert!(format!("{e:#}").contains("with --method cmaes"), "{e:#}");
+        prepared(&words(&[
+            "--fmu",
+            &fmu,
+            "--out",
+            &dir,
+            "--restarts",
+            "ipop",
+            "--method",
+            "cmaes",
+        ]))
+        .unwrap();
     }
 
     #[test]
