@@ -83,7 +83,7 @@ fn cmaes_runs_as_cmaes_with_lambda_from_population_within_the_budget() {
         "--seed-gait starts CMA-ES at the hand-tuned gait"
     );
 
-    optimizer_ok(&["--resume", d, "--no-engine-check"]);
+    optimizer_ok(&["--resume", d]);
     let ck = Checkpoint::load(&dir).unwrap();
     assert_eq!(ck.finished.len(), 2);
     assert!(ck.current.is_empty());
