@@ -3,43 +3,12 @@
 use serde::{Deserialize, Serialize};
 
 use super::GaError;
+use crate::ConstraintHandling;
+use crate::checks::{population_and_generations, variation_settings};
 
 /// With [`GaConfig::eliminate_duplicates`], breeding stops looking for unique children after this many times
 /// the number of offspring wanted.
 pub const MAX_MATING_ROUNDS: usize = 100;
-
-/// How infeasible chromosomes are handled. Ordered as declared (repair before tournament), which is also
-/// the order of their names.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
-pub enum ConstraintHandling {
-    /// Every infeasible new chromosome is moved into the feasible region by
-    /// [`Problem::repair`](crate::Problem::repair) and then evaluated like any other.
-    Repair,
-    /// Deb's (2000) tournament rules: infeasible chromosomes are never evaluated; they compete through
-    /// `F(x) = f_max + sum_j max(0, g_j(x))` (see [`penalized_fitness`](super::penalized_fitness)).
-    Tournament,
-}
-
-impl ConstraintHandling {
-    /// Both methods in the paper's order (tournament first, as in its tables and figure).
-    pub const ALL: [ConstraintHandling; 2] =
-        [ConstraintHandling::Tournament, ConstraintHandling::Repair];
-
-    /// Lower-case name, as on a command line and in result files: `tournament`, `repair`.
-    pub fn name(self) -> &'static str {
-        match self {
-            ConstraintHandling::Tournament => "tournament",
-            ConstraintHandling::Repair => "repair",
-        }
-    }
-
-    /// The method of a lower-case name ([`ConstraintHandling::name`]).
-    pub fn from_name(name: &str) -> Option<ConstraintHandling> {
-        ConstraintHandling::ALL
-            .into_iter()
-            .find(|m| m.name() == name)
-    }
-}
 
 /// How the next population is formed from the current one and the offspring.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -118,57 +87,17 @@ impl Default for GaConfig {
     }
 }
 
-fn probability(field: &'static str, value: f64) -> Result<(), GaError> {
-    if (0.0..=1.0).contains(&value) {
-        Ok(())
-    } else {
-        Err(GaError::InvalidConfig {
-            field,
-            reason: format!("{value} is not a probability; give a value in [0, 1]"),
-        })
-    }
-}
-
-fn distribution_index(field: &'static str, value: f64) -> Result<(), GaError> {
-    if value.is_finite() && value >= 0.0 {
-        Ok(())
-    } else {
-        Err(GaError::InvalidConfig {
-            field,
-            reason: format!(
-                "{value} is not a distribution index; give a finite value >= 0 (typically 2 to 100)"
-            ),
-        })
-    }
-}
-
 impl GaConfig {
     /// Checks every setting; the error names the first bad one and what is accepted.
     pub fn validate(&self) -> Result<(), GaError> {
-        if self.population < 2 {
-            return Err(GaError::InvalidConfig {
-                field: "population",
-                reason: format!(
-                    "{} is too small; a tournament needs at least 2 individuals",
-                    self.population
-                ),
-            });
-        }
-        if self.generations < 1 {
-            return Err(GaError::InvalidConfig {
-                field: "generations",
-                reason:
-                    "0 generations would not even evaluate the initial population; give at least 1"
-                        .into(),
-            });
-        }
-        probability("crossover_prob", self.crossover_prob)?;
-        probability("crossover_var_prob", self.crossover_var_prob)?;
-        if let Some(p) = self.mutation_prob {
-            probability("mutation_prob", p)?;
-        }
-        distribution_index("eta_c", self.eta_c)?;
-        distribution_index("eta_m", self.eta_m)?;
+        population_and_generations(self.population, self.generations)?;
+        variation_settings(
+            self.crossover_prob,
+            self.crossover_var_prob,
+            self.mutation_prob,
+            self.eta_c,
+            self.eta_m,
+        )?;
         if self.survival == Survival::Generational && self.elitism >= self.population {
             return Err(GaError::InvalidConfig {
                 field: "elitism",
@@ -193,23 +122,5 @@ impl GaConfig {
             Survival::Generational => self.population - self.elitism,
             Survival::MuPlusLambda => self.population,
         }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn methods_have_their_file_names_and_the_papers_order() {
-        assert_eq!(
-            ConstraintHandling::ALL.map(ConstraintHandling::name),
-            ["tournament", "repair"]
-        );
-        for m in ConstraintHandling::ALL {
-            assert_eq!(ConstraintHandling::from_name(m.name()), Some(m));
-        }
-        assert_eq!(ConstraintHandling::from_name("Tournament"), None);
-        assert!(ConstraintHandling::Repair < ConstraintHandling::Tournament);
     }
 }

@@ -1,4 +1,4 @@
-//! An optimization session: methods x runs of the GA on the gait problem, with a checkpoint after every
+//! An optimization session: methods x runs (the GA's or CMA-ES's) on the gait problem, with a checkpoint after every
 //! generation, a progress line, and the result files of [`crate::report`].
 //!
 //! The rooms:
@@ -6,6 +6,8 @@
 //!   survive `--resume` goes here);
 //! - [`checkpoint`]: the checkpoint ([`Checkpoint`]: `checkpoint.json` and `runs/METHOD-RUN.json`);
 //! - [`best`]: `best.json`'s schema ([`BestGait`]);
+//! - `stepper`: a run's optimizer, whichever the method (started new or from its [`RunState`], stepped a
+//!   generation at a time);
 //! - [`runner`]: the run loop ([`run`]: each generation stepped, recorded, saved; each run finished);
 //! - [`progress`]: the progress line and the ETA estimator;
 //! - [`results`]: the result files of a session folder.
@@ -29,9 +31,10 @@ pub mod progress;
 pub mod results;
 pub mod runner;
 pub mod settings;
+mod stepper;
 
 pub use best::{BestGait, EngineMetrics};
-pub use checkpoint::{CHECKPOINT, Checkpoint, CurrentRun};
+pub use checkpoint::{CHECKPOINT, Checkpoint, CurrentRun, RunState};
 pub use results::{Check, write_pages, write_results};
 pub use runner::{RunControl, parallel_runs, run};
 pub use settings::Settings;

@@ -12,6 +12,7 @@ use super::checkpoint::{Checkpoint, write_atomic};
 use super::settings::Settings;
 use crate::evaluate::{GaitEvaluator, Scored};
 use crate::gait::{Fitness, PARAMETERS};
+use crate::method::Method;
 use crate::report::{self, GaitSummary, RunSummary};
 
 /// The second engine a session re-simulates its best gaits on, so that a gait that only works on one engine is
@@ -295,13 +296,22 @@ fn summary_header(s: &Settings, workers: &str) -> String {
         None => String::new(),
         Some(g) => format!("; gait {} (--gait)", g.name),
     };
+    let cmaes = match &s.cmaes {
+        Some(c) => format!(
+            " (cmaes: population {} at first, {:?} restarts, at most {} simulations per run)",
+            s.population_of(Method::Cmaes),
+            c.restarts,
+            s.budget()
+        ),
+        None => String::new(),
+    };
     // A segment of its own: `optimizer replay` reads "N s evaluations" back.
     let duration_source = s
         .duration_source
         .map(|d| format!("; duration from {}", d.text()))
         .unwrap_or_default();
     format!(
-        "{} `{}`; robot {robot}; methods {}; {} run(s) of population {} x {} generations; {} s evaluations{duration_source}; seed {}; \
+        "{} `{}`; robot {robot}; methods {}; {} run(s) of population {} x {} generations{cmaes}; {} s evaluations{duration_source}; seed {}; \
          seed gait {}{plant}{engine}{metrics}; {workers}.\n\n{fitness}",
         if s.ssp.is_some() { "SSP system" } else { "FMU" },
         s.fmu.display(),

@@ -9,7 +9,7 @@ use gaitopt::evaluate::{EvalSetup, choose_duration};
 use gaitopt::session::{self, Checkpoint, RunControl, Settings};
 
 use super::read_urdf;
-use crate::cli::{BenchArgs, DEFAULT_ENGINE};
+use crate::cli::{BenchArgs, DEFAULT_ENGINE, MethodArg};
 
 /// Times one run per method and prints the wall times.
 pub fn run(a: BenchArgs) -> Result<()> {
@@ -42,7 +42,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
         duration_source.text(),
         ev.workers()
     );
-    for method in a.method.methods() {
+    for method in MethodArg::methods(&a.method)? {
         let dir = tempfile::tempdir()?;
         let ck = Checkpoint::new(Settings {
             fmu: a.ssp.clone().or(a.fmu.clone()).unwrap_or_default(),
@@ -71,6 +71,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
                 .map(|p| (p.min, p.max))
                 .collect(),
             fixed: vec![],
+            cmaes: None,
             engine_check: false,
         });
         let sims0 = ev.tally().simulations;

@@ -9,13 +9,18 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 
+use evo::cmaes::CmaesConfig;
 use evo::ga::{GaConfig, Survival};
 use gaitopt::evaluate::{CoSimEvaluator, GaitEvaluator, choose_duration};
 use gaitopt::gait::{GAIT_PARAMETER, PARAMETERS, SessionGait};
+use gaitopt::method::Method;
 use gaitopt::session::{self, CHECKPOINT, Check, Checkpoint, RunControl, Settings};
 
 use super::read_urdf;
-use crate::cli::{DEFAULT_ENGINE, OptimizeArgs, SurvivalArg, option_name, parse_assignments};
+use crate::cli::{
+    DEFAULT_ENGINE, DEFAULT_POPULATION, MethodArg, OptimizeArgs, RestartsArg, SurvivalArg,
+    option_name, parse_assignments,
+};
 
 /// Exit status of a session stopped by Ctrl-C (128 + SIGINT, as shells report it).
 pub const INTERRUPTED: u8 = 130;
@@ -258,6 +263,16 @@ fn new_session(a: &OptimizeArgs) -> Result<(PathBuf, Checkpoint)> {
     let urdf = read_urdf(a.plant.urdf.as_deref())?;
     let ga = ga_config(a);
     ga.validate()?;
+    let methods = MethodArg::methods(&a.method)?;
+    let cmaes = methods.contains(&Method::Cmaes).then(|| cmaes_config(a));
+    if cmaes.is_none() && a.restarts.is_some() {
+        bail!(
+            "--restarts is CMA-ES's restart scheme: give it with --method cmaes (or a list with cmaes), or drop it"
+        );
+    }
+    if let Some(c) = &cmaes {
+        c.validate()?;
+    }
     let dir = a.out.clone().unwrap_or_else(|| {
         PathBuf::from("results").join(chrono::Local::now().format("%Y-%m-%dT%H-%M-%S").to_string())
     });
@@ -271,7 +286,7 @@ fn new_session(a: &OptimizeArgs) -> Result<(PathBuf, Checkpoint)> {
     let gait = session_gait(a, &fmu)?;
     let settings = Settings {
         fmu,
-        methods: a.method.methods(),
+        methods,
         runs,
         ga,
         duration,
@@ -287,6 +302,7 @@ fn new_session(a: &OptimizeArgs) -> Result<(PathBuf, Checkpoint)> {
         gait,
         fitness,
         ssp: a.ssp.clone(),
+        cmaes,
         engine_check: !a.no_engine_check,
     };
     Ok((dir, Checkpoint::new(settings)))
@@ -317,7 +333,7 @@ fn session_gait(a: &OptimizeArgs, fmu: &Path) -> Result<Option<SessionGait>> {
 /// The GA settings of the arguments (method, run and seed's stream are set per run).
 fn ga_config(a: &OptimizeArgs) -> GaConfig {
     GaConfig {
-        population: a.population,
+        population: a.population.unwrap_or(DEFAULT_POPULATION),
         generations: a.generations,
         crossover_prob: a.crossover_prob,
         eta_c: a.eta_c,
@@ -330,6 +346,16 @@ fn ga_config(a: &OptimizeArgs) -> GaConfig {
         },
         seed: a.seed,
         ..GaConfig::default()
+    }
+}
+
+/// CMA-ES's settings of the arguments (seed, run, budget and first mean are set per run): `--population` as
+/// lambda when given, `--restarts`, Hansen's defaults otherwise.
+fn cmaes_config(a: &OptimizeArgs) -> CmaesConfig {
+    CmaesConfig {
+        population: a.population,
+        restarts: a.restarts.unwrap_or(RestartsArg::Bipop).restarts(),
+        ..CmaesConfig::default()
     }
 }
 
@@ -382,13 +408,18 @@ fn execute(
     });
     let s = &ck.settings;
     eprintln!(
-        "optimizing {} with {} on {}: {} run(s) x {} x {} generations, {} s evaluations{} -> {}",
+        "optimizing {} with {} on {}: {} run(s) x {} x {} generations{}, {} s evaluations{} -> {}",
         s.fmu.display(),
         s.methods_label(),
         ev.describe(),
         s.runs,
         s.ga.population,
         s.ga.generations,
+        if s.methods.contains(&Method::Cmaes) {
+            format!(" (cmaes: {} simulations per run)", s.budget())
+        } else {
+            String::new()
+        },
         s.duration,
         s.duration_source
             .map(|d| format!(" (duration from {})", d.text()))
@@ -466,6 +497,8 @@ mod tests {
         let words: &[&str] = match id {
             "method" => &["--method", "repair"],
             "population" => &["--population", "12"],
+            // CMA-ES's restart scheme (it needs the method).
+            "restarts" => &["--restarts", "ipop", "--method", "cmaes"],
             "generations" => &["--generations", "7"],
             "seed" => &["--seed", "5"],
             "duration" => &["--duration", "3"],
@@ -594,6 +627,34 @@ mod tests {
             walked += 1;
         }
         assert!(walked >= 30, "{walked} session options walked");
+    }
+
+    #[test]
+    fn restarts_without_cmaes_is_refused_not_ignored() {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("s").display().to_string();
+        let fmu = cpg_fmu();
+        let e = prepared(&words(&[
+            "--fmu",
+            &fmu,
+            "--out",
+            &dir,
+            "--restarts",
+            "ipop",
+        ]))
+        .expect_err("refused");
+        assert!(format!("{e:#}").contains("with --method cmaes"), "{e:#}");
+        prepared(&words(&[
+            "--fmu",
+            &fmu,
+            "--out",
+            &dir,
+            "--restarts",
+            "ipop",
+            "--method",
+            "cmaes",
+        ]))
+        .unwrap();
     }
 
     #[test]

@@ -11,9 +11,10 @@ use std::path::Path;
 
 use anyhow::{Context, Result, bail};
 
-use evo::ga::{ConstraintHandling, GaConfig};
+use evo::ga::GaConfig;
 use gaitopt::evaluate::{DEFAULT_DURATION, check_duration};
 use gaitopt::files;
+use gaitopt::method::Method;
 use gaitopt::report::{GaitSummary, GenerationRow, RunSummary};
 use gaitopt::session::{self, BestGait, Checkpoint, Settings};
 use plant::Engine;
@@ -77,7 +78,7 @@ fn from_report_files(dir: &Path) -> Result<Checkpoint> {
     )
     .context(NEEDS)?;
     let mut runs = runs_of_csv(&dir.join("generations.csv"))?;
-    let mut methods: Vec<ConstraintHandling> = vec![];
+    let mut methods: Vec<Method> = vec![];
     for r in &runs {
         if !methods.contains(&r.method) {
             methods.push(r.method);
@@ -183,7 +184,7 @@ fn add_best_gaits(runs: &mut [RunSummary], summary: &str, best: &BestGait) {
 
 /// A line of summary.md's "Best parameters".
 struct BestLine {
-    method: ConstraintHandling,
+    method: Method,
     /// The run, as the line numbers it.
     run: usize,
     params: Vec<(String, f64)>,
@@ -194,7 +195,7 @@ fn best_parameters_line(line: &str) -> Option<BestLine> {
     let rest = line.strip_prefix("- ")?;
     let (head, values) = rest.split_once("): ")?;
     let (method, run) = head.split_once(" (run ")?;
-    let method = ConstraintHandling::from_name(method)?;
+    let method = Method::from_name(method)?;
     let run = run.trim().parse::<usize>().ok()?;
     let params: Option<Vec<(String, f64)>> = values
         .split(", ")
@@ -215,7 +216,7 @@ fn best_parameters_line(line: &str) -> Option<BestLine> {
 fn settings_of_summary(
     summary: &str,
     best: &BestGait,
-    methods: Vec<ConstraintHandling>,
+    methods: Vec<Method>,
     runs: usize,
 ) -> Settings {
     let header = summary
@@ -260,13 +261,14 @@ fn settings_of_summary(
         fitness: Default::default(),
         metrics: Default::default(),
         ssp: None,
+        cmaes: None,
         engine_check: best.check.is_some(),
         gait: best.gait.clone(),
     }
 }
 
 /// The fitness column of `method`'s row in summary.md's Table 3.
-fn table3_fitness(summary: &str, method: ConstraintHandling) -> Option<f64> {
+fn table3_fitness(summary: &str, method: Method) -> Option<f64> {
     let table = summary.split("## Table 3").nth(1)?;
     let row = table
         .lines()
