@@ -13,9 +13,11 @@
 //! world velocity, the trunk's world angular velocity, the joint speeds):
 //! 1. Kinematics of every link in the world frame, and the velocity-product ("bias")
 //!    accelerations `a_c`, `alpha` a link would have with `du/dt = 0`.
-//! 2. Mass matrix and bias forces by Kane's method over the link Jacobians (sparse: each link
-//!    only touches the trunk's columns and its own chain of joints):
-//!    `M = sum J_v' m J_v + J_w' I J_w`, `b = sum J_v' m (a_c - g) + J_w' (I alpha + w x I w)`.
+//! 2. Mass matrix and bias forces by composite rigid bodies: each link's spatial inertia and bias
+//!    wrench summed over its subtree (`IC_j`), then `M_jk = S_k' IC_j S_j` and `b_j = S_j' (composite
+//!    bias wrench)` for joint axes `S` (sparse: a column touches only the trunk's columns and its own
+//!    chain of joints). It equals `M = sum J_v' m J_v + J_w' I J_w`,
+//!    `b = sum J_v' m (a_c - g) + J_w' (I alpha + w x I w)` over the link Jacobians.
 //! 3. `(M + h D) u+ = M u + h (tau - b) + J_c' lambda`: joint torques `tau` explicit, joint
 //!    damping `D` implicit in the new velocity (the servo's spring `kp` enters `D` as `h kp`,
 //!    which is backward Euler on the spring, as Rapier does for its joint springs).
