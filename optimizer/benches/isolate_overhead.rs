@@ -29,18 +29,8 @@ fn main() {
         };
         // What `--isolate` starts: the optimizer's hidden worker subcommand with these settings.
         let worker = EvalSetup {
-            fmu: fmu.clone(),
-            ssp: None,
-            duration,
-            fixed: vec![],
-            rigid_abductors: false,
-            per_leg_multibodies: false,
-            engine: Engine::Tree,
-            urdf: None,
-            metrics: Default::default(),
             isolate: true,
-            gait: None,
-            inputs: vec![],
+            ..EvalSetup::new(fmu.clone(), duration, Engine::Tree)
         }
         .worker_command(PathBuf::from(env!("CARGO_BIN_EXE_optimizer")))
         .unwrap();

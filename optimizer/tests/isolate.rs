@@ -45,18 +45,8 @@ fn master() -> MasterConfig {
 fn worker(fmu: &Path) -> WorkerCommand {
     // What `--isolate` starts: the optimizer's hidden worker subcommand with these settings.
     EvalSetup {
-        fmu: fmu.to_path_buf(),
-        ssp: None,
-        duration: DURATION,
-        fixed: vec![],
-        rigid_abductors: false,
-        per_leg_multibodies: false,
-        engine: Engine::Tree,
-        urdf: None,
-        metrics: Default::default(),
         isolate: true,
-        gait: None,
-        inputs: vec![],
+        ..EvalSetup::new(fmu.to_path_buf(), DURATION, Engine::Tree)
     }
     .worker_command(PathBuf::from(env!("CARGO_BIN_EXE_optimizer")))
     .unwrap()

@@ -55,6 +55,26 @@ pub struct EvalSetup {
 }
 
 impl EvalSetup {
+    /// `fmu`'s gaits for `duration` simulated seconds on the built-in ERS-7 in this process, on `engine`:
+    /// nothing set, the plant and the metrics as defined by default, the FMU's own start gait and inputs.
+    /// Callers change what they need with struct update syntax.
+    pub fn new(fmu: PathBuf, duration: f64, engine: Engine) -> EvalSetup {
+        EvalSetup {
+            fmu,
+            ssp: None,
+            duration,
+            fixed: vec![],
+            rigid_abductors: false,
+            per_leg_multibodies: false,
+            engine,
+            urdf: None,
+            metrics: MetricChoice::default(),
+            isolate: false,
+            gait: None,
+            inputs: vec![],
+        }
+    }
+
     /// The same evaluations on the other engine, in-process (the check engine of a session's summary; per-leg
     /// multibodies are a Rapier option).
     pub fn on_other_engine(&self) -> EvalSetup {
@@ -293,18 +313,10 @@ mod tests {
 
     fn setup() -> EvalSetup {
         EvalSetup {
-            fmu: "cpg.fmu".into(),
-            ssp: None,
-            duration: 2.0,
             fixed: vec![("muFL".into(), 400.0)],
-            rigid_abductors: false,
             per_leg_multibodies: true,
-            engine: Engine::Rapier,
-            urdf: None,
-            metrics: MetricChoice::default(),
             isolate: true,
-            gait: None,
-            inputs: vec![],
+            ..EvalSetup::new("cpg.fmu".into(), 2.0, Engine::Rapier)
         }
     }
 

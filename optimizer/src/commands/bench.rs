@@ -21,18 +21,12 @@ pub fn run(a: BenchArgs) -> Result<()> {
     };
     let engine = a.plant.engine.unwrap_or(DEFAULT_ENGINE);
     let ev = EvalSetup {
-        fmu,
         ssp: a.ssp.clone(),
-        duration,
-        fixed: vec![],
         rigid_abductors: a.plant.rigid_abductors,
         per_leg_multibodies: a.plant.per_leg_multibodies,
-        engine,
         urdf: urdf.clone(),
-        metrics: Default::default(),
         isolate: a.isolate,
-        gait: None,
-        inputs: vec![],
+        ..EvalSetup::new(fmu, duration, engine)
     }
     .build(a.threads)?;
     println!(
