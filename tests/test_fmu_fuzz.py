@@ -136,4 +136,13 @@ def test_found_a_step_that_diverged_leaves_finite_outputs(fmu):
     status, after = real_values(fmu, inst)
     assert status == OK and all(math.isfinite(x) for x in after.values()), after
     assert last_good is None or after == last_good
+    # Found by the fuzzer again (2026-12-22): a state got after the failed step held the diverged network's
+    # -inf, so fmi2DeSerializeFMUstate refused the FMU's own bytes. The network stays at the last good point.
+    st, h = inst.get_state()
+    assert st == OK, log.records[-1:]
+    st, data = inst.serialize(h)
+    assert st == OK, log.records[-1:]
+    st, h2 = inst.deserialize(data)
+    assert st == OK, log.records[-1:]
+    assert inst.free_state(h) == OK and inst.free_state(h2) == OK
     inst.free()

@@ -182,6 +182,10 @@ impl Model for CpgModel {
             let n = ratio.floor();
             (n as u64, h - n * dt)
         };
+        // A step that diverges leaves the network where it was: the outputs (which can still be read after
+        // the failed step) and a state got, serialized and restored afterwards (fmi2GetFMUstate) are those of
+        // the last good communication point, never non-finite numbers. `Cpg` is plain data: no allocation.
+        let last_good = self.cpg.clone();
         for _ in 0..n {
             self.cpg.step(dt);
         }
@@ -189,9 +193,10 @@ impl Model for CpgModel {
             self.cpg.step(rest);
         }
         let outputs = self.cpg.outputs();
-        check_finite(&outputs)?;
-        // Only finite outputs are published: after a step that diverged (the instance is then in the error
-        // state, where the outputs can still be read) they stay those of the last good communication point.
+        if let Err(e) = check_finite(&outputs) {
+            self.cpg = last_good;
+            return Err(e);
+        }
         self.outputs = outputs;
         Ok(())
     }
